@@ -1,0 +1,412 @@
+"""``XCSF``: the learning classifier system as a scikit-learn style regressor.
+
+Two ways to use it:
+
+* classic XCSF: ``fit(X, y)``. Conditions match ``X`` (normalised to [0, 1] by
+  ``condition_range``) and each classifier predicts linearly from ``[x0, x - c]``.
+* separated inputs (Butz & Herbort 2008): ``fit(X, y, context=C)``. Conditions match the context
+  ``C`` (normalised); predictions are linear in the prediction input ``X``: ``W @ [x0, X]``. The
+  scale of ``X`` matters to RLS, whose start gain ``rls_delta * I`` assumes inputs of order 1:
+  scale ``X`` to about [-1, 1] (the arm task divides joint changes by their maximum).
+
+Learning is online: one sample per iteration. ``fit`` starts from an empty population; with
+``n_iter`` larger than the data it samples with replacement, otherwise it takes a random
+permutation (its first ``n_iter`` rows). ``partial_fit`` continues, one pass over the rows in the
+order given. Every random choice comes from ``random_state``, so a seed fixes a run bit for bit.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Callable, Optional
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.metrics import r2_score
+
+from . import learning
+from .conditions import KINDS, n_angles, rotation_matrix
+from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate
+
+COMPACTION_KINDS = ("closest", "greedy")
+
+
+def _as_2d(name, a, n_cols=None):
+    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem."""
+    if a is None:
+        raise ValueError(f"{name} is required")
+    try:
+        arr = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric: {exc}") from None
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be a 1-D or 2-D array, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty (0 samples)")
+    if arr.shape[1] == 0:
+        raise ValueError(f"{name} has 0 features")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
+    if n_cols is not None and arr.shape[1] != n_cols:
+        raise ValueError(f"{name} has {arr.shape[1]} features, but the model was fitted with {n_cols}")
+    return np.ascontiguousarray(arr)
+
+
+class XCSF(RegressorMixin, BaseEstimator):
+    """XCSF with rotating hyperellipsoidal conditions, RLS predictions and separated inputs.
+
+    Parameters keep the names and defaults of ``SPEC.md`` (XCSFJava 1.1; Butz, Lanzi & Wilson 2008).
+    ``mu=None`` means one mutated allele per offspring on average (``1 / number of alleles``).
+    ``condition`` is ``'ellipsoid'`` (rotating), ``'axis_ellipsoid'`` or ``'interval'``.
+    ``compaction_iteration`` is the learning iteration at which compaction starts (None: never);
+    ``compaction`` is ``'closest'`` (condensation + closest matching + gain boost) or ``'greedy'``
+    (the same, after one greedy compaction pass at the switch). ``condition_range`` maps the
+    condition input onto [0, 1]: a ``(low, high)`` pair of scalars or per-dimension arrays, or
+    ``'data'`` for the minimum and maximum of the data of the first ``fit``/``partial_fit``.
+    """
+
+    def __init__(self, n_max: int = 6400, beta: float = 0.1, alpha: float = 1.0, nu: float = 5.0,
+                 eps0: float = 0.01, theta_ga: float = 50, tau: float = 0.4, chi: float = 1.0,
+                 mu: Optional[float] = None, theta_del: float = 20, delta: float = 0.1,
+                 theta_sub: float = 20, subsumption: bool = True, r0: float = 1.0,
+                 rls_delta: float = 1000.0, rls_lambda: float = 1.0, x0: float = 1.0,
+                 init_fitness: float = 0.01, fitness_reduction: float = 0.1,
+                 angle_step: float = math.pi / 4, condition: str = "ellipsoid",
+                 compaction_iteration: Optional[int] = None, compaction: str = "closest",
+                 n_closest: int = 20, condition_range=(0.0, 1.0), random_state=None):
+        self.n_max = n_max
+        self.beta = beta
+        self.alpha = alpha
+        self.nu = nu
+        self.eps0 = eps0
+        self.theta_ga = theta_ga
+        self.tau = tau
+        self.chi = chi
+        self.mu = mu
+        self.theta_del = theta_del
+        self.delta = delta
+        self.theta_sub = theta_sub
+        self.subsumption = subsumption
+        self.r0 = r0
+        self.rls_delta = rls_delta
+        self.rls_lambda = rls_lambda
+        self.x0 = x0
+        self.init_fitness = init_fitness
+        self.fitness_reduction = fitness_reduction
+        self.angle_step = angle_step
+        self.condition = condition
+        self.compaction_iteration = compaction_iteration
+        self.compaction = compaction
+        self.n_closest = n_closest
+        self.condition_range = condition_range
+        self.random_state = random_state
+        self._validate_params()
+
+    # ------------------------------------------------------------------ parameters
+    def _validate_params(self):
+        def check(name, ok, what):
+            if not ok:
+                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: {what}")
+
+        def real(name):
+            v = getattr(self, name)
+            return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+        def integer(name):
+            v = getattr(self, name)
+            return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+        check("n_max", integer("n_max") and self.n_max >= 1, "must be an integer >= 1")
+        check("beta", real("beta") and 0 < self.beta <= 1, "must be in (0, 1]")
+        check("alpha", real("alpha") and 0 < self.alpha <= 1, "must be in (0, 1]")
+        check("nu", real("nu") and self.nu > 0, "must be > 0")
+        check("eps0", real("eps0") and self.eps0 > 0, "must be > 0")
+        check("theta_ga", real("theta_ga") and self.theta_ga >= 0, "must be >= 0")
+        check("tau", real("tau") and 0 < self.tau <= 1, "must be in (0, 1]")
+        check("chi", real("chi") and 0 <= self.chi <= 1, "must be in [0, 1]")
+        check("mu", self.mu is None or (real("mu") and 0 <= self.mu <= 1), "must be None or in [0, 1]")
+        check("theta_del", real("theta_del") and self.theta_del >= 0, "must be >= 0")
+        check("delta", real("delta") and 0 <= self.delta <= 1, "must be in [0, 1]")
+        check("theta_sub", real("theta_sub") and self.theta_sub >= 0, "must be >= 0")
+        check("subsumption", isinstance(self.subsumption, (bool, np.bool_)), "must be True or False")
+        check("r0", real("r0") and self.r0 > 0, "must be > 0")
+        check("rls_delta", real("rls_delta") and self.rls_delta > 0, "must be > 0")
+        check("rls_lambda", real("rls_lambda") and 0 < self.rls_lambda <= 1, "must be in (0, 1]")
+        check("x0", real("x0"), "must be a finite number")
+        check("init_fitness", real("init_fitness") and self.init_fitness > 0, "must be > 0")
+        check("fitness_reduction", real("fitness_reduction") and 0 < self.fitness_reduction <= 1,
+              "must be in (0, 1]")
+        check("angle_step", real("angle_step") and self.angle_step >= 0, "must be >= 0")
+        check("condition", self.condition in KINDS, f"must be one of {sorted(KINDS)}")
+        check("compaction_iteration", self.compaction_iteration is None
+              or (integer("compaction_iteration") and self.compaction_iteration >= 0),
+              "must be None or an integer >= 0")
+        check("compaction", self.compaction in COMPACTION_KINDS, f"must be one of {COMPACTION_KINDS}")
+        check("n_closest", integer("n_closest") and self.n_closest >= 1, "must be an integer >= 1")
+        rs = self.random_state
+        check("random_state", rs is None or isinstance(rs, np.random.Generator)
+              or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0),
+              "must be None, a non-negative int or a numpy Generator")
+        cr = self.condition_range
+        if not (isinstance(cr, str) and cr == "data"):
+            try:
+                low, high = (np.asarray(v, dtype=float) for v in cr)
+            except (TypeError, ValueError):
+                raise ValueError(f"condition_range={cr!r} is invalid: must be 'data' or a "
+                                 "(low, high) pair") from None
+            check("condition_range", np.all(np.isfinite(low)) and np.all(np.isfinite(high))
+                  and np.all(high > low), "needs finite bounds with high > low")
+
+    def set_params(self, **params):
+        super().set_params(**params)
+        self._validate_params()
+        return self
+
+    def _params(self, k):
+        kind = KINDS[self.condition]
+        n_alleles = 2 * k + n_angles(k, kind)
+        return Params(
+            n_max=int(self.n_max), beta=float(self.beta), alpha=float(self.alpha), nu=float(self.nu),
+            eps0=float(self.eps0), theta_ga=float(self.theta_ga), tau=float(self.tau),
+            chi=float(self.chi), mu=float(1.0 / n_alleles if self.mu is None else self.mu),
+            theta_del=float(self.theta_del), delta=float(self.delta), theta_sub=float(self.theta_sub),
+            subsumption=bool(self.subsumption), r0=float(self.r0), rls_delta=float(self.rls_delta),
+            rls_lambda=float(self.rls_lambda), x0=float(self.x0),
+            init_fitness=float(self.init_fitness), fitness_reduction=float(self.fitness_reduction),
+            angle_step=float(self.angle_step), kind=kind, classic=not self.separated_,
+            compaction_at=-1 if self.compaction_iteration is None else int(self.compaction_iteration),
+            greedy_compaction=self.compaction == "greedy", n_closest=int(self.n_closest))
+
+    # ------------------------------------------------------------------ inputs
+    def _prepare(self, X, y, context, fitting):
+        """Validated arrays (cond normalised, phi, targets) for learning or prediction."""
+        if fitting and not hasattr(self, "population_"):
+            X = _as_2d("X", X)
+            context = None if context is None else _as_2d("context", context)
+        else:
+            self._check_fitted()
+            X = _as_2d("X", X, self.n_features_in_)
+            if self.separated_ and context is None:
+                raise ValueError("context is missing: the model was fitted with a context "
+                                 "(condition input); pass context=... here too")
+            if not self.separated_ and context is not None:
+                raise ValueError("context was given, but the model was fitted without one "
+                                 "(classic XCSF: conditions match X)")
+            context = None if context is None else _as_2d("context", context, self.n_context_)
+        cond_raw = X if context is None else context
+        if context is not None and context.shape[0] != X.shape[0]:
+            raise ValueError(f"X has {X.shape[0]} rows but context has {context.shape[0]}")
+        targets = None
+        if y is not None or fitting:
+            targets = _as_2d("y", y)
+            if targets.shape[0] != X.shape[0]:
+                raise ValueError(f"X has {X.shape[0]} rows but y has {targets.shape[0]}")
+            if hasattr(self, "population_") and targets.shape[1] != self.n_outputs_:
+                raise ValueError(f"y has {targets.shape[1]} outputs, but the model was fitted "
+                                 f"with {self.n_outputs_}")
+        if fitting and not hasattr(self, "population_"):
+            self._initialise(X, cond_raw, targets, context is not None,
+                             np.asarray(y).ndim == 1)
+        cond = np.ascontiguousarray((cond_raw - self.condition_low_) / self.condition_scale_)
+        phi = X if self.separated_ else np.zeros((X.shape[0], 0))
+        return cond, np.ascontiguousarray(phi), targets
+
+    def _initialise(self, X, cond_raw, targets, separated, single_output):
+        self.separated_ = separated
+        self.n_features_in_ = X.shape[1]
+        self.n_context_ = cond_raw.shape[1]
+        self.n_outputs_ = targets.shape[1]
+        self.single_output_ = single_output
+        k = self.n_context_
+        if isinstance(self.condition_range, str):
+            low, high = cond_raw.min(axis=0), cond_raw.max(axis=0)
+            high = np.where(high > low, high, low + 1.0)
+        else:
+            low, high = (np.broadcast_to(np.asarray(v, float), (k,)).copy()
+                         for v in self.condition_range)
+        self.condition_low_ = low
+        self.condition_scale_ = high - low
+        kind = KINDS[self.condition]
+        p = 1 + (X.shape[1] if separated else k)
+        self.params_ = self._params(k)
+        self.population_ = allocate(int(self.n_max), k, n_angles(k, kind), self.n_outputs_, p)
+        self.n_iter_ = 0
+        self.rng_ = np.random.default_rng(self.random_state)
+        self._work()
+
+    def _work(self):
+        cap = self.population_.center.shape[0]
+        if getattr(self, "_work_f", None) is None or self._work_f.shape[0] != cap:
+            self._work_i = np.zeros(2 * cap, np.int64)
+            self._work_f = np.zeros(cap)
+        return self._work_i, self._work_f
+
+    def _check_fitted(self):
+        if not hasattr(self, "population_"):
+            from sklearn.exceptions import NotFittedError
+            raise NotFittedError("this XCSF model is not fitted yet: call fit or partial_fit first")
+
+    # ------------------------------------------------------------------ learning
+    def _learn(self, cond, phi, targets, order):
+        work_i, work_f = self._work()
+        errors = np.empty(order.shape[0])
+        self.n_iter_ = int(learning.learn(self.population_, self.params_, cond, phi, targets,
+                                          order, self.n_iter_, self.rng_, work_i, work_f, errors))
+        return errors
+
+    def fit(self, X, y, context=None, n_iter: Optional[int] = None, progress: bool = False,
+            callback: Optional[Callable] = None, callback_every: int = 1000):
+        """Learn from scratch for ``n_iter`` iterations (default: one per sample).
+
+        ``callback(model, iteration, train_errors)`` runs every ``callback_every`` iterations
+        (and at the end) with the training errors of that stretch: this is how the experiment
+        runner records learning curves. ``progress=True`` shows a progress bar.
+        """
+        for attr in ("population_", "params_", "n_iter_", "rng_"):
+            self.__dict__.pop(attr, None)
+        self._validate_params()
+        cond, phi, targets = self._prepare(X, y, context, fitting=True)
+        n = cond.shape[0]
+        if n_iter is None:
+            n_iter = n
+        if not isinstance(n_iter, numbers.Integral) or isinstance(n_iter, bool) or n_iter < 1:
+            raise ValueError(f"n_iter={n_iter!r} is invalid: must be an integer >= 1")
+        if n_iter <= n:
+            order = self.rng_.permutation(n)[:n_iter]
+        else:
+            order = self.rng_.integers(0, n, size=n_iter)
+        if not isinstance(callback_every, numbers.Integral) or callback_every < 1:
+            raise ValueError(f"callback_every={callback_every!r} is invalid: must be an integer >= 1")
+        step = callback_every if callback is not None else max(1000, min(n_iter // 100, 20000))
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+            bar = tqdm(total=n_iter, unit="it", desc="XCSF", smoothing=0.1)
+        for start in range(0, n_iter, step):
+            chunk = order[start:start + step]
+            errors = self._learn(cond, phi, targets, chunk)
+            if bar is not None:
+                bar.update(chunk.shape[0])
+                bar.set_postfix(err=f"{errors.mean():.2e}", macro=self.n_macro_, refresh=False)
+            if callback is not None:
+                callback(self, self.n_iter_, errors)
+        if bar is not None:
+            bar.close()
+        return self
+
+    def partial_fit(self, X, y, context=None):
+        """Learn from each row once, in the order given (continues an existing model)."""
+        if not hasattr(self, "population_"):
+            self._validate_params()
+        cond, phi, targets = self._prepare(X, y, context, fitting=True)
+        self._learn(cond, phi, targets, np.arange(cond.shape[0]))
+        return self
+
+    # ------------------------------------------------------------------ prediction
+    def predict(self, X, context=None):
+        cond, phi, _ = self._prepare(X, None, context, fitting=False)
+        out = np.zeros((cond.shape[0], self.n_outputs_))
+        if self.population_.meta[N_MACRO] > 0:
+            work_i, work_f = self._work()
+            learning.predict(self.population_, self.params_, cond, phi, out, work_i, work_f)
+        return out[:, 0] if self.single_output_ else out
+
+    def score(self, X, y, context=None, sample_weight=None):
+        """Coefficient of determination R^2 (scikit-learn's regressor convention)."""
+        return r2_score(y, self.predict(X, context=context), sample_weight=sample_weight)
+
+    def match_set(self, context):
+        """Rows of the classifiers that match one condition input (closest ones if none or if
+        compacting), as the learner would use them."""
+        self._check_fitted()
+        x = _as_2d("context", context, self.n_context_)
+        if x.shape[0] != 1:
+            raise ValueError(f"match_set takes one condition input, got {x.shape[0]}")
+        cond = ((x - self.condition_low_) / self.condition_scale_)[0]
+        if self.population_.meta[N_MACRO] == 0:
+            return np.zeros(0, np.int64)
+        work_i, work_f = self._work()
+        return learning.match_set(self.population_, self.params_, np.ascontiguousarray(cond),
+                                  work_i, work_f)
+
+    def local_models(self, context):
+        """The match set's linear models for one condition input: ``weights`` (M, m, 1 + d) with
+        column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
+        rows = self.match_set(context)
+        pop = self.population_
+        return {"weights": pop.weights[rows].copy(), "numerosity": pop.numerosity[rows].copy(),
+                "fitness": pop.fitness[rows].copy(), "error": pop.error[rows].copy()}
+
+    # ------------------------------------------------------------------ inspection
+    @property
+    def n_macro_(self) -> int:
+        self._check_fitted()
+        return int(self.population_.meta[N_MACRO])
+
+    @property
+    def n_micro_(self) -> int:
+        self._check_fitted()
+        return int(self.population_.meta[N_MICRO])
+
+    @property
+    def compacting_(self) -> bool:
+        self._check_fitted()
+        return bool(self.population_.meta[COMPACTING])
+
+    def classifiers(self) -> dict:
+        """The population as arrays, one row per macro-classifier (copies).
+
+        Centres and stretches are in normalised condition space ([0, 1] per dimension);
+        ``rotation`` is each ellipsoid's R (columns are its axes).
+        """
+        self._check_fitted()
+        pop, n = self.population_, self.n_macro_
+        k = self.n_context_
+        kind = self.params_.kind
+        rot = np.array([rotation_matrix(pop.angle[i], k) if kind == 0 else np.eye(k)
+                        for i in range(n)]).reshape(n, k, k)
+        return {"center": pop.center[:n].copy(), "stretch": pop.stretch[:n].copy(),
+                "angle": pop.angle[:n].copy(), "rotation": rot,
+                "weights": pop.weights[:n].copy(), "error": pop.error[:n].copy(),
+                "fitness": pop.fitness[:n].copy(), "numerosity": pop.numerosity[:n].copy(),
+                "experience": pop.experience[:n].copy(), "set_size": pop.set_size[:n].copy(),
+                "timestamp": pop.timestamp[:n].copy()}
+
+    def summary(self) -> dict:
+        """A few numbers that describe the population (what a log line or a table shows)."""
+        self._check_fitted()
+        pop, n = self.population_, self.n_macro_
+        num = pop.numerosity[:n]
+        w = num / max(num.sum(), 1)
+        return {"iterations": self.n_iter_, "macro": n, "micro": self.n_micro_,
+                "compacting": self.compacting_,
+                "mean_error": float(w @ pop.error[:n]) if n else float("nan"),
+                "mean_experience": float(w @ pop.experience[:n]) if n else float("nan"),
+                "mean_stretch": float(w @ pop.stretch[:n].mean(axis=1)) if n else float("nan"),
+                "accurate_fraction": float(w @ (pop.error[:n] < self.eps0)) if n else float("nan")}
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path):
+        """Write the model to ``path`` (atomically; see :mod:`xcsf.io` for the format)."""
+        from .io import save_model
+        save_model(self, path)
+
+    @classmethod
+    def load(cls, path) -> "XCSF":
+        from .io import load_model
+        return load_model(path)
+
+    def __getstate__(self):
+        state = dict(super().__getstate__())
+        state.pop("_work_i", None)
+        state.pop("_work_f", None)
+        return state
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.single_output = False
+        tags.target_tags.multi_output = True
+        return tags

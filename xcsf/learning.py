@@ -1,0 +1,255 @@
+"""One learning iteration of XCSF, and prediction, as compiled kernels over the population arrays.
+
+Per sample: form the match set (covering if it is empty; closest-classifier matching during
+compaction), record the system prediction's error, update every classifier in the match set
+(experience, RLS weights, error, set-size estimate, fitness: in this order), then run the GA if
+the match set's average time stamp is more than ``theta_ga`` iterations old.
+
+Inputs: ``cond`` is the condition input, already normalised to [0, 1]; ``phi`` is the prediction
+input ``[x0, y]``. In classic XCSF (``prm.classic``) each classifier predicts from ``[x0, x - c]``.
+"""
+import math
+
+import numpy as np
+
+from ._jit import njit, njit_inline
+from .conditions import distance2
+from .evolution import run_ga
+from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
+from .rls import linear_output, rls_update
+
+
+@njit
+def match(pop, prm, x, mset, d2buf):
+    """Indices of the classifiers whose condition matches ``x``; ``d2buf`` gets every distance."""
+    n = pop.meta[N_MACRO]
+    count = 0
+    for i in range(n):
+        d2 = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)
+        d2buf[i] = d2
+        if d2 < 1.0:
+            mset[count] = i
+            count += 1
+    return count
+
+
+@njit
+def closest(pop, prm, mset, d2buf):
+    """Closest-classifier matching: the most active classifiers until their numerosity reaches
+    ``n_closest`` (uses the distances ``match`` left in ``d2buf``); never empty if the population
+    is not."""
+    n = pop.meta[N_MACRO]
+    want = prm.n_closest
+    # insertion into a short sorted list: at most ``want`` classifiers can be needed
+    count = 0
+    for i in range(n):
+        d2 = d2buf[i]
+        if count == want and d2 >= d2buf[mset[count - 1]]:
+            continue
+        pos = count if count < want else want - 1
+        while pos > 0 and d2buf[mset[pos - 1]] > d2:
+            if pos < want:
+                mset[pos] = mset[pos - 1]
+            pos -= 1
+        mset[pos] = i
+        if count < want:
+            count += 1
+    total = 0
+    for a in range(count):
+        total += pop.numerosity[mset[a]]
+        if total >= want:
+            return a + 1
+    return count
+
+
+@njit_inline
+def fill_input(pop, prm, i, x, phi, classic_phi):
+    """The prediction input of classifier ``i``: ``phi``, or ``[x0, x - c_i]`` in classic XCSF."""
+    if not prm.classic:
+        return phi
+    classic_phi[0] = prm.x0
+    for j in range(x.shape[0]):
+        classic_phi[j + 1] = x[j] - pop.center[i, j]
+    return classic_phi
+
+
+@njit
+def system_prediction(pop, prm, mset, n_match, x, phi, out, classic_phi):
+    """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,)."""
+    m = out.shape[0]
+    out[:] = 0.0
+    total = 0.0
+    for a in range(n_match):
+        total += pop.fitness[mset[a]]
+    uniform = not total > 0.0
+    for a in range(n_match):
+        i = mset[a]
+        inp = fill_input(pop, prm, i, x, phi, classic_phi)
+        f = 1.0 / n_match if uniform else pop.fitness[i] / total
+        for o in range(m):
+            out[o] += f * linear_output(pop.weights, i, inp, o)
+
+
+@njit
+def update_set(pop, prm, mset, n_match, x, phi, target, classic_phi, scratch, kappa):
+    micro_total = 0
+    for a in range(n_match):
+        micro_total += pop.numerosity[mset[a]]
+    m = target.shape[0]
+    for a in range(n_match):
+        i = mset[a]
+        pop.experience[i] += 1
+        rate = max(1.0 / pop.experience[i], prm.beta)
+        inp = fill_input(pop, prm, i, x, phi, classic_phi)
+        rls_update(pop.weights, pop.gain, i, inp, target, prm.rls_lambda, prm.rls_delta, scratch)
+        err = 0.0
+        for o in range(m):
+            err += abs(target[o] - linear_output(pop.weights, i, inp, o))
+        err /= m
+        pop.error[i] += rate * (err - pop.error[i])
+        pop.set_size[i] += rate * (micro_total - pop.set_size[i])
+    # fitness from the relative accuracy within the match set
+    acc_sum = 0.0
+    for a in range(n_match):
+        i = mset[a]
+        e = pop.error[i]
+        kap = 1.0 if e <= prm.eps0 else prm.alpha * (prm.eps0 / e) ** prm.nu
+        kappa[a] = kap * pop.numerosity[i]
+        acc_sum += kappa[a]
+    for a in range(n_match):
+        i = mset[a]
+        pop.fitness[i] += prm.beta * (kappa[a] / acc_sum - pop.fitness[i])
+
+
+@njit
+def ga_due(pop, prm, mset, n_match, t):
+    ts_sum = 0.0
+    num_sum = 0
+    for a in range(n_match):
+        i = mset[a]
+        ts_sum += pop.timestamp[i] * pop.numerosity[i]
+        num_sum += pop.numerosity[i]
+    return t - ts_sum / num_sum > prm.theta_ga
+
+
+@njit
+def start_compaction(pop, prm):
+    """Switch to compaction: closest matching, no crossover or mutation, gains get delta*I added."""
+    pop.meta[COMPACTING] = 1
+    n = pop.meta[N_MACRO]
+    p = pop.gain.shape[1]
+    for i in range(n):
+        for j in range(p):
+            pop.gain[i, j, j] += prm.rls_delta
+    if prm.greedy_compaction:
+        greedy_compact(pop, prm)
+
+
+@njit
+def greedy_compact(pop, prm):
+    """Greedy compaction: in order of rising error, each classifier absorbs the numerosity of every
+    later classifier whose condition matches its centre; absorbed classifiers are removed."""
+    n = pop.meta[N_MACRO]
+    order = np.argsort(pop.error[:n], kind="mergesort")
+    alive = np.ones(n, np.bool_)
+    for a in range(n):
+        i = order[a]
+        if not alive[i]:
+            continue
+        for b in range(a + 1, n):
+            j = order[b]
+            if alive[j] and distance2(pop.center[i], pop.center, pop.stretch,
+                                      pop.transform, j, prm.kind) < 1.0:
+                pop.numerosity[i] += pop.numerosity[j]
+                alive[j] = False
+    # Remove absorbed rows from the highest index down: remove_row moves the last row into the
+    # gap, and every row above the current one is alive by then. Their micro-classifiers live on
+    # in the absorber, so the micro count stays.
+    for i in range(n - 1, -1, -1):
+        if not alive[i]:
+            absorbed = pop.numerosity[i]
+            remove_row(pop, i)
+            pop.meta[N_MICRO] += absorbed
+
+
+@njit
+def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out):
+    """Learn from the samples ``order[0], order[1], ...`` (one per iteration) starting at iteration
+    ``t``; returns the iteration count afterwards. ``err_out[s]`` gets the mean absolute error of the
+    system prediction for sample ``s`` before learning from it."""
+    n_cap = pop.center.shape[0]
+    mset = work_i[:n_cap]
+    micro_buf = work_i[n_cap:]
+    d2buf = work_f
+    m = targets.shape[1]
+    p = pop.weights.shape[2]
+    pred = np.empty(m)
+    classic_phi = np.empty(p)
+    phi = np.empty(p)
+    scratch = np.empty(4 * p + p * p)
+    kappa = np.empty(n_cap)
+    for s in range(order.shape[0]):
+        if t == prm.compaction_at and pop.meta[COMPACTING] == 0:
+            start_compaction(pop, prm)
+        row = order[s]
+        x = cond[row]
+        y = targets[row]
+        phi[0] = prm.x0
+        if not prm.classic:
+            phi[1:] = phis[row]
+        n_match = match(pop, prm, x, mset, d2buf)
+        if pop.meta[COMPACTING] != 0 and pop.meta[N_MACRO] > 0:
+            n_match = closest(pop, prm, mset, d2buf)
+        if n_match == 0:
+            cover(pop, prm, x, t, rng)
+            delete_excess(pop, prm, rng)
+            n_match = match(pop, prm, x, mset, d2buf)
+            if n_match == 0:   # deletion took the new classifier: cover again without deleting
+                mset[0] = cover(pop, prm, x, t, rng)
+                n_match = 1
+        system_prediction(pop, prm, mset, n_match, x, phi, pred, classic_phi)
+        e = 0.0
+        for o in range(m):
+            e += abs(y[o] - pred[o])
+        err_out[s] = e / m
+        update_set(pop, prm, mset, n_match, x, phi, y, classic_phi, scratch, kappa)
+        if ga_due(pop, prm, mset, n_match, t):
+            run_ga(pop, prm, mset, n_match, t, micro_buf, rng)
+        t += 1
+    return t
+
+
+@njit
+def predict(pop, prm, cond, phis, out, work_i, work_f):
+    """System predictions for every row; falls back to closest matching where nothing matches."""
+    n_cap = pop.center.shape[0]
+    mset = work_i[:n_cap]
+    p = pop.weights.shape[2]
+    classic_phi = np.empty(p)
+    phi = np.empty(p)
+    for r in range(cond.shape[0]):
+        x = cond[r]
+        phi[0] = prm.x0
+        if not prm.classic:
+            phi[1:] = phis[r]
+        n_match = match(pop, prm, x, mset, work_f)
+        if pop.meta[COMPACTING] != 0 or n_match == 0:
+            n_match = closest(pop, prm, mset, work_f)
+        system_prediction(pop, prm, mset, n_match, x, phi, out[r], classic_phi)
+
+
+@njit
+def match_set(pop, prm, x, work_i, work_f):
+    """The match set the learner would use for ``x`` (closest matching if compacting or empty)."""
+    n_cap = pop.center.shape[0]
+    mset = work_i[:n_cap]
+    n_match = match(pop, prm, x, mset, work_f)
+    if pop.meta[COMPACTING] != 0 or n_match == 0:
+        n_match = closest(pop, prm, mset, work_f)
+    return mset[:n_match].copy()
+
+
+@njit
+def distances(pop, prm, x, out):
+    for i in range(pop.meta[N_MACRO]):
+        out[i] = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)

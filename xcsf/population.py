@@ -1,0 +1,188 @@
+"""The population as a structure of arrays, and the operations that add and remove classifiers.
+
+Row ``i < n_macro`` of every array is one macro-classifier; rows beyond are free slots (the capacity
+is ``n_max + 3``: room for two offspring and a covering classifier before deletion). Removing a
+classifier moves the last one into its row, so the live rows stay contiguous.
+"""
+from typing import NamedTuple
+
+import numpy as np
+
+from ._jit import njit
+from .conditions import write_transform
+from .rls import reset_gain
+
+# meta[] slots
+N_MACRO, N_MICRO, COMPACTING = 0, 1, 2
+
+
+class Population(NamedTuple):
+    center: np.ndarray      # (C, k) condition centres in normalised condition space
+    stretch: np.ndarray     # (C, k) radii along the condition's own axes
+    angle: np.ndarray       # (C, k(k-1)/2) plane-rotation angles (empty without rotation)
+    transform: np.ndarray   # (C, k, k) cached diag(1/s) R^T
+    weights: np.ndarray     # (C, m, p) linear prediction, one row per output; column 0 multiplies x0
+    gain: np.ndarray        # (C, p, p) RLS gain matrix shared by the outputs
+    error: np.ndarray       # (C,) prediction error estimate eps (mean absolute error over outputs)
+    fitness: np.ndarray     # (C,) macro-classifier fitness F
+    set_size: np.ndarray    # (C,) match-set-size estimate "as"
+    timestamp: np.ndarray   # (C,) iteration of the last GA in one of its match sets
+    experience: np.ndarray  # (C,) int64
+    numerosity: np.ndarray  # (C,) int64
+    meta: np.ndarray        # (3,) int64: n_macro, n_micro, compacting flag
+
+
+class Params(NamedTuple):
+    """Everything the kernels need, as plain numbers (built by the estimator)."""
+    n_max: int
+    beta: float
+    alpha: float
+    nu: float
+    eps0: float
+    theta_ga: float
+    tau: float
+    chi: float
+    mu: float
+    theta_del: float
+    delta: float
+    theta_sub: float
+    subsumption: bool
+    r0: float
+    rls_delta: float
+    rls_lambda: float
+    x0: float
+    init_fitness: float
+    fitness_reduction: float
+    angle_step: float
+    kind: int
+    classic: bool
+    compaction_at: int
+    greedy_compaction: bool
+    n_closest: int
+
+
+def allocate(n_max, k, n_ang, m, p):
+    """An empty population with room for ``n_max`` classifiers plus the GA's and covering's slack."""
+    cap = n_max + 3
+    return Population(
+        center=np.zeros((cap, k)), stretch=np.ones((cap, k)), angle=np.zeros((cap, n_ang)),
+        transform=np.zeros((cap, k, k)), weights=np.zeros((cap, m, p)), gain=np.zeros((cap, p, p)),
+        error=np.zeros(cap), fitness=np.zeros(cap), set_size=np.ones(cap), timestamp=np.zeros(cap),
+        experience=np.zeros(cap, np.int64), numerosity=np.zeros(cap, np.int64),
+        meta=np.zeros(3, np.int64))
+
+
+@njit
+def copy_row(pop, src, dst):
+    pop.center[dst] = pop.center[src]
+    pop.stretch[dst] = pop.stretch[src]
+    pop.angle[dst] = pop.angle[src]
+    pop.transform[dst] = pop.transform[src]
+    pop.weights[dst] = pop.weights[src]
+    pop.gain[dst] = pop.gain[src]
+    pop.error[dst] = pop.error[src]
+    pop.fitness[dst] = pop.fitness[src]
+    pop.set_size[dst] = pop.set_size[src]
+    pop.timestamp[dst] = pop.timestamp[src]
+    pop.experience[dst] = pop.experience[src]
+    pop.numerosity[dst] = pop.numerosity[src]
+
+
+@njit
+def remove_row(pop, i):
+    """Drop macro-classifier ``i`` (its micro-classifiers too) by moving the last row into it."""
+    last = pop.meta[N_MACRO] - 1
+    pop.meta[N_MICRO] -= pop.numerosity[i]
+    if i != last:
+        copy_row(pop, last, i)
+    pop.numerosity[last] = 0
+    pop.meta[N_MACRO] = last
+
+
+@njit
+def cover(pop, prm, x, t, rng):
+    """Add a classifier centred on ``x`` (stretches 0.01 + U(0,1) r0, uniform random angles);
+    returns its row. The caller runs deletion afterwards."""
+    i = pop.meta[N_MACRO]
+    k = x.shape[0]
+    for j in range(k):
+        pop.center[i, j] = x[j]
+        pop.stretch[i, j] = 0.01 + rng.random() * prm.r0
+    for j in range(pop.angle.shape[1]):
+        pop.angle[i, j] = rng.random() * 2.0 * np.pi
+    write_transform(pop.transform[i], pop.stretch[i], pop.angle[i], prm.kind)
+    pop.weights[i] = 0.0
+    reset_gain(pop.gain[i], prm.rls_delta)
+    pop.error[i] = 0.0
+    pop.fitness[i] = prm.init_fitness
+    pop.set_size[i] = 1.0
+    pop.timestamp[i] = t
+    pop.experience[i] = 0
+    pop.numerosity[i] = 1
+    pop.meta[N_MACRO] += 1
+    pop.meta[N_MICRO] += 1
+    return i
+
+
+@njit
+def same_condition(pop, i, j):
+    k = pop.center.shape[1]
+    for d in range(k):
+        if pop.center[i, d] != pop.center[j, d] or pop.stretch[i, d] != pop.stretch[j, d]:
+            return False
+    for d in range(pop.angle.shape[1]):
+        if pop.angle[i, d] != pop.angle[j, d]:
+            return False
+    return True
+
+
+@njit
+def commit_new_row(pop):
+    """Keep the classifier written into the first free row: merge it into an identical one if any."""
+    new = pop.meta[N_MACRO]
+    for j in range(new):
+        if same_condition(pop, j, new):
+            pop.numerosity[j] += 1
+            pop.meta[N_MICRO] += 1
+            pop.numerosity[new] = 0
+            return j
+    pop.meta[N_MACRO] = new + 1
+    pop.meta[N_MICRO] += pop.numerosity[new]
+    return new
+
+
+@njit
+def deletion_vote(pop, prm, i, mean_fitness):
+    micro_fitness = pop.fitness[i] / pop.numerosity[i]
+    vote = pop.set_size[i] * pop.numerosity[i]
+    if pop.experience[i] > prm.theta_del and micro_fitness < prm.delta * mean_fitness:
+        vote *= mean_fitness / micro_fitness
+    return vote
+
+
+@njit
+def delete_excess(pop, prm, rng):
+    """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``."""
+    while pop.meta[N_MICRO] > prm.n_max:
+        n = pop.meta[N_MACRO]
+        total_f = 0.0
+        for i in range(n):
+            total_f += pop.fitness[i]
+        mean_f = total_f / pop.meta[N_MICRO]
+        total_vote = 0.0
+        for i in range(n):
+            total_vote += deletion_vote(pop, prm, i, mean_f)
+        point = rng.random() * total_vote
+        victim = n - 1
+        acc = 0.0
+        for i in range(n):
+            acc += deletion_vote(pop, prm, i, mean_f)
+            if acc > point:
+                victim = i
+                break
+        if pop.numerosity[victim] > 1:
+            # a micro-classifier leaves; fitness is kept per macro-classifier as in XCS
+            pop.numerosity[victim] -= 1
+            pop.meta[N_MICRO] -= 1
+        else:
+            remove_row(pop, victim)
