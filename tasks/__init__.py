@@ -1,0 +1,1 @@
+"""The arm (MuJoCo model and plant) and the reaching tasks built on it."""

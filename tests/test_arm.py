@@ -1,0 +1,272 @@
+"""The arm model against SPEC section 3, the analytic kinematics, the plant and the training samples."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from tasks import arm
+
+SPEC_RANGES = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
+
+
+@pytest.fixture(scope="module")
+def physics():
+    return arm.load_physics()
+
+
+def random_postures(n, seed=0, ranges=SPEC_RANGES):
+    return np.random.default_rng(seed).uniform(ranges[:, 0], ranges[:, 1], size=(n, 3))
+
+
+# --------------------------------------------------------------------------------------------------
+# the model
+
+
+def test_constants_match_spec():
+    np.testing.assert_array_equal(arm.JOINT_RANGES_DEG, SPEC_RANGES)
+    np.testing.assert_array_equal(arm.LIMB_LENGTHS, [1.4, 1.4, 0.8])
+    assert arm.JOINT_NAMES == ("shoulder", "elbow", "wrist")
+    assert arm.REACH == pytest.approx(3.6)
+
+
+def test_model_joints_are_limited_z_hinges_with_spec_ranges(physics):
+    m = physics.model.ptr
+    np.testing.assert_allclose(physics.joint_ranges_deg(), SPEC_RANGES, atol=1e-12)
+    for name in arm.JOINT_NAMES:
+        j = m.joint(name)
+        assert j.type[0] == mujoco.mjtJoint.mjJNT_HINGE
+        assert m.jnt_limited[j.id]
+        np.testing.assert_array_equal(j.axis, [0, 0, 1])
+        act = m.actuator(name)  # position servo, ctrlrange = joint range
+        assert m.actuator_trnid[act.id, 0] == j.id
+        np.testing.assert_allclose(act.ctrlrange, m.jnt_range[j.id])
+        assert act.gainprm[0] > 0 and act.biasprm[1] == -act.gainprm[0]  # kp (ctrl - q)
+        assert m.dof_damping[m.jnt_dofadr[j.id]] > 0
+
+
+def test_stretched_arm_points_along_x(physics):
+    physics.set_posture([0, 0, 0])
+    np.testing.assert_allclose(physics.hand_position(), [3.6, 0.0], atol=1e-12)
+    physics.set_posture([90, 0, 0])
+    np.testing.assert_allclose(physics.hand_position(), [0.0, 3.6], atol=1e-12)
+
+
+def test_hand_site_equals_forward_kinematics_over_1000_postures():
+    p = random_postures(1000)
+    err = np.abs(arm.hand_positions(p) - arm.forward_kinematics(p))
+    assert err.max() < 1e-9
+
+
+def test_set_posture_round_trip_and_hand(physics):
+    for p in random_postures(20, seed=1):
+        physics.set_posture(p)
+        np.testing.assert_allclose(physics.posture(), p, atol=1e-12)
+        np.testing.assert_allclose(physics.hand_position(), arm.forward_kinematics(p), atol=1e-9)
+
+
+def test_analytic_jacobian_equals_mj_jacsite(physics):
+    for p in random_postures(200, seed=2):
+        physics.set_posture(p)
+        np.testing.assert_allclose(physics.hand_jacobian(), arm.analytic_jacobian(p), atol=1e-9)
+
+
+def test_analytic_jacobian_is_per_radian_derivative_of_fk():
+    p = random_postures(50, seed=3)
+    h = 1e-6  # radians
+    J = arm.analytic_jacobian(p)
+    for j in range(3):
+        dp = np.zeros(3)
+        dp[j] = np.degrees(h)
+        fd = (arm.forward_kinematics(p + dp) - arm.forward_kinematics(p - dp)) / (2 * h)
+        np.testing.assert_allclose(J[:, :, j], fd, atol=1e-7)
+
+
+def test_kinematics_vectorised_shapes():
+    assert arm.forward_kinematics([0, 0, 0]).shape == (2,)
+    assert arm.forward_kinematics(np.zeros((7, 3))).shape == (7, 2)
+    assert arm.analytic_jacobian([0, 0, 0]).shape == (2, 3)
+    assert arm.analytic_jacobian(np.zeros((7, 3))).shape == (7, 2, 3)
+
+
+def test_target_marker_moves_and_does_not_collide(physics):
+    physics.set_target([1.25, -0.5])
+    np.testing.assert_allclose(physics.target_position(), [1.25, -0.5])
+    m = physics.model.ptr
+    assert m.body_mocapid[m.body("target").id] >= 0
+    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
+
+
+def test_hand_and_target_colours_are_distinct(physics):
+    m = physics.model.ptr
+
+    def rgba(site):
+        mat = m.site_matid[m.site(site).id]
+        return m.mat_rgba[mat] if mat >= 0 else m.site_rgba[m.site(site).id]
+
+    hand, target = rgba("hand"), rgba("target")
+    assert hand[0] > 0.8 and hand[1] < 0.3 and hand[2] < 0.3  # red
+    assert target[1] > 0.7 and target[0] < 0.3 and target[2] < 0.3  # green
+
+
+def test_overhead_camera_sees_whole_workspace_and_lights_cast_no_shadow(physics):
+    m = physics.model.ptr
+    cam = m.camera("overhead")
+    height = cam.pos[2]
+    half_view = height * np.tan(np.radians(m.cam_fovy[cam.id]) / 2)
+    assert half_view >= arm.REACH
+    np.testing.assert_allclose(cam.quat, [1, 0, 0, 0])  # looking straight down
+    assert m.nlight >= 1 and not np.any(m.light_castshadow)
+
+
+def test_load_physics_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="missing.xml"):
+        arm.load_physics(tmp_path / "missing.xml")
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body>")
+    with pytest.raises(ValueError, match="bad.xml"):
+        arm.load_physics(bad)
+    no_hand = tmp_path / "no_hand.xml"
+    no_hand.write_text(arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
+    with pytest.raises(ValueError, match="no site named 'hand'"):
+        arm.load_physics(no_hand)
+
+
+# --------------------------------------------------------------------------------------------------
+# posture utilities
+
+
+def test_normalise_round_trip_and_ends():
+    p = random_postures(100, seed=4)
+    np.testing.assert_allclose(arm.denormalise_posture(arm.normalise_posture(p)), p, atol=1e-12)
+    np.testing.assert_allclose(arm.normalise_posture(SPEC_RANGES.T), [[0, 0, 0], [1, 1, 1]])
+
+
+def test_shrink_ranges():
+    np.testing.assert_allclose(arm.shrink_ranges(0.0), SPEC_RANGES)
+    np.testing.assert_allclose(arm.shrink_ranges(0.1), [[-39, 129], [15, 135], [6, 134]])
+    np.testing.assert_allclose(arm.shrink_ranges(0.3), [[3, 87], [45, 105], [38, 102]])
+    for bad in (-0.1, 0.5, 0.7):
+        with pytest.raises(ValueError, match="border"):
+            arm.shrink_ranges(bad)
+
+
+@pytest.mark.parametrize("posture, words", [
+    ([0, 160, 0], "elbow"),
+    ([-61, 0, 0], "shoulder"),
+    ([0, 0, float("nan")], "wrist"),
+    ([0, 0], "shape"),
+    ([[0, 0, 0]], "shape"),
+    (["a", 0, 0], "3 numbers"),
+])
+def test_validate_posture_names_the_problem(posture, words):
+    with pytest.raises(ValueError, match=words):
+        arm.validate_posture(posture)
+
+
+def test_validate_posture_accepts_range_ends_and_round_off():
+    np.testing.assert_array_equal(arm.validate_posture([150 + 1e-12, 0, -10]), [150, 0, -10])
+
+
+def test_closest_posture_reachable_and_unreachable():
+    for p in random_postures(10, seed=5):
+        q, dist = arm.closest_posture(arm.forward_kinematics(p))
+        assert dist < 1e-9
+        assert np.all(q >= SPEC_RANGES[:, 0]) and np.all(q <= SPEC_RANGES[:, 1])
+    # behind the shoulder's 150 degree limit: the stretched arm cannot swing there
+    _, dist = arm.closest_posture([-3.5, -0.5])
+    assert dist > 0.3
+
+
+# --------------------------------------------------------------------------------------------------
+# the plant
+
+
+def test_kinematic_plant_steps_and_clips(physics):
+    plant = arm.Plant("kinematic", physics=physics)
+    posture, hand = plant.reset([10, 20, 30])
+    np.testing.assert_allclose(posture, [10, 20, 30])
+    posture, hand = plant.step([1.0, -0.5, 0.25])
+    np.testing.assert_allclose(posture, [11, 19.5, 30.25], atol=1e-12)
+    np.testing.assert_allclose(hand, arm.forward_kinematics(posture), atol=1e-9)
+    posture, _ = plant.step([500, -500, 0])  # clipped at the limits
+    np.testing.assert_allclose(posture, [150, 0, 30.25], atol=1e-12)
+
+
+def test_plant_refuses_bad_input(physics):
+    with pytest.raises(ValueError, match="mode"):
+        arm.Plant("teleport", physics=physics)
+    plant = arm.Plant("kinematic", physics=physics)
+    with pytest.raises(ValueError, match="shoulder"):
+        plant.reset([200, 0, 0])
+    with pytest.raises(ValueError, match="finite"):
+        plant.step([np.nan, 0, 0])
+    with pytest.raises(ValueError, match="shape"):
+        plant.step([1, 0])
+
+
+def test_dynamic_plant_reaches_commanded_postures():
+    plant = arm.Plant("dynamic")
+    start = np.array([40.0, 60.0, 50.0])
+    plant.reset(start)
+    rng = np.random.default_rng(6)
+    wanted = start.copy()
+    for change in list(rng.uniform(-1.8, 1.8, size=(5, 3))) + [np.array([30.0, -25.0, 40.0])]:
+        wanted = wanted + change
+        posture, hand = plant.step(wanted - plant.posture())
+        np.testing.assert_allclose(posture, wanted, atol=0.01)
+        assert plant.last_settle_steps < plant.max_settle_steps
+        np.testing.assert_allclose(hand, arm.forward_kinematics(posture), atol=1e-9)
+    # a command beyond a limit ends at the limit
+    posture, _ = plant.step([0, -500, 0])
+    assert posture[1] == pytest.approx(0.0, abs=0.01)
+
+
+# --------------------------------------------------------------------------------------------------
+# training samples
+
+
+def test_sample_training_data_shapes_and_ranges():
+    n = 5000
+    context, change, hand_change = arm.sample_training_data(n, 0.1, np.random.default_rng(0))
+    assert context.shape == (n, 3) and change.shape == (n, 3) and hand_change.shape == (n, 2)
+    assert context.min() >= 0.1 and context.max() <= 0.9  # inside the train border
+    assert np.all(np.count_nonzero(change, axis=1) == 1)
+    assert np.abs(change).max() <= 0.18
+    assert set(np.nonzero(change)[1]) == {0, 1, 2}
+    assert np.abs(change).max() > 0.17  # spans the interval
+
+
+def test_sample_training_data_hand_change_is_fk_difference():
+    context, change, hand_change = arm.sample_training_data(500, 0.0, np.random.default_rng(1))
+    start = arm.denormalise_posture(context)
+    expected = arm.forward_kinematics(start + change) - arm.forward_kinematics(start)
+    np.testing.assert_allclose(hand_change, expected, atol=1e-9)
+
+
+def test_sample_training_data_is_reproducible_and_leaves_plant_alone(physics):
+    plant = arm.Plant("kinematic", physics=physics)
+    plant.reset([1, 2, 3])
+    a = arm.sample_training_data(300, 0.1, np.random.default_rng(42), plant=plant)
+    b = arm.sample_training_data(300, 0.1, np.random.default_rng(42))
+    c = arm.sample_training_data(300, 0.1, np.random.default_rng(43))
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[0], c[0])
+    np.testing.assert_allclose(plant.posture(), [1, 2, 3])
+
+
+def test_sample_training_data_with_dynamic_plant():
+    context, change, hand_change = arm.sample_training_data(
+        5, 0.1, np.random.default_rng(2), plant=arm.Plant("dynamic"))
+    start = arm.denormalise_posture(context)
+    assert np.abs(change).max() <= 0.18 + 0.01
+    np.testing.assert_allclose(hand_change, arm.forward_kinematics(start + change) - arm.forward_kinematics(start),
+                               atol=1e-9)
+
+
+def test_sample_training_data_refuses_bad_arguments():
+    with pytest.raises(TypeError, match="Generator"):
+        arm.sample_training_data(10, 0.1, 0)
+    with pytest.raises(ValueError, match="border"):
+        arm.sample_training_data(10, 0.6, np.random.default_rng(0))
