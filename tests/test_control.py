@@ -1,0 +1,277 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from control import (
+    CONTROLLERS,
+    DEFAULT_JOINT_RANGES_DEG as RANGES,
+    NoLocalModel,
+    OracleInverse,
+    PseudoInverse,
+    TransposeInverse,
+    ZeroJointInverse,
+    make_controller,
+    step_direction,
+)
+from tasks.metrics import path_efficiency
+
+LIMBS = np.array([1.4, 1.4, 0.8])
+
+
+def fk(q_deg):
+    a = np.cumsum(np.radians(q_deg))
+    return np.array([LIMBS @ np.cos(a), LIMBS @ np.sin(a)])
+
+
+def jac(q_deg):
+    """Analytic Jacobian, hand units per radian: column k sums the limbs from joint k outward."""
+    a = np.cumsum(np.radians(q_deg))
+    xs, ys = LIMBS * np.cos(a), LIMBS * np.sin(a)
+    return np.array([-np.cumsum(ys[::-1])[::-1], np.cumsum(xs[::-1])[::-1]])
+
+
+def test_jacobian_helper_matches_finite_differences():
+    q = np.array([20.0, 70.0, 40.0])
+    h = 1e-6
+    num = np.stack([(fk(q + np.degrees(h) * e) - fk(q - np.degrees(h) * e)) / (2 * h) for e in np.eye(3)], 1)
+    assert np.allclose(jac(q), num, atol=1e-6)
+
+
+def match_set(q, m=4, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.repeat(jac(q)[None], m, axis=0), rng.integers(1, 6, m).astype(float), rng.uniform(0.1, 1, m)
+
+
+POSTURES = [np.array(p, float) for p in ([0, 90, 45], [60, 30, 20], [-30, 120, 100], [100, 45, 10], [20, 10, 130])]
+GOALS = [np.array(g) for g in ([1.5, 1.5], [-1.0, 2.0], [2.5, -0.5])]
+
+
+def cosine(a, b):
+    return a @ b / np.linalg.norm(a) / np.linalg.norm(b)
+
+
+@pytest.mark.parametrize(
+    "name, kw, min_cos",
+    [("pinv", {}, 0.99), ("oracle", {}, 0.99), ("transpose", {"units": "radian"}, 0.99), ("zero", {}, 0.0)],
+)
+def test_predicted_hand_change_points_to_goal_and_step_is_1_8_deg(name, kw, min_cos):
+    ctl = make_controller(name, **kw)
+    for q, g in itertools.product(POSTURES, GOALS):
+        J, num, fit = match_set(q)
+        u = ctl(J, num, fit, q, fk(q), g)
+        assert np.linalg.norm(u) == pytest.approx(1.8)
+        assert cosine(jac(q) @ np.radians(u), g - fk(q)) > min_cos
+
+
+def test_l1_norm_option():
+    q = POSTURES[0]
+    u = make_controller("pinv", norm="l1", step_deg=1.0)(*match_set(q), q, fk(q), GOALS[0])
+    assert np.abs(u).sum() == pytest.approx(1.0)
+
+
+def test_step_direction_is_error_vector():
+    assert np.allclose(step_direction([1.0, 2.0], [0.5, 3.0]), [-0.5, 1.0])
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_goal_at_hand_gives_zero_command(name):
+    q = POSTURES[1]
+    assert np.all(make_controller(name)(*match_set(q), q, fk(q), fk(q)) == 0)
+
+
+# ---- closed loop with the analytic arm ---------------------------------------------------------
+
+
+def reach_tests(border=0.3):
+    """The paper's 78 tests (SPEC section 3), every 7th one: starts from all corners and goals."""
+    lo = RANGES[:, 0] + border * np.ptp(RANGES, axis=1)
+    hi = RANGES[:, 1] - border * np.ptp(RANGES, axis=1)
+    levels = np.stack([lo, (lo + hi) / 2, hi], axis=1)
+    cases = []
+    for gi in range(3):
+        for idx in itertools.product(range(3), repeat=3):
+            if idx != (gi,) * 3:
+                cases.append((levels[[0, 1, 2], list(idx)], fk(levels[:, gi])))
+    assert len(cases) == 78
+    return cases[::7]
+
+
+def closed_loop(ctl, start, goal, max_steps=2000):
+    q = start.copy()
+    path = [fk(q)]
+    ctl.reset()
+    while np.linalg.norm(path[-1] - goal) > 0.05 and len(path) <= max_steps:
+        u = ctl(jac(q)[None], np.ones(1), np.ones(1), q, path[-1], goal)
+        q = np.clip(q + u, RANGES[:, 0], RANGES[:, 1])
+        path.append(fk(q))
+    return np.array(path)
+
+
+def efficiencies(ctl):
+    return [path_efficiency(closed_loop(ctl, s, g), g, 0.05) for s, g in reach_tests()]
+
+
+@pytest.mark.parametrize("name, kw", [("pinv", {}), ("pinv", {"null_gain": 0.0}), ("transpose", {"units": "radian"})])
+def test_closed_loop_reaches_goals_straight(name, kw):
+    effs = efficiencies(make_controller(name, **kw))
+    assert all(e is not None for e in effs)
+    assert min(effs) > 0.99
+
+
+def test_transpose_in_degrees_is_less_straight_than_in_radians():
+    rad = efficiencies(TransposeInverse(units="radian"))
+    deg = efficiencies(TransposeInverse(units="degree"))
+    deg_ok = [e for e in deg if e is not None]
+    assert np.mean(rad) > 0.99
+    assert np.mean(deg_ok) < np.mean(rad) - 0.05
+
+
+# ---- zero-joint specifics ---------------------------------------------------------------------
+
+
+def test_zero_joint_cycles_and_reset():
+    ctl = ZeroJointInverse()
+    q = POSTURES[0]
+    args = (*match_set(q), q, fk(q), GOALS[0])
+    zeroed = []
+    for _ in range(5):
+        assert ctl.next_zero_joint == len(zeroed) % 3
+        u = ctl(*args)
+        zeroed.append(int(np.flatnonzero(u == 0)[0]))
+    assert zeroed == [0, 1, 2, 0, 1]
+    ctl.reset()
+    assert ctl.next_zero_joint == 0
+
+
+def two_classifiers():
+    J1 = np.array([[1.0, 0.5, 0.2], [0.3, 2.0, 0.1]])
+    J2 = np.array([[-0.4, 1.2, 0.6], [1.5, 0.2, 0.9]])
+    return np.stack([J1, J2]), np.array([1.0, 3.0]), np.array([0.9, 0.1])
+
+
+def unit(v):
+    return v / np.linalg.norm(v) * 1.8
+
+
+def test_zero_joint_averages_over_micro_classifiers():
+    J, num, fit = two_classifiers()
+    d = np.array([0.3, -0.2])
+    ctl = ZeroJointInverse()
+    for zero in range(3):
+        free = [j for j in range(3) if j != zero]
+        want = np.zeros(3)
+        want[free] = (1 * np.linalg.solve(J[0][:, free], d) + 3 * np.linalg.solve(J[1][:, free], d)) / 4
+        got = ctl(J, num, fit, np.zeros(3), np.zeros(2), d)
+        assert np.allclose(got, unit(np.degrees(want)))
+
+
+def test_zero_joint_skips_singular_classifiers():
+    J, num, fit = two_classifiers()
+    J[1][:, 1:] = [[1.0, 2.0], [2.0, 4.0]]  # singular once joint 0 is frozen
+    d = np.array([0.3, -0.2])
+    got = ZeroJointInverse()(J, num, fit, np.zeros(3), np.zeros(2), d)
+    want = np.r_[0.0, np.linalg.solve(J[0][:, 1:], d)]
+    assert np.allclose(got, unit(want))
+    # all singular -> zero command
+    assert np.all(ZeroJointInverse()(J[1:], num[1:], fit[1:], np.zeros(3), np.zeros(2), d) == 0)
+
+
+def test_zero_joint_straight_wrist_is_singular_for_one_turn():
+    # wrist at 0: elbow and wrist columns are parallel, so freezing the shoulder leaves no solution
+    q = np.array([100.0, 45.0, 0.0])
+    ctl = ZeroJointInverse()
+    args = (*match_set(q), q, fk(q), np.array([1.5, 1.5]))
+    assert np.all(ctl(*args) == 0)
+    assert np.linalg.norm(ctl(*args)) == pytest.approx(1.8)
+
+
+def test_transpose_averages_per_classifier_iterations_over_micro_classifiers():
+    J, num, fit = two_classifiers()
+    d = np.array([0.3, -0.2])
+    sols = []
+    for Ji in J:
+        u = np.zeros(3)
+        for _ in range(100):
+            u += 0.05 * Ji.T @ (d - Ji @ u)
+        sols.append(u)
+    want = (1 * sols[0] + 3 * sols[1]) / 4
+    got = TransposeInverse()(J, num, fit, np.zeros(3), np.zeros(2), d)
+    assert np.allclose(got, unit(want))
+
+
+def test_pinv_uses_fitness_weighted_mean_jacobian():
+    J, num, fit = two_classifiers()
+    d = np.array([0.3, -0.2])
+    Jm = (0.9 * J[0] + 0.1 * J[1]) / 1.0
+    want = Jm.T @ np.linalg.solve(Jm @ Jm.T + 0.05**2 * np.eye(2), d)
+    got = PseudoInverse(null_gain=0)(J, num, fit, np.zeros(3), np.zeros(2), d)
+    assert np.allclose(got, unit(want))
+
+
+# ---- null space -------------------------------------------------------------------------------
+
+
+def limit_proximity(q):
+    return np.max(np.abs((q - RANGES.mean(axis=1)) / (np.ptp(RANGES, axis=1) / 2)))
+
+
+@pytest.mark.parametrize("q", [[30.0, 145.0, 70.0], [30.0, 5.0, 70.0], [30.0, 60.0, -5.0]])
+def test_null_space_moves_away_from_limit_without_changing_hand_motion(q):
+    q = np.array(q)
+    with_ns, without = PseudoInverse(null_gain=2.0), PseudoInverse(null_gain=0.0)
+    for goal in (fk(q) + [0.3, 0.3], fk(q) + [-0.3, 0.2], fk(q) + [0.1, -0.4]):
+        args = (jac(q)[None], np.ones(1), np.ones(1), q, fk(q), goal)
+        diff = np.radians(with_ns.raw_command(*args) - without.raw_command(*args))
+        assert np.linalg.norm(diff) > 1e-3  # the term does something ...
+        assert np.allclose(jac(q) @ diff, 0, atol=1e-10)  # ... in the null space only
+        assert limit_proximity(q + with_ns(*args)) < limit_proximity(q + without(*args))
+
+
+def test_oracle_is_pseudo_inverse():
+    assert issubclass(OracleInverse, PseudoInverse)
+    assert OracleInverse().damping < PseudoInverse().damping
+
+
+# ---- bad input --------------------------------------------------------------------------------
+
+Q = np.array([10.0, 60.0, 30.0])
+GOOD = dict(jacobians=match_set(Q)[0], numerosity=np.ones(4), fitness=np.ones(4), posture_deg=Q,
+            hand=fk(Q), goal=np.array([1.0, 1.0]))
+
+
+@pytest.mark.parametrize(
+    "field, value, word",
+    [
+        ("jacobians", np.zeros((4, 3, 2)), "jacobians"),
+        ("jacobians", np.full((4, 2, 3), np.nan), "NaN"),
+        ("numerosity", np.ones(3), "numerosity"),
+        ("numerosity", -np.ones(4), "numerosity"),
+        ("fitness", np.ones((4, 1)), "fitness"),
+        ("posture_deg", np.zeros(2), "posture_deg"),
+        ("hand", np.array([np.nan, 0.0]), "hand"),
+        ("goal", np.zeros(3), "goal"),
+    ],
+)
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_bad_input_raises(name, field, value, word):
+    with pytest.raises(ValueError, match=word):
+        make_controller(name)(**{**GOOD, field: value})
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_empty_match_set_raises_no_local_model(name):
+    with pytest.raises(NoLocalModel, match="no classifier"):
+        make_controller(name)(**{**GOOD, "jacobians": np.zeros((0, 2, 3)), "numerosity": np.zeros(0),
+                                  "fitness": np.zeros(0)})
+
+
+def test_make_controller_unknown_and_bad_parameters():
+    with pytest.raises(ValueError, match=r"'newton'.*oracle, pinv, transpose, zero"):
+        make_controller("newton")
+    with pytest.raises(ValueError, match="units"):
+        make_controller("transpose", units="gradian")
+    with pytest.raises(ValueError, match="norm"):
+        make_controller("zero", norm="linf")
+    with pytest.raises(ValueError, match="joint_ranges_deg"):
+        make_controller("pinv", joint_ranges_deg=np.zeros((3, 2)))
