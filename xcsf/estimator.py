@@ -322,6 +322,8 @@ class XCSF(RegressorMixin, BaseEstimator):
         """Rows of the classifiers that match one condition input (closest ones if none or if
         compacting), as the learner would use them."""
         self._check_fitted()
+        if np.ndim(context) == 1:
+            context = np.reshape(context, (1, -1))
         x = _as_2d("context", context, self.n_context_)
         if x.shape[0] != 1:
             raise ValueError(f"match_set takes one condition input, got {x.shape[0]}")

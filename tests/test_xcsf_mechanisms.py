@@ -1,0 +1,279 @@
+"""Each XCSF mechanism against an independent computation: oracle vectors from the C library,
+batch least squares, brute-force Mahalanobis distances, hand-built populations."""
+import json
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2,
+                             rotation_matrix, write_transform)
+from xcsf.evolution import tournament
+from xcsf.population import Params, allocate, delete_excess
+from xcsf.rls import reset_gain, rls_update
+
+
+def one_condition(center, stretch, angles, kind):
+    k = len(center)
+    c = np.asarray(center, float).reshape(1, k)
+    s = np.asarray(stretch, float).reshape(1, k)
+    a = np.asarray(angles, float)
+    t = np.zeros((1, k, k))
+    write_transform(t[0], s[0], a, kind)
+    return c, s, t
+
+
+def givens_product(angles, k):
+    """R built independently: explicit plane-rotation matrices multiplied in lexicographic order."""
+    rot = np.eye(k)
+    a = 0
+    for i in range(k):
+        for j in range(i + 1, k):
+            g = np.eye(k)
+            g[i, i] = g[j, j] = math.cos(angles[a])
+            g[i, j] = -math.sin(angles[a])
+            g[j, i] = math.sin(angles[a])
+            rot = rot @ g
+            a += 1
+    return rot
+
+
+# ---------------------------------------------------------------- RLS
+
+def test_rls_matches_oracle_vectors(oracle_dir):
+    d = json.loads((oracle_dir / "oracle_rls_vectors.json").read_text())
+    p = len(d["weights_before"])
+    weights = np.array(d["weights_before"], float).reshape(1, 1, p)
+    gain = np.array(d["matrix_before"], float).reshape(1, p, p)
+    phi = np.concatenate([[d["x0"]], d["x"]])
+    np.testing.assert_allclose(weights[0, 0] @ phi, d["expected_prediction_before"], atol=1e-9)
+    rls_update(weights, gain, 0, phi, np.array(d["y"], float), d["lam"], 1000.0, np.empty(4 * p + p * p))
+    np.testing.assert_allclose(weights[0, 0], d["weights_after"], atol=1e-9)
+    np.testing.assert_allclose(gain[0].ravel(), d["matrix_after"], rtol=1e-6, atol=5e-7)
+
+
+def test_rls_equals_batch_least_squares_with_prior():
+    """RLS from W0 = 0, P0 = delta I minimises sum (y - W phi)^2 + |W|^2 / delta exactly."""
+    rng = np.random.default_rng(1)
+    n, d, m, delta = 200, 3, 2, 1000.0
+    phis = np.hstack([np.ones((n, 1)), rng.uniform(-1, 1, (n, d))])
+    true_w = rng.normal(size=(m, d + 1))
+    ys = phis @ true_w.T + 0.05 * rng.normal(size=(n, m))
+    weights = np.zeros((1, m, d + 1))
+    gain = np.zeros((1, d + 1, d + 1))
+    reset_gain(gain[0], delta)
+    scratch = np.empty(4 * (d + 1) + (d + 1) ** 2)
+    for phi, y in zip(phis, ys):
+        rls_update(weights, gain, 0, phi, y, 1.0, delta, scratch)
+    a = phis.T @ phis + np.eye(d + 1) / delta
+    batch = np.linalg.solve(a, phis.T @ ys).T
+    np.testing.assert_allclose(weights[0], batch, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(gain[0], np.linalg.inv(a), rtol=1e-6, atol=1e-10)
+
+
+def test_rls_forgetting_factor_matches_weighted_least_squares():
+    rng = np.random.default_rng(2)
+    n, lam, delta = 100, 0.95, 1e4
+    phis = np.hstack([np.ones((n, 1)), rng.uniform(-1, 1, (n, 2))])
+    ys = rng.normal(size=(n, 1))
+    weights, gain = np.zeros((1, 1, 3)), np.zeros((1, 3, 3))
+    reset_gain(gain[0], delta)
+    for phi, y in zip(phis, ys):
+        rls_update(weights, gain, 0, phi, y, lam, delta, np.empty(21))
+    w = lam ** np.arange(n - 1, -1, -1)
+    a = (phis * w[:, None]).T @ phis + lam ** n * np.eye(3) / delta
+    batch = np.linalg.solve(a, (phis * w[:, None]).T @ ys).T
+    np.testing.assert_allclose(weights[0], batch, rtol=1e-7, atol=1e-9)
+
+
+@numba.njit
+def _many_narrow_updates(weights, gain, n, seed):
+    np.random.seed(seed)
+    phi = np.empty(4)
+    target = np.empty(2)
+    scratch = np.empty(32)
+    phi[0] = 1.0
+    for t in range(n):
+        # a narrow classifier: its inputs barely vary around a point
+        phi[1] = 0.5 + 1e-4 * np.random.random()
+        phi[2] = -0.3 + 1e-4 * np.random.random()
+        phi[3] = 0.2 + 1e-4 * np.random.random()
+        target[0] = 2.0 * phi[1] - phi[2]
+        target[1] = phi[3]
+        rls_update(weights, gain, 0, phi, target, 1.0, 1000.0, scratch)
+
+
+def test_rls_gain_stays_symmetric_positive_definite_over_a_million_updates():
+    weights, gain = np.zeros((1, 2, 4)), np.zeros((1, 4, 4))
+    reset_gain(gain[0], 1000.0)
+    _many_narrow_updates(weights, gain, 1_000_000, 3)
+    g = gain[0]
+    assert np.all(np.isfinite(g)) and np.all(np.isfinite(weights))
+    np.testing.assert_array_equal(g, g.T)
+    assert np.linalg.eigvalsh(g).min() > 0
+    phi = np.array([1.0, 0.50005, -0.29995, 0.20005])
+    np.testing.assert_allclose(weights[0] @ phi, [2 * 0.50005 + 0.29995, 0.20005], atol=1e-6)
+
+
+# ---------------------------------------------------------------- conditions
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5, 7])
+def test_rotations_are_orthonormal_and_match_explicit_givens_products(k):
+    rng = np.random.default_rng(k)
+    for _ in range(20):
+        angles = rng.uniform(0, 2 * np.pi, k * (k - 1) // 2)
+        rot = rotation_matrix(angles, k)
+        np.testing.assert_allclose(rot @ rot.T, np.eye(k), atol=1e-12)
+        assert np.linalg.det(rot) == pytest.approx(1.0)
+        np.testing.assert_allclose(rot, givens_product(angles, k), atol=1e-12)
+
+
+@pytest.mark.parametrize("k", [2, 3, 5])
+def test_ellipsoid_distance_matches_brute_force_mahalanobis(k):
+    rng = np.random.default_rng(10 + k)
+    for _ in range(200):
+        center = rng.random(k)
+        stretch = rng.uniform(0.05, 1.0, k)
+        angles = rng.uniform(0, 2 * np.pi, k * (k - 1) // 2)
+        x = rng.random(k)
+        rot = givens_product(angles, k)
+        cov_inv = rot @ np.diag(1 / stretch ** 2) @ rot.T
+        expected = (x - center) @ cov_inv @ (x - center)
+        c, s, t = one_condition(center, stretch, angles, ELLIPSOID)
+        assert distance2(x, c, s, t, 0, ELLIPSOID) == pytest.approx(expected, rel=1e-10)
+
+
+def test_zero_angle_ellipsoids_match_oracle_vectors(oracle_dir):
+    d = json.loads((oracle_dir / "oracle_ellipsoid_vectors.json").read_text())
+    for case in d["match_cases"]:
+        k = len(case["center"])
+        for kind in (ELLIPSOID, AXIS_ELLIPSOID):
+            c, s, t = one_condition(case["center"], case["spread"], np.zeros(k * (k - 1) // 2 if
+                                    kind == ELLIPSOID else 0), kind)
+            d2 = distance2(np.array(case["x"]), c, s, t, 0, kind)
+            assert d2 == pytest.approx(case["dist"], rel=1e-9)
+            assert (d2 < 1) == case["expected_match"]
+    g = d["general_case"]
+    k = len(g["c1_center"])
+    zeros = np.zeros(k * (k - 1) // 2)
+    for outer, inner, expected in [("c1", "c2", g["c1_more_general_than_c2"]),
+                                   ("c2", "c1", g["c2_more_general_than_c1"])]:
+        co, so, to = one_condition(g[f"{outer}_center"], g[f"{outer}_spread"], zeros, ELLIPSOID)
+        assert contains(co[0], so[0], to[0], np.array(g[f"{inner}_center"]),
+                        np.array(g[f"{inner}_spread"]), zeros, ELLIPSOID) == expected
+
+
+def test_interval_distance_is_the_largest_scaled_offset():
+    c, s, t = one_condition([0.5, 0.5], [0.1, 0.4], [], INTERVAL)
+    assert distance2(np.array([0.55, 0.9]), c, s, t, 0, INTERVAL) == pytest.approx(1.0)
+    assert distance2(np.array([0.58, 0.6]), c, s, t, 0, INTERVAL) == pytest.approx(0.64)
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_containment_is_sound_and_exact_for_copies(k):
+    """Whenever ``contains`` says yes, sampled points of the inner ellipsoid lie in the outer one;
+    a copy (or a shrunk concentric copy) is always contained."""
+    rng = np.random.default_rng(20 + k)
+    n_ang = k * (k - 1) // 2
+    said_yes = 0
+    for _ in range(300):
+        co, so = rng.random(k), rng.uniform(0.1, 0.6, k)
+        ao = rng.uniform(0, 2 * np.pi, n_ang)
+        c_out, s_out, t_out = one_condition(co, so, ao, ELLIPSOID)
+        assert contains(co, so, t_out[0], co, so, ao, ELLIPSOID)
+        assert contains(co, so, t_out[0], co, 0.9 * so, ao, ELLIPSOID)
+        ci = co + rng.normal(0, 0.1, k)
+        si = so * rng.uniform(0.1, 1.0, k)
+        ai = rng.uniform(0, 2 * np.pi, n_ang)
+        if contains(co, so, t_out[0], ci, si, ai, ELLIPSOID):
+            said_yes += 1
+            u = rng.normal(size=(500, k))
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            points = ci + (u * si) @ givens_product(ai, k).T
+            for pt in points:
+                assert distance2(pt, c_out, s_out, t_out, 0, ELLIPSOID) <= 1 + 1e-9
+    assert said_yes > 5
+
+
+# ---------------------------------------------------------------- populations built by hand
+
+def params(**kw):
+    base = dict(n_max=10, beta=0.1, alpha=1.0, nu=5.0, eps0=0.01, theta_ga=50.0, tau=0.4,
+                chi=1.0, mu=0.2, theta_del=20.0, delta=0.1, theta_sub=20.0, subsumption=True,
+                r0=1.0, rls_delta=1000.0, rls_lambda=1.0, x0=1.0, init_fitness=0.01,
+                fitness_reduction=0.1, angle_step=math.pi / 4, kind=ELLIPSOID, classic=False,
+                compaction_at=-1, greedy_compaction=False, n_closest=20)
+    base.update(kw)
+    return Params(**base)
+
+
+def population(fitness, numerosity, experience=None, set_size=None):
+    n = len(fitness)
+    pop = allocate(sum(numerosity) + 5, 2, 1, 1, 3)
+    pop.fitness[:n] = fitness
+    pop.numerosity[:n] = numerosity
+    pop.experience[:n] = 100 if experience is None else experience
+    pop.set_size[:n] = 1.0 if set_size is None else set_size
+    pop.center[:n] = np.arange(n)[:, None] / n   # distinct conditions
+    pop.meta[0], pop.meta[1] = n, sum(numerosity)
+    return pop
+
+
+def test_tournament_with_tau_one_always_picks_the_best_micro_fitness():
+    # micro-fitness F/num: 0.2, 0.25, 0.1 -> classifier 1 wins although classifier 0 has more F
+    pop = population([0.6, 0.5, 0.1], [3, 2, 1])
+    mset = np.array([0, 1, 2])
+    rng = np.random.default_rng(0)
+    buf = np.zeros(16, np.int64)
+    assert {tournament(pop, params(tau=1.0), mset, 3, buf, rng) for _ in range(50)} == {1}
+
+
+def test_tournament_win_rates_match_sampling_without_replacement():
+    """Five single classifiers, tau = 0.4 -> tournaments of 2: the best wins with P = 1 - C(4,2)/C(5,2)
+    = 0.4, the worst never."""
+    pop = population([0.5, 0.4, 0.3, 0.2, 0.1], [1] * 5)
+    mset = np.arange(5)
+    rng = np.random.default_rng(1)
+    buf = np.zeros(16, np.int64)
+    wins = np.bincount([tournament(pop, params(tau=0.4), mset, 5, buf, rng) for _ in range(20000)],
+                       minlength=5) / 20000
+    np.testing.assert_allclose(wins, [0.4, 0.3, 0.2, 0.1, 0.0], atol=0.015)
+
+
+def test_deletion_probability_follows_the_votes():
+    # vote = as * num, times mean_F / (F/num) for experienced classifiers below delta * mean_F
+    fitness = np.array([1.0, 1.0, 1.0, 0.001])
+    pop0 = population(fitness, [1, 1, 1, 1], experience=[100, 100, 100, 100],
+                      set_size=[1.0, 2.0, 1.0, 1.0])
+    mean_f = fitness.sum() / 4
+    votes = np.array([1.0, 2.0, 1.0, mean_f / 0.001])
+    expected = votes / votes.sum()
+    rng = np.random.default_rng(2)
+    counts = np.zeros(4)
+    prm = params(n_max=3)
+    for _ in range(4000):
+        pop = population(fitness, [1, 1, 1, 1], experience=[100] * 4, set_size=[1.0, 2.0, 1.0, 1.0])
+        delete_excess(pop, prm, rng)
+        assert pop.meta[0] == 3 and pop.meta[1] == 3
+        survivors = set(np.round(pop.center[:3, 0] * 4).astype(int))
+        counts[list({0, 1, 2, 3} - survivors)[0]] += 1
+    np.testing.assert_allclose(counts / counts.sum(), expected, atol=0.02)
+    del pop0
+
+
+def test_deletion_spares_inexperienced_classifiers_the_fitness_penalty():
+    fitness = np.array([1.0, 0.001])
+    rng = np.random.default_rng(3)
+    deleted_low = 0
+    for _ in range(2000):
+        pop = population(fitness, [1, 1], experience=[100, 5])   # classifier 1 is young
+        delete_excess(pop, params(n_max=1), rng)
+        deleted_low += pop.fitness[0] == 1.0
+    assert deleted_low / 2000 == pytest.approx(0.5, abs=0.05)
+
+
+def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
+    pop = population([1.0], [4])
+    delete_excess(pop, params(n_max=2), np.random.default_rng(0))
+    assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2
