@@ -6,9 +6,8 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import pytest
 
+# shared/ lies beside the checkout, for developers and for CI alike
 ORACLES = Path(__file__).resolve().parents[2] / "shared" / "oracles"
-if not ORACLES.is_dir():   # CI puts shared/ beside the clone
-    ORACLES = Path(__file__).resolve().parents[1].parent / "shared" / "oracles"
 
 
 @pytest.fixture(scope="session")
