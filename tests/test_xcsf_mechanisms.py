@@ -254,7 +254,7 @@ def test_deletion_probability_follows_the_votes():
     prm = params(n_max=3)
     for _ in range(4000):
         pop = population(fitness, [1, 1, 1, 1], experience=[100] * 4, set_size=[1.0, 2.0, 1.0, 1.0])
-        delete_excess(pop, prm, rng)
+        delete_excess(pop, prm, rng, np.zeros(64))
         assert pop.meta[0] == 3 and pop.meta[1] == 3
         survivors = set(np.round(pop.center[:3, 0] * 4).astype(int))
         counts[list({0, 1, 2, 3} - survivors)[0]] += 1
@@ -268,12 +268,12 @@ def test_deletion_spares_inexperienced_classifiers_the_fitness_penalty():
     deleted_low = 0
     for _ in range(2000):
         pop = population(fitness, [1, 1], experience=[100, 5])   # classifier 1 is young
-        delete_excess(pop, params(n_max=1), rng)
+        delete_excess(pop, params(n_max=1), rng, np.zeros(64))
         deleted_low += pop.fitness[0] == 1.0
     assert deleted_low / 2000 == pytest.approx(0.5, abs=0.05)
 
 
 def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
     pop = population([1.0], [4])
-    delete_excess(pop, params(n_max=2), np.random.default_rng(0))
+    delete_excess(pop, params(n_max=2), np.random.default_rng(0), np.zeros(64))
     assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2

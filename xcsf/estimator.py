@@ -239,9 +239,9 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def _work(self):
         cap = self.population_.center.shape[0]
-        if getattr(self, "_work_f", None) is None or self._work_f.shape[0] != cap:
+        if getattr(self, "_work_f", None) is None or self._work_f.shape[0] != 2 * cap:
             self._work_i = np.zeros(2 * cap, np.int64)
-            self._work_f = np.zeros(cap)
+            self._work_f = np.zeros(2 * cap)
         return self._work_i, self._work_f
 
     def _check_fitted(self):

@@ -115,7 +115,7 @@ def insert_offspring(pop, prm, child, p1, p2):
 
 
 @njit
-def run_ga(pop, prm, mset, n_match, t, micro_buf, rng):
+def run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng):
     """One GA event in the match set ``mset[:n_match]`` at iteration ``t``."""
     for a in range(n_match):
         pop.timestamp[mset[a]] = t
@@ -159,4 +159,4 @@ def run_ga(pop, prm, mset, n_match, t, micro_buf, rng):
     if free != c2:
         copy_row(pop, c2, free)
     insert_offspring(pop, prm, free, p1, p2)
-    delete_excess(pop, prm, rng)
+    delete_excess(pop, prm, rng, votes)

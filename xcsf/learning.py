@@ -180,7 +180,8 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
     micro_buf = work_i[n_cap:]
-    d2buf = work_f
+    d2buf = work_f[:n_cap]
+    votes = work_f[n_cap:]
     m = targets.shape[1]
     p = pop.weights.shape[2]
     pred = np.empty(m)
@@ -202,7 +203,7 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
             n_match = closest(pop, prm, mset, d2buf)
         if n_match == 0:
             cover(pop, prm, x, t, rng)
-            delete_excess(pop, prm, rng)
+            delete_excess(pop, prm, rng, votes)
             n_match = match(pop, prm, x, mset, d2buf)
             if n_match == 0:   # deletion took the new classifier: cover again without deleting
                 mset[0] = cover(pop, prm, x, t, rng)
@@ -214,7 +215,7 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
         err_out[s] = e / m
         update_set(pop, prm, mset, n_match, x, phi, y, classic_phi, scratch, kappa)
         if ga_due(pop, prm, mset, n_match, t):
-            run_ga(pop, prm, mset, n_match, t, micro_buf, rng)
+            run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
         t += 1
     return t
 

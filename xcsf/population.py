@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, njit_inline
 from .conditions import write_transform
 from .rls import reset_gain
 
@@ -151,7 +151,7 @@ def commit_new_row(pop):
     return new
 
 
-@njit
+@njit_inline
 def deletion_vote(pop, prm, i, mean_fitness):
     micro_fitness = pop.fitness[i] / pop.numerosity[i]
     vote = pop.set_size[i] * pop.numerosity[i]
@@ -161,28 +161,31 @@ def deletion_vote(pop, prm, i, mean_fitness):
 
 
 @njit
-def delete_excess(pop, prm, rng):
-    """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``."""
+def delete_excess(pop, prm, rng, votes):
+    """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``.
+
+    ``votes`` is a work array (at least the capacity) for the cumulative deletion votes; one pass
+    over the population per deleted micro-classifier, and the fitness sum is kept up to date.
+    """
+    if pop.meta[N_MICRO] <= prm.n_max:
+        return
+    n = pop.meta[N_MACRO]
+    total_f = 0.0
+    for i in range(n):
+        total_f += pop.fitness[i]
     while pop.meta[N_MICRO] > prm.n_max:
         n = pop.meta[N_MACRO]
-        total_f = 0.0
-        for i in range(n):
-            total_f += pop.fitness[i]
         mean_f = total_f / pop.meta[N_MICRO]
-        total_vote = 0.0
-        for i in range(n):
-            total_vote += deletion_vote(pop, prm, i, mean_f)
-        point = rng.random() * total_vote
-        victim = n - 1
         acc = 0.0
         for i in range(n):
             acc += deletion_vote(pop, prm, i, mean_f)
-            if acc > point:
-                victim = i
-                break
+            votes[i] = acc
+        point = rng.random() * acc
+        victim = min(np.searchsorted(votes[:n], point, side="right"), n - 1)
         if pop.numerosity[victim] > 1:
             # a micro-classifier leaves; fitness is kept per macro-classifier as in XCS
             pop.numerosity[victim] -= 1
             pop.meta[N_MICRO] -= 1
         else:
+            total_f -= pop.fitness[victim]
             remove_row(pop, victim)
