@@ -163,7 +163,7 @@ def test_loading_bad_files_names_the_problem(tmp_path):
         XCSF.load(tmp_path / "missing.npz")
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a model at all")
-    with pytest.raises(ModelFileError, match="not a readable"):
+    with pytest.raises(ModelFileError, match="not an .npz archive"):
         XCSF.load(junk)
     rng = np.random.default_rng(7)
     x, y = sine2(500, rng)

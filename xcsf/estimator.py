@@ -265,7 +265,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         (and at the end) with the training errors of that stretch: this is how the experiment
         runner records learning curves. ``progress=True`` shows a progress bar.
         """
-        for attr in ("population_", "params_", "n_iter_", "rng_"):
+        for attr in ("population_", "params_", "n_iter_", "rng_", "train_errors_"):
             self.__dict__.pop(attr, None)
         self._validate_params()
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
@@ -288,6 +288,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         for start in range(0, n_iter, step):
             chunk = order[start:start + step]
             errors = self._learn(cond, phi, targets, chunk)
+            self.train_errors_ = errors
             if bar is not None:
                 bar.update(chunk.shape[0])
                 bar.set_postfix(err=f"{errors.mean():.2e}", macro=self.n_macro_, refresh=False)
@@ -298,11 +299,15 @@ class XCSF(RegressorMixin, BaseEstimator):
         return self
 
     def partial_fit(self, X, y, context=None):
-        """Learn from each row once, in the order given (continues an existing model)."""
+        """Learn from each row once, in the order given (continues an existing model).
+
+        Afterwards ``train_errors_`` holds, per row, the mean absolute error of the system
+        prediction before learning from that row (XCSF's online error, what learning curves plot).
+        """
         if not hasattr(self, "population_"):
             self._validate_params()
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
-        self._learn(cond, phi, targets, np.arange(cond.shape[0]))
+        self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))
         return self
 
     # ------------------------------------------------------------------ prediction

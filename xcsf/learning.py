@@ -190,7 +190,7 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     scratch = np.empty(4 * p + p * p)
     kappa = np.empty(n_cap)
     for s in range(order.shape[0]):
-        if t == prm.compaction_at and pop.meta[COMPACTING] == 0:
+        if 0 <= prm.compaction_at <= t and pop.meta[COMPACTING] == 0:
             start_compaction(pop, prm)
         row = order[s]
         x = cond[row]
