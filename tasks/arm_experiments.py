@@ -1,0 +1,512 @@
+"""The paper's arm experiments: Figure 4 (forward-model learning) and Figures 5/6 (reaching during learning).
+
+Figure 4: prediction error and macro-population size over learning, recorded every ``record_every``
+(1000) iterations, for each (iterations, compaction) pair (default 120k with compaction at 100k and
+500k with compaction at 400k) and each train border (default 0 and 0.1), averaged over runs. The
+error is XCSF's online error: the mean, over the samples of each 1000-iteration stretch, of the
+system prediction's mean absolute error on a fresh sample before learning from it.
+
+Figures 5/6: every ``eval_every`` (10k) iterations of a run (train border 0.1, compaction at 100k,
+120k iterations) the model is frozen and run on the 78 tests for each test border (0.1 and 0.3) and
+each method (zero = Figure 5, transpose = Figure 6, pinv = beyond the paper); success rate, mean path
+efficiency over the successful tests and mean steps are recorded, then averaged over runs. The
+evaluation at the compaction iteration (100k) sees the model just before compaction starts (XCSF
+switches at its first learning iteration numbered 100000); the next ones see the compacting model.
+
+Runs are independent: they run in a ``ProcessPoolExecutor`` (``jobs`` workers, spawn start method),
+each finished run is written at once to its own JSON file in the output folder (atomically), and a
+run whose file already exists (same configuration: the file name carries a hash of it) is loaded
+instead of recomputed, so an interrupted experiment resumes. The aggregate (mean and std over runs
+per curve) goes to ``fig4.json`` / ``fig56.json`` and a PNG in the paper's layout.
+
+Seeds: run r uses seed ``seed_start + r`` (``train_arm_model``'s seed), the same seeds for every
+configuration.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import multiprocessing
+import os
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "FIG4_CONFIGS",
+    "FIG4_TRAIN_BORDERS",
+    "FIG56_METHODS",
+    "FIG56_TEST_BORDERS",
+    "fig4_specs",
+    "fig56_specs",
+    "run_fig4",
+    "run_fig56",
+    "run_specs",
+    "aggregate_fig4",
+    "aggregate_fig56",
+    "plot_fig4",
+    "plot_fig56",
+    "figure4",
+    "figure56",
+]
+
+log = logging.getLogger(__name__)
+
+#: (iterations, compaction iteration) pairs of Figure 4a and 4b.
+FIG4_CONFIGS = ((120_000, 100_000), (500_000, 400_000))
+FIG4_TRAIN_BORDERS = (0.0, 0.1)
+FIG56_METHODS = ("zero", "transpose", "pinv")
+FIG56_TEST_BORDERS = (0.1, 0.3)
+
+RUN_FORMAT = "xcsf-arm-experiment-run"
+AGG_FORMAT = "xcsf-arm-experiment"
+VERSION = 1
+
+
+# --------------------------------------------------------------------------------------------------
+# run specifications
+
+
+def _spec(kind: str, seed: int, **config) -> dict:
+    """A run: its kind, seed, configuration and file name (which carries a hash of kind + config)."""
+    key = json.dumps({"kind": kind, **config}, sort_keys=True)
+    digest = hashlib.sha1(key.encode()).hexdigest()[:8]
+    if kind == "fig4":
+        stem = f"fig4-it{config['iterations']}-c{config['compaction']}-b{config['train_border']:g}"
+    else:
+        stem = f"fig56-it{config['iterations']}-c{config['compaction']}-b{config['train_border']:g}"
+    return {"kind": kind, "seed": int(seed), "config": config, "name": f"{stem}-{digest}-seed{seed}.json"}
+
+
+def _compaction(c):
+    if c is None:
+        return None
+    if int(c) < 0:
+        raise ValueError(f"the compaction iteration must be >= 0 (or None: never), got {c}")
+    return int(c)
+
+
+def _positive(name, v):
+    if int(v) < 1:
+        raise ValueError(f"{name} must be >= 1, got {v}")
+    return int(v)
+
+
+def _border(name, b):
+    b = float(b)
+    if not 0.0 <= b < 0.5:
+        raise ValueError(f"{name} must be a fraction in [0, 0.5), got {b:g}")
+    return b
+
+
+def fig4_specs(runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TRAIN_BORDERS, seed_start: int = 0,
+               n_max: int = 6400, record_every: int = 1000, xcsf_kwargs: dict | None = None) -> list[dict]:
+    """The runs of Figure 4: every (iterations, compaction) pair x train border x seed."""
+    _check_counts(runs, seed_start)
+    specs = []
+    for iterations, compaction in configs:
+        for border in train_borders:
+            config = {"iterations": _positive("iterations", iterations), "compaction": _compaction(compaction),
+                      "train_border": _border("train border", border), "n_max": _positive("n_max", n_max),
+                      "record_every": _positive("record_every", record_every),
+                      "xcsf_kwargs": dict(xcsf_kwargs or {})}
+            specs += [_spec("fig4", seed_start + r, **config) for r in range(runs)]
+    return specs
+
+
+def fig56_specs(runs: int = 10, iterations: int = 120_000, compaction: int | None = 100_000,
+                eval_every: int = 10_000, train_border: float = 0.1, test_borders=FIG56_TEST_BORDERS,
+                methods=FIG56_METHODS, seed_start: int = 0, n_max: int = 6400, max_steps: int = 1000,
+                record_every: int = 1000, xcsf_kwargs: dict | None = None) -> list[dict]:
+    """The runs of Figures 5/6: one per seed, each evaluated on every test border with every method."""
+    _check_counts(runs, seed_start)
+    from tasks.suite import METHODS
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise ValueError(f"unknown or no methods {bad}; valid: {', '.join(METHODS)}")
+    if not test_borders:
+        raise ValueError("at least one test border is needed")
+    config = {"iterations": _positive("iterations", iterations), "compaction": _compaction(compaction),
+              "eval_every": _positive("eval_every", eval_every),
+              "train_border": _border("train border", train_border),
+              "test_borders": [_border("test border", b) for b in test_borders],
+              "methods": list(methods), "n_max": _positive("n_max", n_max),
+              "max_steps": _positive("max_steps", max_steps),
+              "record_every": _positive("record_every", record_every), "xcsf_kwargs": dict(xcsf_kwargs or {})}
+    return [_spec("fig56", seed_start + r, **config) for r in range(runs)]
+
+
+def _check_counts(runs, seed_start):
+    if int(runs) < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    if int(seed_start) < 0:
+        raise ValueError(f"the first seed must be >= 0, got {seed_start}")
+
+
+# --------------------------------------------------------------------------------------------------
+# one run (these run in worker processes)
+
+
+def _curve_recorder(curve):
+    def record(model, iteration, errors):
+        curve["iterations"].append(int(iteration))
+        curve["error"].append(float(np.mean(errors)) if len(errors) else float("nan"))
+        curve["macro"].append(model.n_macro)
+        curve["micro"].append(model.n_micro)
+    return record
+
+
+def run_fig4(spec: dict) -> dict:
+    """Trains one model and records its learning curve (online error, macro/micro size)."""
+    from tasks.forward_model import train_arm_model
+
+    c = spec["config"]
+    curve = {"iterations": [], "error": [], "macro": [], "micro": []}
+    t0 = time.perf_counter()
+    model = train_arm_model(c["iterations"], spec["seed"], train_border=c["train_border"], n_max=c["n_max"],
+                            compaction_iteration=c["compaction"], callback=_curve_recorder(curve),
+                            callback_every=c["record_every"], **c["xcsf_kwargs"])
+    return {"curve": curve, "final": model.summary(), "wall_time_s": time.perf_counter() - t0}
+
+
+def run_fig56(spec: dict) -> dict:
+    """Trains one model, pausing every ``eval_every`` iterations to run the reaching suites."""
+    from tasks.forward_model import continue_training, make_arm_model, sample_rng
+    from tasks.reaching import suite_tests
+    from tasks.suite import run_suite
+
+    c = spec["config"]
+    seed = spec["seed"]
+    # the same model and sample stream as train_arm_model(seed=seed), trained in stretches
+    model = make_arm_model(seed, c["train_border"], c["n_max"], compaction_iteration=c["compaction"],
+                           **c["xcsf_kwargs"])
+    rng = sample_rng(seed)
+    tests = {b: suite_tests(b) for b in c["test_borders"]}
+    curve = {"iterations": [], "error": [], "macro": [], "micro": []}
+    record = _curve_recorder(curve)
+    evals = {"iterations": [], "macro": [], "micro": [],
+             "results": {m: {f"{b:g}": {"success_rate": [], "path_efficiency": [], "mean_steps": [],
+                                        "outcomes": []}
+                             for b in c["test_borders"]} for m in c["methods"]}}
+    t0 = time.perf_counter()
+    eval_time = 0.0
+    done = 0
+    while done < c["iterations"]:
+        n = min(c["eval_every"], c["iterations"] - done)
+        continue_training(model, n, rng, c["train_border"], callback=record, callback_every=c["record_every"])
+        done += n
+        t1 = time.perf_counter()
+        evals["iterations"].append(model.n_iter)
+        evals["macro"].append(model.n_macro)
+        evals["micro"].append(model.n_micro)
+        for method in c["methods"]:
+            for b in c["test_borders"]:
+                s, _ = run_suite(model, method, tests[b], max_steps=c["max_steps"])
+                slot = evals["results"][method][f"{b:g}"]
+                slot["success_rate"].append(s["success_rate"])
+                slot["path_efficiency"].append(s["mean_path_efficiency"])
+                slot["mean_steps"].append(s["mean_steps"])
+                slot["outcomes"].append(s["outcomes"])
+        eval_time += time.perf_counter() - t1
+    return {"curve": curve, "evaluations": evals, "final": model.summary(),
+            "wall_time_s": time.perf_counter() - t0, "eval_time_s": eval_time}
+
+
+_RUNNERS = {"fig4": run_fig4, "fig56": run_fig56}
+
+
+def _execute(spec: dict, out_dir: str) -> str:
+    """Worker: run one spec, write its file atomically, return the file name."""
+    from tasks.suite import write_json_atomic
+
+    logging.getLogger("tasks").setLevel(logging.WARNING)
+    result = _RUNNERS[spec["kind"]](spec)
+    write_json_atomic(Path(out_dir) / spec["name"], {"format": RUN_FORMAT, "version": VERSION, **spec, **result})
+    return spec["name"]
+
+
+def _load_run(path: Path, spec: dict) -> dict | None:
+    """The run stored at ``path`` if it is a complete run of ``spec``; None otherwise."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    if (not isinstance(data, dict) or data.get("format") != RUN_FORMAT or data.get("kind") != spec["kind"]
+            or data.get("seed") != spec["seed"] or data.get("config") != spec["config"]):
+        return None
+    return data
+
+
+def run_specs(specs, out_dir, jobs: int | None = None, progress: bool = True):
+    """Runs every spec whose file is not in ``out_dir`` yet; returns (runs, stats).
+
+    ``runs``: every run's data in spec order (loaded or computed). ``stats``: {"computed": [names],
+    "skipped": [names]}. ``jobs`` workers (default ``os.cpu_count()``); ``jobs=1`` runs in this
+    process. A run that fails is logged and the others go on; then RuntimeError names the failures
+    (the finished ones are on disk, so a rerun resumes).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [s["name"] for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError("two runs share a file name (repeated configuration)")
+    todo, skipped = [], []
+    for s in specs:
+        if _load_run(out / s["name"], s) is not None:
+            skipped.append(s["name"])
+        else:
+            todo.append(s)
+    if skipped:
+        log.info("%d of %d runs already in %s: skipped", len(skipped), len(specs), out)
+    jobs = int(jobs) if jobs else (os.cpu_count() or 1)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    computed, failed = [], []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(specs), initial=len(skipped), unit="run", desc="runs")
+    try:
+        if todo and (jobs == 1 or len(todo) == 1):
+            for s in todo:
+                try:
+                    computed.append(_execute(s, str(out)))
+                except Exception as e:  # noqa: BLE001 - report and go on with the other runs
+                    log.error("run %s failed: %s", s["name"], e)
+                    failed.append((s["name"], str(e)))
+                if bar is not None:
+                    bar.update(1)
+        elif todo:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx) as pool:
+                futures = {pool.submit(_execute, s, str(out)): s for s in todo}
+                for f in as_completed(futures):
+                    s = futures[f]
+                    try:
+                        computed.append(f.result())
+                    except Exception as e:  # noqa: BLE001
+                        log.error("run %s failed: %s", s["name"], e)
+                        failed.append((s["name"], f"{type(e).__name__}: {e}"))
+                    if bar is not None:
+                        bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    if failed:
+        raise RuntimeError(f"{len(failed)} run(s) failed ({'; '.join(f'{n}: {e}' for n, e in failed)}); "
+                           f"the {len(skipped) + len(computed)} finished ones are in {out}: rerun to resume")
+    runs = []
+    for s in specs:
+        data = _load_run(out / s["name"], s)
+        if data is None:
+            raise RuntimeError(f"run file {out / s['name']} is missing or unreadable after the run")
+        runs.append(data)
+    return runs, {"computed": computed, "skipped": skipped}
+
+
+# --------------------------------------------------------------------------------------------------
+# aggregation
+
+
+def _stats(rows):
+    """Mean and std over runs (axis 0) of equal-length curves, ignoring None/NaN entries."""
+    a = np.array([[np.nan if v is None else float(v) for v in r] for r in rows], dtype=float)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: no run succeeded there
+        mean = np.nanmean(a, axis=0)
+        std = np.nanstd(a, axis=0)
+    count = np.sum(np.isfinite(a), axis=0)
+    nan_to_none = lambda x: [None if not np.isfinite(v) else float(v) for v in x]  # noqa: E731
+    return {"mean": nan_to_none(mean), "std": nan_to_none(std), "n": count.astype(int).tolist()}
+
+
+def _same_grid(runs, key):
+    grids = {tuple(key(r)) for r in runs}
+    if len(grids) != 1:
+        raise ValueError("runs of one configuration were recorded at different iterations")
+    return list(grids.pop())
+
+
+def aggregate_fig4(runs) -> dict:
+    """{"format", "figure": 4, "curves": [one per (iterations, compaction, train border)]}."""
+    groups = {}
+    for r in runs:
+        c = r["config"]
+        groups.setdefault((c["iterations"], c["compaction"], c["train_border"]), []).append(r)
+    curves = []
+    for (iterations, compaction, border), rs in groups.items():
+        curves.append({
+            "iterations_total": iterations, "compaction": compaction, "train_border": border, "n_runs": len(rs),
+            "seeds": [r["seed"] for r in rs],
+            "iterations": _same_grid(rs, lambda r: r["curve"]["iterations"]),
+            "error": _stats([r["curve"]["error"] for r in rs]),
+            "macro": _stats([r["curve"]["macro"] for r in rs]),
+            "micro": _stats([r["curve"]["micro"] for r in rs]),
+        })
+    return {"format": AGG_FORMAT, "version": VERSION, "figure": 4, "curves": curves}
+
+
+def aggregate_fig56(runs) -> dict:
+    """{"format", "figure": "5/6", "iterations", "macro", "results": {method: {border: curves}}, ...}."""
+    if not runs:
+        raise ValueError("no runs to aggregate")
+    c = runs[0]["config"]
+    for r in runs:
+        if r["config"] != c:
+            raise ValueError("Figure 5/6 runs with different configurations cannot be averaged together")
+    results = {}
+    for method in c["methods"]:
+        results[method] = {}
+        for b in c["test_borders"]:
+            key = f"{b:g}"
+            slots = [r["evaluations"]["results"][method][key] for r in runs]
+            results[method][key] = {m: _stats([s[m] for s in slots])
+                                    for m in ("success_rate", "path_efficiency", "mean_steps")}
+    return {"format": AGG_FORMAT, "version": VERSION, "figure": "5/6", "config": c, "n_runs": len(runs),
+            "seeds": [r["seed"] for r in runs],
+            "iterations": _same_grid(runs, lambda r: r["evaluations"]["iterations"]),
+            "macro": _stats([r["evaluations"]["macro"] for r in runs]),
+            "error_curve": {"iterations": _same_grid(runs, lambda r: r["curve"]["iterations"]),
+                            "error": _stats([r["curve"]["error"] for r in runs])},
+            "results": results}
+
+
+# --------------------------------------------------------------------------------------------------
+# plots
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _band(ax, x, stats, **kw):
+    m = np.array([np.nan if v is None else v for v in stats["mean"]], dtype=float)
+    s = np.array([np.nan if v is None else v for v in stats["std"]], dtype=float)
+    line, = ax.plot(x, m, **kw)
+    ax.fill_between(x, m - s, m + s, color=line.get_color(), alpha=0.15, linewidth=0)
+    return line
+
+
+def plot_fig4(agg: dict, path) -> None:
+    """One panel per (iterations, compaction) pair: error (log axis, left) and macro-classifiers (right)
+    for each train border; a dotted line where compaction starts."""
+    plt = _pyplot()
+    configs = sorted({(c["iterations_total"], c["compaction"]) for c in agg["curves"]},
+                     key=lambda t: (t[0], t[1] if t[1] is not None else -1))
+    fig, axes = plt.subplots(1, len(configs), figsize=(6.2 * len(configs), 4.4), squeeze=False)
+    for ax, (total, comp), letter in zip(axes[0], configs, "abcdefgh"):
+        ax2 = ax.twinx()
+        handles = []
+        for i, c in enumerate(sorted((c for c in agg["curves"] if (c["iterations_total"], c["compaction"]) == (total, comp)),
+                                     key=lambda c: c["train_border"])):
+            x = np.array(c["iterations"]) / 1000.0
+            colour = f"C{i}"
+            handles.append(_band(ax, x, c["error"], color=colour,
+                                 label=f"pred. error, train border {c['train_border']:g}"))
+            handles.append(_band(ax2, x, c["macro"], color=colour, linestyle="--",
+                                 label=f"macro-classifiers, border {c['train_border']:g}"))
+        ax.set_yscale("log")
+        ax.set_xlabel("learning iterations (1000s)")
+        ax.set_ylabel("prediction error (mean |dx|, |dy|)")
+        ax2.set_ylabel("macro-classifiers")
+        ax2.set_ylim(bottom=0)
+        if comp is not None:
+            ax.axvline(comp / 1000.0, color="grey", linestyle=":", linewidth=1)
+        n = max(c["n_runs"] for c in agg["curves"])
+        ax.set_title(f"({letter}) compaction after {comp // 1000 if comp is not None else '-'}k steps "
+                     f"({n} runs)")
+        ax.legend(handles=handles, fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+_METHOD_TITLES = {"zero": "one joint zero in turn (Fig. 5)", "transpose": "transpose iteration (Fig. 6)",
+                  "pinv": "damped pseudo-inverse (beyond the paper)"}
+
+
+def plot_fig56(agg: dict, path) -> None:
+    """A row per method, a column per test border (wider area first): success rate and path
+    efficiency over learning; a dotted line where compaction starts."""
+    plt = _pyplot()
+    c = agg["config"]
+    methods = list(agg["results"])
+    borders = sorted(c["test_borders"])
+    x = np.array(agg["iterations"]) / 1000.0
+    fig, axes = plt.subplots(len(methods), len(borders), figsize=(5.4 * len(borders), 3.6 * len(methods)),
+                             squeeze=False, sharex=True)
+    for i, method in enumerate(methods):
+        for j, b in enumerate(borders):
+            ax = axes[i, j]
+            r = agg["results"][method][f"{b:g}"]
+            _band(ax, x, r["success_rate"], color="C0", marker="o", markersize=3, label="success rate")
+            _band(ax, x, r["path_efficiency"], color="C1", marker="s", markersize=3, label="path efficiency")
+            if c["compaction"] is not None:
+                ax.axvline(c["compaction"] / 1000.0, color="grey", linestyle=":", linewidth=1)
+            ax.set_ylim(0, 1.02)
+            ax.grid(alpha=0.3)
+            area = "wider" if b == borders[0] and len(borders) > 1 else "narrower" if len(borders) > 1 else ""
+            ax.set_title(f"{_METHOD_TITLES.get(method, method)}\ntest border {b:g}"
+                         + (f" ({area} area)" if area else ""), fontsize=9)
+            if i == len(methods) - 1:
+                ax.set_xlabel("learning iterations (1000s)")
+            if j == 0:
+                ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"reaching during learning: train border {c['train_border']:g}, {agg['n_runs']} runs", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------------
+# whole experiments
+
+
+def figure4(out_dir, runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TRAIN_BORDERS, seed_start: int = 0,
+            jobs: int | None = None, n_max: int = 6400, record_every: int = 1000, progress: bool = True,
+            xcsf_kwargs: dict | None = None):
+    """Runs (or resumes) Figure 4 in ``out_dir``; writes fig4.json and fig4.png there.
+
+    Returns (aggregate, stats) with stats as in ``run_specs``.
+    """
+    specs = fig4_specs(runs, configs, train_borders, seed_start, n_max, record_every, xcsf_kwargs)
+    results, stats = run_specs(specs, out_dir, jobs, progress)
+    agg = aggregate_fig4(results)
+    out = Path(out_dir)
+    from tasks.suite import write_json_atomic
+
+    write_json_atomic(out / "fig4.json", agg)
+    plot_fig4(agg, out / "fig4.png")
+    return agg, stats
+
+
+def figure56(out_dir, runs: int = 10, iterations: int = 120_000, compaction: int | None = 100_000,
+             eval_every: int = 10_000, train_border: float = 0.1, test_borders=FIG56_TEST_BORDERS,
+             methods=FIG56_METHODS, seed_start: int = 0, jobs: int | None = None, n_max: int = 6400,
+             max_steps: int = 1000, record_every: int = 1000, progress: bool = True,
+             xcsf_kwargs: dict | None = None):
+    """Runs (or resumes) Figures 5/6 in ``out_dir``; writes fig56.json and fig56.png there.
+
+    Returns (aggregate, stats) with stats as in ``run_specs``.
+    """
+    specs = fig56_specs(runs, iterations, compaction, eval_every, train_border, test_borders, methods,
+                        seed_start, n_max, max_steps, record_every, xcsf_kwargs)
+    results, stats = run_specs(specs, out_dir, jobs, progress)
+    agg = aggregate_fig56(results)
+    out = Path(out_dir)
+    from tasks.suite import write_json_atomic
+
+    write_json_atomic(out / "fig56.json", agg)
+    plot_fig56(agg, out / "fig56.png")
+    return agg, stats

@@ -1,0 +1,368 @@
+"""``xcsf-arm``: train the arm's forward model, reach with it, run the paper's figures.
+
+Subcommands (``xcsf-arm <command> --help`` for every option):
+
+- ``train --iterations N --seed S --train-border B --out MODEL``: learns a forward model (progress bar),
+  prints its prediction error on fresh samples and its population size, writes MODEL and its sidecar.
+- ``reach --model MODEL --method {zero,transpose,pinv,oracle} --test-border B [--tests FILE] --out RESULTS.json``:
+  runs the 78 tests (or the tests of FILE, a JSON list of {"start": [deg x3], "goal": [x, y]}),
+  prints the summary table, writes the results JSON. ``oracle`` needs no model.
+- ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
+  transpose, pinv and oracle, prints the table, writes the model and the results.
+- ``fig4`` / ``fig56``: the paper's Figure 4 and Figures 5/6 (``tasks.arm_experiments``).
+
+Every bad input ends with one line ``xcsf-arm: error: <what is wrong>`` on stderr and exit status 2;
+set XCSF_ARM_DEBUG=1 to get the traceback of an unexpected error instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+from tasks import render_cli
+
+PROG = "xcsf-arm"
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+log = logging.getLogger("tasks.cli")
+
+
+class UsageError(Exception):
+    """Bad input found after parsing (one line for the user)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors in one line and never exits by itself on bad input."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise UsageError(message)
+
+
+# --------------------------------------------------------------------------------------------------
+# argument types (their ValueError/ArgumentTypeError messages become the one-line error)
+
+
+def _int(name, minimum):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"{name} must be >= {minimum}, got {v}")
+        return v
+    parse.__name__ = name
+    return parse
+
+
+def _border(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"border must be a number, got {text!r}") from None
+    if not 0.0 <= v < 0.5:
+        raise argparse.ArgumentTypeError(f"border must be a fraction in [0, 0.5), got {text}")
+    return v
+
+
+def _compaction(text):
+    if text.lower() in ("none", "never", "off"):
+        return None
+    return _int("compaction iteration", 0)(text)
+
+
+# --------------------------------------------------------------------------------------------------
+# parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="XCSF learns the forward model of a 3-joint MuJoCo arm and steers "
+                                       "the hand to goals by inverting it (Butz & Herbort, GECCO 2008).")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress messages")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    render_cli.add_render_parser(sub)
+
+    t = sub.add_parser("train", help="learn a forward model of the arm")
+    t.add_argument("--iterations", type=_int("iterations", 1), required=True, metavar="N")
+    t.add_argument("--seed", type=_int("seed", 0), default=0, metavar="S")
+    t.add_argument("--train-border", type=_border, default=0.1, metavar="B",
+                   help="fraction of each joint range left unsampled at both ends (default 0.1)")
+    t.add_argument("--n-max", type=_int("n-max", 1), default=6400, help="population size (micro-classifiers)")
+    t.add_argument("--compaction", type=_compaction, default=None, metavar="ITER",
+                   help="iteration at which compaction starts (default: none)")
+    t.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (plus MODEL.arm.json)")
+
+    r = sub.add_parser("reach", help="run the reaching tests with a model (or the oracle)")
+    r.add_argument("--model", metavar="MODEL", help="model file from 'train' (not needed for oracle)")
+    r.add_argument("--method", choices=("zero", "transpose", "pinv", "oracle"), required=True)
+    r.add_argument("--test-border", type=_border, default=0.3, metavar="B",
+                   help="border of the 78 paper tests (default 0.3); ignored with --tests")
+    r.add_argument("--tests", metavar="FILE", help='JSON list of {"start": [deg, deg, deg], "goal": [x, y]}')
+    r.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
+    r.add_argument("--max-steps", type=_int("max-steps", 1), default=1000)
+    r.add_argument("--rows", action="store_true", help="print one row per test")
+    r.add_argument("--out", required=True, metavar="RESULTS.json")
+
+    d = sub.add_parser("demo", help="train on defaults, run the 78 tests with transpose, pinv, oracle")
+    d.add_argument("--iterations", type=_int("iterations", 1), default=60_000, metavar="N")
+    d.add_argument("--seed", type=_int("seed", 0), default=0, metavar="S")
+    d.add_argument("--test-border", type=_border, default=0.3, metavar="B")
+    d.add_argument("--out-dir", default="results/demo", metavar="DIR")
+    d.add_argument("--no-progress", action="store_true")
+
+    f4 = sub.add_parser("fig4", help="Figure 4: prediction error and population size during learning")
+    f4.add_argument("--runs", type=_int("runs", 1), default=10)
+    f4.add_argument("--iterations", type=_int("iterations", 1), nargs="+", default=None, metavar="N",
+                    help="run lengths (default 120000 500000), paired with --compaction")
+    f4.add_argument("--compaction", type=_compaction, nargs="+", default=None, metavar="ITER",
+                    help="compaction iteration per run length (default 100000 400000; 'none' for never)")
+    f4.add_argument("--train-borders", type=_border, nargs="+", default=[0.0, 0.1], metavar="B")
+    f4.add_argument("--seeds", type=_int("first seed", 0), default=0, metavar="START",
+                    help="seed of the first run; run r uses START + r")
+    f4.add_argument("--n-max", type=_int("n-max", 1), default=6400)
+    f4.add_argument("--record-every", type=_int("record-every", 1), default=1000)
+    f4.add_argument("--jobs", type=_int("jobs", 1), default=None, help="worker processes (default: CPU count)")
+    f4.add_argument("--out", default="results/fig4", metavar="DIR")
+    f4.add_argument("--no-progress", action="store_true")
+
+    f5 = sub.add_parser("fig56", help="Figures 5/6: success rate and path efficiency during learning")
+    f5.add_argument("--runs", type=_int("runs", 1), default=10)
+    f5.add_argument("--iterations", type=_int("iterations", 1), default=120_000, metavar="N")
+    f5.add_argument("--compaction", type=_compaction, default=100_000, metavar="ITER")
+    f5.add_argument("--eval-every", type=_int("eval-every", 1), default=10_000, metavar="N")
+    f5.add_argument("--train-border", type=_border, default=0.1, metavar="B")
+    f5.add_argument("--test-borders", type=_border, nargs="+", default=[0.1, 0.3], metavar="B")
+    f5.add_argument("--methods", nargs="+", choices=("zero", "transpose", "pinv", "oracle"),
+                    default=["zero", "transpose", "pinv"])
+    f5.add_argument("--seeds", type=_int("first seed", 0), default=0, metavar="START")
+    f5.add_argument("--n-max", type=_int("n-max", 1), default=6400)
+    f5.add_argument("--max-steps", type=_int("max-steps", 1), default=1000)
+    f5.add_argument("--jobs", type=_int("jobs", 1), default=None)
+    f5.add_argument("--out", default="results/fig56", metavar="DIR")
+    f5.add_argument("--no-progress", action="store_true")
+    return p
+
+
+# --------------------------------------------------------------------------------------------------
+# commands
+
+
+def _out_file(path) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"--out {p} is a folder; give a file name")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _test_rng(seed):
+    import numpy as np
+
+    return np.random.default_rng([int(seed), 2])  # not the training streams ([seed, 0], [seed, 1])
+
+
+def cmd_train(a) -> int:
+    from tasks.forward_model import prediction_error, train_arm_model
+
+    out = _out_file(a.out)
+    if a.compaction is not None and a.compaction >= a.iterations:
+        log.warning("compaction at %d never starts in %d iterations", a.compaction, a.iterations)
+    t0 = time.perf_counter()
+    model = train_arm_model(a.iterations, a.seed, train_border=a.train_border, n_max=a.n_max,
+                            compaction_iteration=a.compaction, plant_mode=a.plant, progress=not a.no_progress)
+    wall = time.perf_counter() - t0
+    err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
+    model.save(out)
+    print(f"trained {model.n_iter} iterations in {wall:.1f} s (seed {a.seed}, train border {a.train_border:g}, "
+          f"plant {a.plant}{'' if a.compaction is None else f', compaction at {a.compaction}'})")
+    print(f"prediction error (mean |dx|,|dy| on 5000 fresh samples): {err:.3e}")
+    print(f"population: {model.n_macro} macro-classifiers, {model.n_micro} micro-classifiers")
+    print(f"model written to {out}")
+    return 0
+
+
+def _load_model(path):
+    from tasks.forward_model import ArmForwardModel
+
+    return ArmForwardModel.load(path)
+
+
+def cmd_reach(a) -> int:
+    from tasks import reaching
+    from tasks.suite import run_suite, save_results
+
+    if a.method != "oracle" and not a.model:
+        raise UsageError(f"reach --method {a.method} needs --model MODEL (only oracle runs without one)")
+    model = _load_model(a.model) if a.method != "oracle" else None
+    if a.tests:
+        tests = reaching.load_tests(a.tests)
+        source = f"{len(tests)} tests from {a.tests}"
+    else:
+        tests = reaching.suite_tests(a.test_border)
+        source = f"the {len(tests)} paper tests at test border {a.test_border:g}"
+    out = _out_file(a.out)
+    summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
+                                 stream=sys.stdout, verbose=a.rows,
+                                 title=f"{a.method} on {source} ({a.plant} plant)")
+    meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
+            "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
+            "model_info": model.info if model is not None else None,
+            "model_iterations": model.n_iter if model is not None else None}
+    save_results(out, summary, records, meta)
+    print(f"results written to {out}")
+    return 0
+
+
+def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
+    """Videos of three of the demo's reaches (one per goal) with the transpose method, as MP4 and
+    GIF; without EGL, the render command's one-line message and the demo goes on."""
+    code = main(["render", "--results", str(results["transpose"]), "--test", "13", "39", "65", "--gif",
+                 "--out", str(out_dir / "videos")])
+    if code:
+        print("video: not written (see the message above)")
+
+
+def cmd_demo(a) -> int:
+    from tasks import reaching
+    from tasks.forward_model import prediction_error, train_arm_model
+    from tasks.suite import format_table, run_suite, save_results, write_json_atomic
+
+    out_dir = Path(a.out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
+    model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress)
+    model_path = out_dir / "model.npz"
+    model.save(model_path)
+    err = prediction_error(model, 5000, _test_rng(a.seed), 0.1)
+    print(f"prediction error {err:.3e}; population {model.n_macro} macro / {model.n_micro} micro; "
+          f"model written to {model_path}")
+    tests = reaching.suite_tests(a.test_border)
+    summaries, paths = [], {}
+    for method in ("transpose", "pinv", "oracle"):
+        summary, records = run_suite(model if method != "oracle" else None, method, tests)
+        summaries.append(summary)
+        paths[method] = out_dir / f"reach-{method}.json"
+        save_results(paths[method], summary, records,
+                     {"command": "demo", "method": method, "test_border": a.test_border,
+                      "model": str(model_path), "model_iterations": model.n_iter, "seed": a.seed})
+    print()
+    print(format_table(summaries, title=f"the {len(tests)} tests at test border {a.test_border:g} "
+                                        f"(model: {model.n_iter} iterations)"))
+    write_json_atomic(out_dir / "summary.json",
+                      {"iterations": model.n_iter, "seed": a.seed, "test_border": a.test_border,
+                       "prediction_error": err, "macro": model.n_macro, "micro": model.n_micro,
+                       "summaries": summaries, "results": {m: str(p) for m, p in paths.items()}}, indent=1)
+    _render_hook(out_dir, model_path, paths)
+    print(f"results written to {out_dir}")
+    return 0
+
+
+def cmd_fig4(a) -> int:
+    from tasks import arm_experiments as ex
+
+    iterations = a.iterations
+    compaction = a.compaction
+    if iterations is None:
+        if compaction is not None:
+            raise UsageError("fig4 --compaction needs --iterations (one compaction per run length)")
+        configs = ex.FIG4_CONFIGS
+    else:
+        if compaction is None:
+            compaction = [None] * len(iterations)
+        if len(compaction) != len(iterations):
+            raise UsageError(f"fig4 needs one --compaction per --iterations value, got {len(compaction)} "
+                             f"for {len(iterations)}")
+        configs = tuple(zip(iterations, compaction))
+    agg, stats = ex.figure4(a.out, runs=a.runs, configs=configs, train_borders=a.train_borders,
+                            seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max, record_every=a.record_every,
+                            progress=not a.no_progress)
+    print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
+    print(f"{'iterations':>10} {'compaction':>10} {'border':>6} {'runs':>4} {'error before':>12} "
+          f"{'error end':>10} {'macro before':>12} {'macro end':>9}")
+    for c in agg["curves"]:
+        it = c["iterations"]
+        k = (max(i for i, v in enumerate(it) if v <= c["compaction"]) if c["compaction"] is not None
+             and c["compaction"] <= it[-1] and it[0] <= c["compaction"] else len(it) - 1)
+        print(f"{c['iterations_total']:>10} {str(c['compaction']):>10} {c['train_border']:>6g} {c['n_runs']:>4} "
+              f"{c['error']['mean'][k]:>12.3e} {c['error']['mean'][-1]:>10.3e} "
+              f"{c['macro']['mean'][k]:>12.0f} {c['macro']['mean'][-1]:>9.0f}")
+    print(f"written: {Path(a.out) / 'fig4.json'}, {Path(a.out) / 'fig4.png'}")
+    return 0
+
+
+def cmd_fig56(a) -> int:
+    from tasks import arm_experiments as ex
+
+    agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction,
+                             eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
+                             methods=a.methods, seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max,
+                             max_steps=a.max_steps, progress=not a.no_progress)
+    print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
+    its = agg["iterations"]
+    comp = agg["config"]["compaction"]
+    before = max((i for i, v in enumerate(its) if comp is None or v <= comp), default=len(its) - 1)
+    fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
+    print(f"{'method':<10} {'border':>6}  {'success@' + str(its[before]):>15} {'path eff':>8}  "
+          f"{'success@' + str(its[-1]):>15} {'path eff':>8}")
+    for method, by_border in agg["results"].items():
+        for b, r in by_border.items():
+            print(f"{method:<10} {b:>6}  {fmt(r['success_rate']['mean'][before]):>15} "
+                  f"{fmt(r['path_efficiency']['mean'][before]):>8}  {fmt(r['success_rate']['mean'][-1]):>15} "
+                  f"{fmt(r['path_efficiency']['mean'][-1]):>8}")
+    print(f"written: {Path(a.out) / 'fig56.json'}, {Path(a.out) / 'fig56.png'}")
+    return 0
+
+
+COMMANDS = {"train": cmd_train, "reach": cmd_reach, "demo": cmd_demo, "fig4": cmd_fig4, "fig56": cmd_fig56}
+COMMANDS.update({c: render_cli.run_render for c in render_cli.COMMANDS})
+
+
+def _one_line(msg) -> str:
+    return " ".join(str(msg).split()) or "unknown error"
+
+
+def _fail(msg) -> int:
+    sys.stderr.write(f"{PROG}: error: {_one_line(msg)}\n")
+    sys.stderr.flush()
+    return EXIT_USAGE
+
+
+def main(argv=None) -> int:
+    """Entry point of ``xcsf-arm``; returns the exit status (0 on success)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        return _fail(e)
+    except SystemExit as e:  # --help
+        return int(e.code or 0)
+    if args.command is None:
+        return _fail(f"a command is needed: one of {', '.join(COMMANDS)} (see {PROG} --help)")
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format=f"{PROG}: %(levelname)s: %(message)s")
+    try:
+        return COMMANDS[args.command](args) or 0
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted\n")
+        return EXIT_INTERRUPTED
+    except (UsageError, ValueError, TypeError, OSError, RuntimeError) as e:
+        if os.environ.get("XCSF_ARM_DEBUG"):
+            raise
+        return _fail(e)
+    except Exception as e:  # noqa: BLE001 - one line, never a traceback (XCSF_ARM_DEBUG=1 shows it)
+        if os.environ.get("XCSF_ARM_DEBUG"):
+            raise
+        return _fail(f"unexpected {type(e).__name__}: {e}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

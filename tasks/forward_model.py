@@ -1,0 +1,363 @@
+"""Learning the arm's forward model with XCSF (paper section 4, SPEC section 3).
+
+One training iteration = one fresh sample from the plant (``tasks.arm.sample_training_data``): a
+posture drawn uniformly inside the joint ranges shrunk by the train border, one joint moved by
+U(-0.18, 0.18) degrees. XCSF sees
+
+- condition input (context): the posture normalised to [0, 1]^3 over the joint ranges;
+- prediction input: the joint change divided by ``JOINT_SCALE_DEG`` = 0.18 degrees, so it lies in
+  [-1, 1]. Why: RLS starts every classifier with the gain ``rls_delta * I`` (1000 I), which acts as
+  a prior weight variance and assumes inputs of order 1: a new classifier fits its first samples
+  almost exactly only where ``rls_delta * |u|^2 >> 1`` (here up to 1000; raw degrees would give at
+  most 32, and radians 0.01, so the weights would hardly move for hundreds of samples) and the
+  offset x0 = 1 is on the same scale as the joint inputs;
+- target: the hand's change (dx, dy), read from MuJoCo's ``hand`` site.
+
+``ArmForwardModel`` keeps the XCSF together with that scale. Its ``jacobians(posture_deg)`` turns the
+match set's linear models into 2x3 Jacobians per RADIAN (what ``control.inverse`` expects): a
+classifier's weights ``W[:, 1:]`` are hand change per 0.18 degrees of joint change, so
+``J = W[:, 1:] / radians(0.18)``; the offset column ``W[:, 0]`` (ideally 0: no movement, no change)
+is not part of the Jacobian.
+
+Model files: the XCSF's own ``.npz`` (``xcsf.io``) with a JSON sidecar ``<file>.arm.json`` holding
+the scale and how the model was trained. Loading refuses a missing or corrupt file or sidecar with
+a ``ModelLoadError`` that says what is wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from tasks import arm
+from xcsf import XCSF, ModelFileError
+
+__all__ = [
+    "JOINT_SCALE_DEG",
+    "DEFAULT_CHUNK",
+    "ModelLoadError",
+    "ArmForwardModel",
+    "train_arm_model",
+    "make_arm_model",
+    "sample_rng",
+    "continue_training",
+    "prediction_error",
+    "sidecar_path",
+]
+
+log = logging.getLogger(__name__)
+
+#: Joint changes are divided by this before XCSF sees them (the largest training change, degrees).
+JOINT_SCALE_DEG = arm.MAX_TRAINING_CHANGE_DEG
+#: Samples generated at once while training (memory stays a few hundred kB).
+DEFAULT_CHUNK = 1000
+
+SIDECAR_FORMAT = "xcsf-arm-forward-model"
+SIDECAR_VERSION = 1
+
+
+class ModelLoadError(ValueError):
+    """A forward-model file (or its sidecar) that is missing, corrupt or not an arm model."""
+
+
+def sidecar_path(path) -> Path:
+    """Where the JSON sidecar of the model file ``path`` lives: ``<path>.arm.json``."""
+    path = Path(path)
+    return path.with_name(path.name + ".arm.json")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; give the usual permissions
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+class ArmForwardModel:
+    """A fitted XCSF forward model of the arm plus the scaling of its prediction input.
+
+    ``xcsf``: the estimator (context = normalised posture, X = joint change / ``joint_scale_deg``,
+    y = hand change). ``info``: free-form training metadata (seed, train border, plant mode, ...),
+    saved in the sidecar.
+    """
+
+    def __init__(self, xcsf: XCSF, joint_scale_deg: float = JOINT_SCALE_DEG, info: dict | None = None):
+        if not (isinstance(joint_scale_deg, (int, float)) and math.isfinite(joint_scale_deg)
+                and joint_scale_deg > 0):
+            raise ValueError(f"joint_scale_deg must be a positive number, got {joint_scale_deg!r}")
+        self.xcsf = xcsf
+        self.joint_scale_deg = float(joint_scale_deg)
+        self.info = dict(info or {})
+        self._ranges = arm.JOINT_RANGES_DEG
+        # hand change per radian = W / (joint_scale in radians)
+        self._per_radian = 1.0 / math.radians(self.joint_scale_deg)
+
+    # -- learned model
+    def local_models(self, posture_deg) -> dict:
+        """The XCSF match set at a posture (degrees): see ``XCSF.local_models``."""
+        ctx = arm.normalise_posture(np.asarray(posture_deg, dtype=float), self._ranges).reshape(1, 3)
+        return self.xcsf.local_models(ctx)
+
+    def jacobians(self, posture_deg):
+        """(J (M, 2, 3) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.
+
+        M is 0 only for an empty population (XCSF falls back to the closest classifiers when none
+        matches); the controllers raise ``NoLocalModel`` then.
+        """
+        lm = self.local_models(posture_deg)
+        w = lm["weights"]
+        return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"])
+
+    def predict_hand_change(self, posture_deg, joint_change_deg) -> np.ndarray:
+        """XCSF's predicted hand change (n, 2) for postures (n, 3) and joint changes (n, 3), degrees."""
+        p = np.asarray(posture_deg, dtype=float).reshape(-1, 3)
+        u = np.asarray(joint_change_deg, dtype=float).reshape(-1, 3)
+        return self.xcsf.predict(u / self.joint_scale_deg, context=arm.normalise_posture(p, self._ranges))
+
+    # -- shortcuts
+    @property
+    def n_iter(self) -> int:
+        return int(self.xcsf.n_iter_)
+
+    @property
+    def n_macro(self) -> int:
+        return int(self.xcsf.n_macro_)
+
+    @property
+    def n_micro(self) -> int:
+        return int(self.xcsf.n_micro_)
+
+    def summary(self) -> dict:
+        return {**self.xcsf.summary(), "joint_scale_deg": self.joint_scale_deg}
+
+    # -- files
+    def save(self, path) -> None:
+        """Writes the XCSF to ``path`` and the sidecar ``<path>.arm.json`` (each atomically)."""
+        path = Path(path)
+        directory = path.parent if str(path.parent) else Path(".")
+        if not directory.is_dir():
+            raise FileNotFoundError(f"cannot save model: folder {directory} does not exist")
+        self.xcsf.save(path)
+        meta = {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
+                "joint_scale_deg": self.joint_scale_deg, "n_iter": self.n_iter,
+                "info": _jsonable(self.info)}
+        _atomic_write_text(sidecar_path(path), json.dumps(meta, indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path) -> "ArmForwardModel":
+        """Reads a model written by ``save``; ``ModelLoadError`` naming the problem otherwise."""
+        path = Path(path)
+        if not path.is_file():
+            raise ModelLoadError(f"model file {path} does not exist")
+        side = sidecar_path(path)
+        if not side.is_file():
+            raise ModelLoadError(f"model file {path} has no sidecar {side.name} (write models with "
+                                 "'xcsf-arm train' or ArmForwardModel.save)")
+        try:
+            meta = json.loads(side.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ModelLoadError(f"{side}: not a readable JSON sidecar: {e}") from None
+        if not isinstance(meta, dict) or meta.get("format") != SIDECAR_FORMAT:
+            raise ModelLoadError(f"{side}: not an arm forward-model sidecar")
+        version = meta.get("version")
+        if not isinstance(version, int) or version > SIDECAR_VERSION:
+            raise ModelLoadError(f"{side}: unsupported sidecar version {version!r} (this program reads "
+                                 f"up to {SIDECAR_VERSION})")
+        scale = meta.get("joint_scale_deg")
+        if not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
+                and math.isfinite(scale) and scale > 0):
+            raise ModelLoadError(f"{side}: joint_scale_deg must be a positive number, got {scale!r}")
+        try:
+            with open(path, "rb") as fh:
+                magic = fh.read(4)
+        except OSError as e:
+            raise ModelLoadError(f"cannot read model file {path}: {e}") from None
+        if magic != b"PK\x03\x04":  # .npz files are zip archives
+            raise ModelLoadError(f"{path} is not an XCSF model file (not an .npz archive)")
+        try:
+            model = XCSF.load(path)
+        except ModelFileError as e:
+            raise ModelLoadError(str(e)) from None
+        except FileNotFoundError as e:
+            raise ModelLoadError(str(e)) from None
+        if not getattr(model, "separated_", False) or (model.n_features_in_, model.n_context_,
+                                                       model.n_outputs_) != (3, 3, 2):
+            raise ModelLoadError(f"{path} is an XCSF model but not an arm forward model (needs context 3, "
+                                 "prediction input 3, outputs 2)")
+        info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
+        return cls(model, float(scale), info)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    return repr(obj)
+
+
+# --------------------------------------------------------------------------------------------------
+# training
+
+
+def _check_border(name, b):
+    b = float(b)
+    if not 0.0 <= b < 0.5:
+        raise ValueError(f"{name} must be a fraction in [0, 0.5), got {b:g}")
+    return b
+
+
+def _plant(plant_mode):
+    if plant_mode == "kinematic":
+        return None  # sample_training_data's cached kinematic plant (fast path)
+    if plant_mode == "dynamic":
+        return arm.Plant("dynamic")
+    raise ValueError(f"plant_mode must be one of {arm.MODES}, got {plant_mode!r}")
+
+
+def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
+    """``est.partial_fit(x, y, context=ctx)``, returning XCSF's online errors: per sample, the mean
+    absolute error of the system prediction before learning from it (what Figure 4 plots)."""
+    return est.partial_fit(x, y, context=ctx).train_errors_
+
+
+def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Generator,
+                      train_border: float = 0.1, plant_mode: str = "kinematic", progress: bool = False,
+                      callback=None, callback_every: int = 1000, chunk: int = DEFAULT_CHUNK) -> ArmForwardModel:
+    """``n_iter`` more iterations, one fresh sample each (drawn from ``rng``), on ``model``.
+
+    ``callback(model, iteration, train_errors)`` runs after every ``callback_every`` iterations
+    (counted on the model's global counter) and at the end, ``train_errors`` being the system
+    prediction's errors on the samples of that stretch before learning from them.
+
+    Samples are drawn in blocks that end at global multiples of ``chunk`` (and at callback
+    boundaries): with the defaults, training 20k iterations at once, or in stretches of 10k, with or
+    without a callback every 1000, sees the same samples and gives the same model.
+    """
+    n_iter = int(n_iter)
+    if n_iter < 0:
+        raise ValueError(f"n_iter must be >= 0, got {n_iter}")
+    if int(callback_every) < 1:
+        raise ValueError(f"callback_every must be >= 1, got {callback_every}")
+    train_border = _check_border("train_border", train_border)
+    plant = _plant(plant_mode)
+    chunk = max(1, int(chunk))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=n_iter, unit="it", desc="XCSF arm", smoothing=0.1)
+    est = model.xcsf
+    pending = []
+    done = 0
+    try:
+        while done < n_iter:
+            t = int(getattr(est, "n_iter_", 0))
+            # Stretches end at global multiples of ``chunk`` (so the samples drawn do not depend on
+            # how the training is split into calls, as long as the calls end on such multiples) and
+            # at callback boundaries (so callbacks see exact iterations).
+            n = min(chunk - t % chunk, n_iter - done)
+            if callback is not None:
+                n = min(n, callback_every - (t % callback_every))
+            ctx, change, hand = arm.sample_training_data(n, train_border, rng, plant=plant)
+            errors = _partial_fit(est, change / model.joint_scale_deg, hand, ctx)
+            if callback is not None:
+                pending.append(errors)
+            done += n
+            if bar is not None:
+                bar.update(n)
+                bar.set_postfix(macro=est.n_macro_, refresh=False)
+            if callback is not None and (est.n_iter_ % callback_every == 0 or done == n_iter):
+                callback(model, int(est.n_iter_), np.concatenate(pending))
+                pending = []
+    finally:
+        if bar is not None:
+            bar.close()
+    return model
+
+
+def sample_rng(seed: int) -> np.random.Generator:
+    """The generator of a run's training samples: ``default_rng([seed, 0])``."""
+    return np.random.default_rng([int(seed), 0])
+
+
+def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float = 1e-4,
+                   compaction_iteration: int | None = None, plant_mode: str = "kinematic",
+                   **xcsf_kwargs) -> ArmForwardModel:
+    """An untrained forward model: XCSF seeded with ``default_rng([seed, 1])``, ``info`` filled in."""
+    seed = int(seed)
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    _check_border("train_border", train_border)
+    _plant(plant_mode)
+    if compaction_iteration is not None and int(compaction_iteration) < 0:
+        raise ValueError(f"compaction_iteration must be None or >= 0, got {compaction_iteration}")
+    est = XCSF(n_max=n_max, eps0=eps0, compaction_iteration=compaction_iteration,
+               random_state=np.random.default_rng([seed, 1]), **xcsf_kwargs)
+    info = {"seed": seed, "train_border": float(train_border), "plant_mode": plant_mode, "n_max": n_max,
+            "eps0": eps0, "compaction_iteration": compaction_iteration, **xcsf_kwargs}
+    return ArmForwardModel(est, JOINT_SCALE_DEG, info)
+
+
+def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float = 1e-4,
+                    compaction_iteration: int | None = None, plant_mode: str = "kinematic",
+                    progress: bool = False, callback=None, callback_every: int = 1000,
+                    chunk: int = DEFAULT_CHUNK, **xcsf_kwargs) -> ArmForwardModel:
+    """Trains a forward model from scratch for ``n_iter`` iterations (one fresh sample each).
+
+    ``seed`` seeds both the sample stream (``sample_rng``: ``default_rng([seed, 0])``) and XCSF
+    (``default_rng([seed, 1])``), so a seed fixes the run. Other keywords go to ``XCSF`` (its defaults are SPEC's; ``eps0`` is the
+    arm's 0.0001). ``callback(model, iteration, train_errors)``: see ``continue_training``.
+    """
+    n_iter = int(n_iter)
+    if n_iter < 0:
+        raise ValueError(f"n_iter must be >= 0, got {n_iter}")
+    train_border = _check_border("train_border", train_border)
+    seed = int(seed)
+    model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, **xcsf_kwargs)
+    rng = sample_rng(seed)
+    log.info("training the arm forward model: %d iterations, seed %d, train border %g, plant %s",
+             n_iter, seed, train_border, plant_mode)
+    continue_training(model, n_iter, rng, train_border, plant_mode, progress, callback, callback_every, chunk)
+    if n_iter:
+        log.info("trained: %d macro-classifiers, %d micro", model.n_macro, model.n_micro)
+    return model
+
+
+def prediction_error(model: ArmForwardModel, n_test: int, rng: np.random.Generator,
+                     train_border: float = 0.1, plant_mode: str = "kinematic") -> float:
+    """Mean absolute error (averaged over dx, dy) of the model's predicted hand change on ``n_test``
+    fresh samples drawn like the training samples (inside ``train_border``)."""
+    n_test = int(n_test)
+    if n_test < 1:
+        raise ValueError(f"n_test must be >= 1, got {n_test}")
+    ctx, change, hand = arm.sample_training_data(n_test, _check_border("train_border", train_border), rng,
+                                                 plant=_plant(plant_mode))
+    pred = model.xcsf.predict(change / model.joint_scale_deg, context=ctx)
+    return float(np.mean(np.abs(pred - hand)))

@@ -1,0 +1,185 @@
+"""The xcsf-arm command line: commands work, every bad input is one line on stderr and a non-zero exit."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tasks import arm
+from tasks.cli import main
+from tasks.forward_model import sidecar_path, train_arm_model
+from tasks.reaching import random_tests, save_tests
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("model") / "m.npz"
+    train_arm_model(3000, seed=0).save(path)
+    return path
+
+
+def _run(capsys, argv):
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def _assert_one_line_error(capsys, argv, *fragments):
+    rc, out, err = _run(capsys, argv)
+    assert rc != 0, (argv, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("xcsf-arm: error: "), err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+    return lines[0]
+
+
+def test_help_runs_as_a_module():
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "disable"}
+    p = subprocess.run([sys.executable, "-m", "tasks.cli", "--help"], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    for cmd in ("train", "reach", "demo", "fig4", "fig56"):
+        assert cmd in p.stdout
+
+
+def test_train_and_reach(tmp_path, capsys):
+    model = tmp_path / "sub" / "m.npz"
+    rc, out, err = _run(capsys, ["train", "--iterations", "1500", "--seed", "2", "--train-border", "0.1",
+                                 "--no-progress", "--out", str(model)])
+    assert rc == 0, err
+    assert "prediction error" in out and "macro-classifiers" in out
+    assert model.is_file() and sidecar_path(model).is_file()
+
+    res = tmp_path / "r.json"
+    rc, out, err = _run(capsys, ["reach", "--model", str(model), "--method", "pinv", "--test-border", "0.3",
+                                 "--rows", "--out", str(res)])
+    assert rc == 0, err
+    assert "pinv" in out and "/78" in out
+    data = json.loads(res.read_text())
+    assert data["summary"]["n_tests"] == 78 and len(data["tests"]) == 78
+    assert data["meta"]["method"] == "pinv" and data["meta"]["test_border"] == 0.3
+    t0 = data["tests"][0]
+    assert {"start", "goal", "success", "steps", "path_efficiency", "postures"} <= set(t0)
+    assert np.allclose(t0["postures"][0], t0["start"])
+
+
+def test_reach_oracle_with_a_tests_file(tmp_path, capsys):
+    tests = random_tests(5, 0.3, np.random.default_rng(4))
+    tf = tmp_path / "t.json"
+    save_tests(tests, tf)
+    res = tmp_path / "r.json"
+    rc, out, err = _run(capsys, ["reach", "--method", "oracle", "--tests", str(tf), "--out", str(res)])
+    assert rc == 0, err
+    data = json.loads(res.read_text())
+    assert data["summary"]["n_tests"] == 5 and data["summary"]["n_success"] == 5
+    assert data["meta"]["tests_file"] == str(tf)
+
+
+def test_demo(tmp_path, capsys):
+    out_dir = tmp_path / "demo"
+    rc, out, err = _run(capsys, ["demo", "--iterations", "1500", "--out-dir", str(out_dir), "--no-progress"])
+    assert rc == 0, err
+    for method in ("transpose", "pinv", "oracle"):
+        assert method in out
+        assert (out_dir / f"reach-{method}.json").is_file()
+    assert (out_dir / "model.npz").is_file() and (out_dir / "summary.json").is_file()
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert [s["method"] for s in summary["summaries"]] == ["transpose", "pinv", "oracle"]
+    assert summary["summaries"][2]["n_success"] == 78
+    assert "video" in out
+
+
+def test_figure_commands(tmp_path, capsys):
+    rc, out, err = _run(capsys, ["fig4", "--runs", "1", "--iterations", "1000", "--compaction", "none",
+                                 "--train-borders", "0.1", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")])
+    assert rc == 0, err
+    assert (tmp_path / "f4" / "fig4.png").is_file() and "1 computed" in out
+    rc, out, err = _run(capsys, ["fig56", "--runs", "1", "--iterations", "1000", "--compaction", "none",
+                                 "--eval-every", "1000", "--test-borders", "0.3", "--methods", "pinv",
+                                 "--max-steps", "100", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f5")])
+    assert rc == 0, err
+    assert (tmp_path / "f5" / "fig56.json").is_file() and "pinv" in out
+
+
+def _tests_file(tmp_path, content, name="t.json"):
+    p = tmp_path / name
+    p.write_text(content if isinstance(content, str) else json.dumps(content))
+    return str(p)
+
+
+def test_bad_inputs_give_one_line(tmp_path, capsys, model_file):
+    out = str(tmp_path / "r.json")
+    m = str(model_file)
+    e = lambda argv, *f: _assert_one_line_error(capsys, argv, *f)  # noqa: E731
+    e([], "command")
+    e(["fly"], "invalid choice")
+    e(["train", "--iterations", "-5", "--out", out], "iterations", ">= 1")
+    e(["train", "--iterations", "0", "--out", out], "iterations")
+    e(["train", "--iterations", "ten", "--out", out], "integer")
+    e(["train", "--iterations", "10"], "--out")
+    e(["train", "--iterations", "10", "--train-border", "0.5", "--out", out], "border", "[0, 0.5)")
+    e(["train", "--iterations", "10", "--train-border", "-0.1", "--out", out], "border")
+    e(["train", "--iterations", "10", "--seed", "-1", "--out", out], "seed")
+    e(["train", "--iterations", "10", "--plant", "wobbly", "--out", out], "plant")
+    e(["train", "--iterations", "10", "--compaction", "-4", "--out", out], "compaction")
+    e(["train", "--iterations", "10", "--out", str(tmp_path)], "folder")
+    e(["reach", "--method", "pinv", "--out", out], "--model")
+    e(["reach", "--method", "telepathy", "--model", m, "--out", out], "invalid choice")
+    e(["reach", "--method", "pinv", "--model", str(tmp_path / "nope.npz"), "--out", out], "does not exist")
+    e(["reach", "--method", "oracle", "--test-border", "0.7", "--out", out], "border")
+    e(["reach", "--method", "oracle", "--max-steps", "0", "--out", out], "max-steps")
+
+    # corrupt model files
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"\x00\x01 not a model")
+    sidecar_path(garbage).write_text(sidecar_path(model_file).read_text())
+    e(["reach", "--method", "pinv", "--model", str(garbage), "--out", out], str(garbage))
+    bare = tmp_path / "bare.npz"
+    bare.write_bytes(model_file.read_bytes())
+    e(["reach", "--method", "pinv", "--model", str(bare), "--out", out], "sidecar")
+    badside = tmp_path / "badside.npz"
+    badside.write_bytes(model_file.read_bytes())
+    sidecar_path(badside).write_text("[1, 2")
+    e(["reach", "--method", "pinv", "--model", str(badside), "--out", out], "JSON")
+
+    # tests files
+    r = ["reach", "--method", "oracle", "--out", out, "--tests"]
+    e(r + [str(tmp_path / "none.json")], "not found")
+    e(r + [_tests_file(tmp_path, "{oops")], "JSON")
+    e(r + [_tests_file(tmp_path, {"start": [0, 0, 0], "goal": [1, 1]})], "list")
+    e(r + [_tests_file(tmp_path, [])], "empty")
+    e(r + [_tests_file(tmp_path, [{"start": [0, 0], "goal": [1, 1]}])], "test 0", "start")
+    e(r + [_tests_file(tmp_path, [{"begin": [0, 0, 0], "goal": [1, 1]}])], "test 0")
+    e(r + [_tests_file(tmp_path, [{"start": [0, 0, "x"], "goal": [1, 1]}])], "test 0")
+    good = {"start": [10.0, 20.0, 30.0], "goal": [1.0, 2.0]}
+    e(r + [_tests_file(tmp_path, [good, {"start": [0, 0, 0], "goal": [3.0, 3.0]}])], "test 1", "reach")
+    e(r + [_tests_file(tmp_path, [good, good, {"start": [0, 0, 0], "goal": [-1.5, -3.0]}])], "test 2", "unreachable")
+    e(r + [_tests_file(tmp_path, [good, {"start": [-70, 10, 10], "goal": [1.0, 2.0]}])], "test 1", "shoulder")
+    e(r + [_tests_file(tmp_path, [{"start": [10, 160, 10], "goal": [1.0, 2.0]}])], "test 0", "elbow", "range")
+    start = [10.0, 20.0, 30.0]
+    here = arm.hand_positions(np.array([start]))[0].tolist()
+    e(r + [_tests_file(tmp_path, [{"start": start, "goal": here}])], "test 0", "already")
+
+    # figures and demo
+    f4 = ["fig4", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")]
+    e(f4 + ["--runs", "0"], "runs")
+    e(f4 + ["--compaction", "100"], "--iterations")
+    e(f4 + ["--iterations", "1000", "2000", "--compaction", "500"], "one --compaction per")
+    e(f4 + ["--train-borders", "0.5"], "border")
+    e(["fig56", "--test-borders", "0.1", "0.6", "--out", str(tmp_path / "f5")], "border")
+    e(["fig56", "--methods", "guess", "--out", str(tmp_path / "f5")], "invalid choice")
+    e(["fig56", "--eval-every", "0", "--out", str(tmp_path / "f5")], "eval-every")
+    e(["demo", "--iterations", "-3"], "iterations")
+    notdir = tmp_path / "file"
+    notdir.write_text("x")
+    e(["demo", "--iterations", "10", "--out-dir", str(notdir)], "not a folder")
+    assert not (tmp_path / "r.json").exists()  # nothing was written by a refused command

@@ -1,0 +1,232 @@
+"""The closed reaching loop, the suite runner, results files and the experiment runner."""
+
+import io
+import json
+import os
+
+import numpy as np
+import pytest
+
+from tasks import arm
+from tasks import arm_experiments as ex
+from tasks.reaching import ReachTest, suite_tests
+from tasks.suite import (
+    OUTCOMES,
+    format_table,
+    load_results,
+    reach,
+    run_suite,
+    save_results,
+)
+
+RECORD_KEYS = {"index", "start", "goal", "success", "outcome", "steps", "path_efficiency", "final_distance",
+               "min_distance", "postures", "hand_path"}
+
+
+class ExactModel:
+    """A fake learned model whose match set is the true (analytic) Jacobian, split over 3 classifiers."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def jacobians(self, posture_deg):
+        self.calls += 1
+        J = arm.analytic_jacobian(posture_deg)
+        return np.stack([J, J, J]), np.array([1.0, 2.0, 3.0]), np.array([0.2, 0.3, 0.5])
+
+
+class EmptyModel:
+    def jacobians(self, posture_deg):
+        return np.zeros((0, 2, 3)), np.zeros(0), np.zeros(0)
+
+
+class FlatModel:
+    """Predicts that no joint moves the hand: every controller's command is zero."""
+
+    def jacobians(self, posture_deg):
+        return np.zeros((1, 2, 3)), np.ones(1), np.ones(1)
+
+
+@pytest.fixture(scope="module")
+def tests03():
+    return suite_tests(0.3)
+
+
+def test_oracle_reaches_all_78_at_border_03(tests03):
+    summary, records = run_suite(None, "oracle", tests03)
+    assert summary["n_tests"] == 78 and summary["n_success"] == 78
+    assert summary["mean_path_efficiency"] >= 0.99
+    assert summary["outcomes"]["reached"] == 78
+    assert all(r["outcome"] == "reached" for r in records)
+
+
+@pytest.mark.parametrize("method", ["pinv", "transpose"])
+def test_exact_fake_model_reaches_goals(tests03, method):
+    model = ExactModel()
+    summary, records = run_suite(model, method, tests03)
+    assert summary["n_success"] == 78, [r["index"] for r in records if not r["success"]]
+    assert summary["mean_path_efficiency"] >= 0.99
+    assert model.calls == sum(r["steps"] for r in records)  # one match set per step
+
+
+def test_zero_method_on_exact_model_reaches_some(tests03):
+    summary, _ = run_suite(ExactModel(), "zero", tests03[::6])
+    assert summary["n_success"] >= 1
+
+
+def test_record_fields_and_trajectory(tests03, tmp_path):
+    test = tests03[5]
+    rec = reach(ExactModel(), test, "pinv")
+    assert set(rec) == RECORD_KEYS
+    assert rec["success"] and rec["outcome"] == "reached" and rec["index"] == 5
+    assert np.allclose(rec["postures"][0], test.start)
+    assert rec["start"] == test.start.tolist() and rec["goal"] == test.goal.tolist()
+    assert len(rec["postures"]) == len(rec["hand_path"]) == rec["steps"] + 1
+    assert np.allclose(rec["hand_path"][0], arm.hand_positions(test.start[None])[0], atol=1e-7)
+    assert np.linalg.norm(np.subtract(rec["hand_path"][-1], test.goal)) <= 0.05
+    assert 0.9 < rec["path_efficiency"] <= 1.0
+    steps = np.linalg.norm(np.diff(np.array(rec["postures"]), axis=0), axis=1)
+    assert np.all(steps <= 1.8 + 1e-5)  # 1.8 degree commands (clipping can only shorten them)
+
+    summary, records = run_suite(ExactModel(), "pinv", tests03[:3])
+    path = tmp_path / "res.json"
+    save_results(path, summary, records, {"note": "x", "arr": np.arange(2)})
+    assert [p.name for p in tmp_path.iterdir()] == ["res.json"]  # no temp file left
+    data = json.loads(path.read_text())  # strict JSON
+    assert data == load_results(path)
+    assert set(data) == {"format", "version", "meta", "summary", "tests"}
+    assert data["meta"]["arr"] == [0, 1]
+    for key in ("method", "n_tests", "n_success", "success_rate", "mean_path_efficiency", "mean_steps",
+                "outcomes", "wall_time_s"):
+        assert key in data["summary"]
+    assert len(data["tests"]) == 3 and all(set(t) == RECORD_KEYS for t in data["tests"])
+    for t, orig in zip(data["tests"], tests03[:3]):
+        assert np.allclose(t["postures"][0], orig.start)
+
+
+def test_outcomes_are_records_not_exceptions(tests03):
+    t = tests03[0]
+    rec = reach(EmptyModel(), t, "pinv")
+    assert rec["outcome"] == "no_model" and not rec["success"] and rec["steps"] == 0
+    assert rec["path_efficiency"] is None and len(rec["postures"]) == 1
+    for method in ("zero", "transpose", "pinv"):
+        rec = reach(FlatModel(), t, method)
+        assert rec["outcome"] == "stalled" and rec["steps"] == 0
+    rec = reach(ExactModel(), t, "pinv", max_steps=5)
+    assert rec["outcome"] == "timeout" and rec["steps"] == 5 and len(rec["postures"]) == 6
+    # a start already within the radius: reached without moving
+    start = np.array([10.0, 20.0, 30.0])
+    near = ReachTest(start, arm.hand_positions(start[None])[0] + [0.01, 0.0])
+    rec = reach(ExactModel(), near, "pinv")
+    assert rec["success"] and rec["steps"] == 0 and rec["path_efficiency"] == 1.0
+    assert set(OUTCOMES) == {"reached", "timeout", "stalled", "no_model"}
+
+
+def test_oracle_stalls_at_a_joint_limit():
+    # SPEC: from a raised shoulder at border 0.1 the straight line to the all-low goal crosses the
+    # unreachable region; the loop ends pressed against a limit, which is detected as 'stalled'
+    rec = reach(None, suite_tests(0.1)[23], "oracle")
+    assert rec["outcome"] == "stalled" and rec["steps"] < 1000
+
+
+def test_dynamic_plant_oracle_reaches(tests03):
+    rec = reach(None, tests03[40], "oracle", plant_mode="dynamic")
+    assert rec["success"]
+
+
+def test_run_suite_table_and_errors(tests03):
+    out = io.StringIO()
+    summary, records = run_suite(ExactModel(), "pinv", tests03[:4], stream=out, verbose=True, title="T")
+    text = out.getvalue()
+    assert text.startswith("T\n") and "pinv" in text and "4/4" in text
+    assert len([ln for ln in text.splitlines() if "reached" in ln]) >= 5  # 4 rows + summary
+    assert "pinv" in format_table([summary])
+    with pytest.raises(ValueError, match="needs a model"):
+        run_suite(None, "pinv", tests03[:1])
+    with pytest.raises(ValueError, match="unknown method"):
+        run_suite(ExactModel(), "magic", tests03[:1])
+    with pytest.raises(TypeError, match="jacobians"):
+        run_suite(object(), "pinv", tests03[:1])
+    with pytest.raises(ValueError, match="at least one"):
+        run_suite(ExactModel(), "pinv", [])
+
+
+# --------------------------------------------------------------------------------------------------
+# experiment runner
+
+
+def test_fig56_runner_resumes(tmp_path):
+    kw = dict(runs=2, iterations=2000, compaction=1500, eval_every=1000, test_borders=(0.3,), methods=("pinv",),
+              max_steps=200, progress=False)
+    agg, stats = ex.figure56(tmp_path, jobs=2, **kw)
+    files = sorted(p for p in tmp_path.glob("fig56-*.json"))
+    assert len(files) == 2 and len(stats["computed"]) == 2 and stats["skipped"] == []
+    assert (tmp_path / "fig56.json").is_file() and (tmp_path / "fig56.png").stat().st_size > 1000
+    assert agg["iterations"] == [1000, 2000] and agg["n_runs"] == 2
+    r = agg["results"]["pinv"]["0.3"]
+    assert len(r["success_rate"]["mean"]) == 2 and len(r["success_rate"]["std"]) == 2
+    mtimes = {p.name: p.stat().st_mtime_ns for p in files}
+    files[0].unlink()
+    agg2, stats2 = ex.figure56(tmp_path, jobs=1, **kw)
+    assert stats2["computed"] == [files[0].name] and stats2["skipped"] == [files[1].name]
+    assert files[1].stat().st_mtime_ns == mtimes[files[1].name]
+    assert agg2["results"] == agg["results"]  # seeded: the recomputed run is the same run
+    # a different configuration does not reuse these files
+    _, stats3 = ex.figure56(tmp_path, jobs=1, **{**kw, "runs": 1, "max_steps": 150})
+    assert len(stats3["computed"]) == 1
+
+
+def test_fig4_runner_aggregates_and_plots(tmp_path):
+    agg, stats = ex.figure4(tmp_path, runs=2, configs=((2000, 1500),), train_borders=(0.0, 0.1), jobs=1,
+                            progress=False)
+    assert len(stats["computed"]) == 4
+    assert len(agg["curves"]) == 2
+    for c in agg["curves"]:
+        assert c["iterations"] == [1000, 2000] and c["n_runs"] == 2
+        assert all(v > 0 for v in c["error"]["mean"]) and len(c["macro"]["std"]) == 2
+    assert (tmp_path / "fig4.png").stat().st_size > 1000
+    data = json.loads((tmp_path / "fig4.json").read_text())
+    assert data["figure"] == 4
+    # resume: nothing recomputed
+    _, again = ex.figure4(tmp_path, runs=2, configs=((2000, 1500),), train_borders=(0.0, 0.1), jobs=1,
+                          progress=False)
+    assert again["computed"] == [] and len(again["skipped"]) == 4
+    # a corrupt run file is recomputed
+    victim = sorted(tmp_path.glob("fig4-*.json"))[0]
+    victim.write_text("{")
+    _, third = ex.figure4(tmp_path, runs=2, configs=((2000, 1500),), train_borders=(0.0, 0.1), jobs=1,
+                          progress=False)
+    assert third["computed"] == [victim.name]
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".tmp")]
+
+
+def test_experiment_specs_refuse_bad_values():
+    with pytest.raises(ValueError, match="runs"):
+        ex.fig4_specs(runs=0)
+    with pytest.raises(ValueError, match="border"):
+        ex.fig4_specs(runs=1, train_borders=(0.5,))
+    with pytest.raises(ValueError, match="compaction"):
+        ex.fig56_specs(runs=1, compaction=-3)
+    with pytest.raises(ValueError, match="methods"):
+        ex.fig56_specs(runs=1, methods=("nope",))
+    names = [s["name"] for s in ex.fig4_specs(runs=2)]
+    assert len(set(names)) == len(names) == 8
+
+
+@pytest.mark.slow
+def test_learned_model_reaches_like_the_paper():
+    """One 100k-iteration model (train border 0.1, seed 0), test border 0.3, before and after compaction
+    (compaction at 100k, then 20k more): SPEC/issue targets for methods (b) and (c)."""
+    from tasks.forward_model import continue_training, make_arm_model, sample_rng
+
+    model = make_arm_model(0, 0.1, compaction_iteration=100_000)
+    rng = sample_rng(0)
+    tests = suite_tests(0.3)
+    for stretch, after in ((100_000, False), (20_000, True)):
+        continue_training(model, stretch, rng, 0.1)
+        assert model.xcsf.compacting_ == after
+        s, _ = run_suite(model, "pinv", tests)
+        assert s["n_success"] == 78 and s["mean_path_efficiency"] >= 0.97
+        if not after:
+            s, _ = run_suite(model, "transpose", tests)
+            assert s["n_success"] == 78 and s["mean_path_efficiency"] >= 0.93
