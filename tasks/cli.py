@@ -21,6 +21,10 @@ import argparse
 import logging
 import os
 import sys
+
+# MuJoCo needs no GL context except for renders, which open EGL themselves (tasks.render); without
+# this, importing mujoco looks for an X display (GLFW) and warns on a headless machine.
+os.environ.setdefault("MUJOCO_GL", "disable")
 import time
 from pathlib import Path
 from tasks import render_cli
@@ -223,8 +227,8 @@ def cmd_reach(a) -> int:
 def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
     """Videos of three of the demo's reaches (one per goal) with the transpose method, as MP4 and
     GIF; without EGL, the render command's one-line message and the demo goes on."""
-    code = main(["render", "--results", str(results["transpose"]), "--test", "13", "39", "65", "--gif",
-                 "--out", str(out_dir / "videos")])
+    code = main(["render", "--results", str(results["transpose"]), "--test", "13", "--test", "39",
+                 "--test", "65", "--gif", "--out", str(out_dir / "videos")])
     if code:
         print("video: not written (see the message above)")
 
