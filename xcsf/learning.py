@@ -63,62 +63,87 @@ def closest(pop, prm, mset, d2buf):
 
 
 @njit_inline
-def fill_input(pop, prm, i, x, phi, classic_phi):
-    """The prediction input of classifier ``i``: ``phi``, or ``[x0, x - c_i]`` in classic XCSF."""
-    if not prm.classic:
-        return phi
-    classic_phi[0] = prm.x0
-    for j in range(x.shape[0]):
-        classic_phi[j + 1] = x[j] - pop.center[i, j]
-    return classic_phi
+def fill_input(center, i, x, phi, inp, classic, x0):
+    """Write classifier ``i``'s prediction input into ``inp``: ``phi``, or ``[x0, x - c_i]`` in
+    classic XCSF. Hot helpers take single arrays and scalars, never the population tuple:
+    binding a tuple of arrays costs reference counting on every one of them, per call."""
+    if classic:
+        inp[0] = x0
+        for j in range(x.shape[0]):
+            inp[j + 1] = x[j] - center[i, j]
+    else:
+        for j in range(phi.shape[0]):
+            inp[j] = phi[j]
 
 
 @njit
-def system_prediction(pop, prm, mset, n_match, x, phi, out, classic_phi):
-    """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,)."""
-    m = out.shape[0]
+def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
+    """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,); the plain
+    mean if every fitness is zero."""
+    weights, center, fitness = pop.weights, pop.center, pop.fitness
+    classic, x0 = prm.classic, prm.x0
+    m, p = weights.shape[1], weights.shape[2]
     out[:] = 0.0
     total = 0.0
     for a in range(n_match):
-        total += pop.fitness[mset[a]]
-    uniform = not total > 0.0
+        i = mset[a]
+        fill_input(center, i, x, phi, inp, classic, x0)
+        f = fitness[i]
+        total += f
+        for o in range(m):
+            v = 0.0
+            for j in range(p):
+                v += weights[i, o, j] * inp[j]
+            out[o] += f * v
+    if total > 0.0:
+        for o in range(m):
+            out[o] /= total
+        return
     for a in range(n_match):
         i = mset[a]
-        inp = fill_input(pop, prm, i, x, phi, classic_phi)
-        f = 1.0 / n_match if uniform else pop.fitness[i] / total
+        fill_input(center, i, x, phi, inp, classic, x0)
         for o in range(m):
-            out[o] += f * linear_output(pop.weights, i, inp, o)
+            out[o] += linear_output(weights, i, inp, o) / n_match
 
 
 @njit
-def update_set(pop, prm, mset, n_match, x, phi, target, classic_phi, scratch, kappa):
+def update_set(pop, prm, mset, n_match, x, phi, target, inp, scratch, kappa):
+    """Experience, RLS weights, error, set-size estimate, then fitness, for the match set."""
+    weights, gain, center = pop.weights, pop.gain, pop.center
+    error, set_size, fitness = pop.error, pop.set_size, pop.fitness
+    experience, numerosity = pop.experience, pop.numerosity
+    classic, x0, beta = prm.classic, prm.x0, prm.beta
+    lam, delta, eps0, alpha, nu = prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu
+    m, p = weights.shape[1], weights.shape[2]
     micro_total = 0
     for a in range(n_match):
-        micro_total += pop.numerosity[mset[a]]
-    m = target.shape[0]
+        micro_total += numerosity[mset[a]]
     for a in range(n_match):
         i = mset[a]
-        pop.experience[i] += 1
-        rate = max(1.0 / pop.experience[i], prm.beta)
-        inp = fill_input(pop, prm, i, x, phi, classic_phi)
-        rls_update(pop.weights, pop.gain, i, inp, target, prm.rls_lambda, prm.rls_delta, scratch)
+        experience[i] += 1
+        rate = max(1.0 / experience[i], beta)
+        fill_input(center, i, x, phi, inp, classic, x0)
+        rls_update(weights, gain, i, inp, target, lam, delta, scratch)
         err = 0.0
         for o in range(m):
-            err += abs(target[o] - linear_output(pop.weights, i, inp, o))
+            v = 0.0
+            for j in range(p):
+                v += weights[i, o, j] * inp[j]
+            err += abs(target[o] - v)
         err /= m
-        pop.error[i] += rate * (err - pop.error[i])
-        pop.set_size[i] += rate * (micro_total - pop.set_size[i])
+        error[i] += rate * (err - error[i])
+        set_size[i] += rate * (micro_total - set_size[i])
     # fitness from the relative accuracy within the match set
     acc_sum = 0.0
     for a in range(n_match):
         i = mset[a]
-        e = pop.error[i]
-        kap = 1.0 if e <= prm.eps0 else prm.alpha * (prm.eps0 / e) ** prm.nu
-        kappa[a] = kap * pop.numerosity[i]
+        e = error[i]
+        kap = 1.0 if e <= eps0 else alpha * (eps0 / e) ** nu
+        kappa[a] = kap * numerosity[i]
         acc_sum += kappa[a]
     for a in range(n_match):
         i = mset[a]
-        pop.fitness[i] += prm.beta * (kappa[a] / acc_sum - pop.fitness[i])
+        fitness[i] += beta * (kappa[a] / acc_sum - fitness[i])
 
 
 @njit
@@ -185,7 +210,7 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     m = targets.shape[1]
     p = pop.weights.shape[2]
     pred = np.empty(m)
-    classic_phi = np.empty(p)
+    inp = np.empty(p)
     phi = np.empty(p)
     scratch = np.empty(4 * p + p * p)
     kappa = np.empty(n_cap)
@@ -208,12 +233,12 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
             if n_match == 0:   # deletion took the new classifier: cover again without deleting
                 mset[0] = cover(pop, prm, x, t, rng)
                 n_match = 1
-        system_prediction(pop, prm, mset, n_match, x, phi, pred, classic_phi)
+        system_prediction(pop, prm, mset, n_match, x, phi, pred, inp)
         e = 0.0
         for o in range(m):
             e += abs(y[o] - pred[o])
         err_out[s] = e / m
-        update_set(pop, prm, mset, n_match, x, phi, y, classic_phi, scratch, kappa)
+        update_set(pop, prm, mset, n_match, x, phi, y, inp, scratch, kappa)
         if ga_due(pop, prm, mset, n_match, t):
             run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
         t += 1
@@ -226,7 +251,7 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
     p = pop.weights.shape[2]
-    classic_phi = np.empty(p)
+    inp = np.empty(p)
     phi = np.empty(p)
     for r in range(cond.shape[0]):
         x = cond[r]
@@ -236,7 +261,7 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
         n_match = match(pop, prm, x, mset, work_f)
         if pop.meta[COMPACTING] != 0 or n_match == 0:
             n_match = closest(pop, prm, mset, work_f)
-        system_prediction(pop, prm, mset, n_match, x, phi, out[r], classic_phi)
+        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp)
 
 
 @njit
