@@ -182,8 +182,10 @@ class TransposeInverse(Controller):
     """Paper's method (b): Rao & Ballard's forward-backward iteration ``u += rate * J^T (d - J u)``.
 
     Run per classifier from u = 0 for ``iterations`` steps, then averaged with numerosity weights, which
-    is what the paper describes (inverse per classifier, average over micro-classifiers); the iteration
-    runs on all M classifiers at once.
+    is what the paper describes (inverse per classifier, average over micro-classifiers). The iterations
+    are not looped: ``iterate`` computes their result in closed form (a geometric series of 2x2
+    matrices, by binary doubling) on all M classifiers at once, equal to the literal loop
+    (``iterate_reference``) to rounding and about 4x faster per call.
 
     ``units`` fixes the joint unit of u inside the iteration. The iteration converges to the minimum-norm
     inverse only where rate * sigma^2 * iterations is not small (sigma: singular values of J in that
@@ -203,20 +205,51 @@ class TransposeInverse(Controller):
 
     def _raw(self, J, num, fit, posture, d):
         W = J if self.units == "radian" else J * (np.pi / 180.0)  # hand change per unit of u
-        # The iterate stays in the row space, u_k = W^T v_k, with v_{k+1} = v_k + rate (d - W W^T v_k):
-        # the same numbers as iterating u itself, on 2-vectors instead of 3-vectors.
-        G = W @ np.swapaxes(W, 1, 2)  # (M, 2, 2)
-        g00, g01, g11 = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
-        v0 = np.zeros(J.shape[0])
-        v1 = np.zeros(J.shape[0])
-        for _ in range(self.iterations):
-            r0 = d[0] - (g00 * v0 + g01 * v1)
-            r1 = d[1] - (g01 * v0 + g11 * v1)
-            v0 = v0 + self.rate * r0
-            v1 = v1 + self.rate * r1
-        u = np.einsum("mij,mi->mj", W, np.stack([v0, v1], axis=1))  # (M, 3)
+        u = self.iterate(W, d, self.rate, self.iterations)  # (M, 3)
         u = _weighted_mean(u, num)
         return np.degrees(u) if self.units == "radian" else u
+
+    @staticmethod
+    def iterate(W, d, rate, iterations):
+        """The ``iterations``-step iteration ``u += rate W^T (d - W u)`` from u = 0, per classifier, in
+        closed form: (M, 3) for W (M, 2, 3) and d (2,).
+
+        The iterate stays in the row space, u_n = W^T v_n, and v_{k+1} = B v_k + rate d with the
+        symmetric 2x2 ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric sum is
+        built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k + rate d``,
+        ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps on (M,)-arrays instead of n, and
+        the series form needs no inverse, so singular W is fine. B^k is a polynomial in B, hence
+        symmetric, and is kept as its three entries (p, q, s) = [[p, q], [q, s]]. Equal to the literal
+        loop (``iterate_reference``) to rounding.
+        """
+        x0, x1, x2, y0, y1, y2 = W.reshape(len(W), 6).T  # rows x, y of each W
+        # B = I - rate W W^T (elementwise products: much cheaper than einsum/matmul for 2x3 blocks)
+        b00 = 1.0 - rate * (x0 * x0 + x1 * x1 + x2 * x2)
+        b01 = -rate * (x0 * y0 + x1 * y1 + x2 * y2)
+        b11 = 1.0 - rate * (y0 * y0 + y1 * y1 + y2 * y2)
+        rd0, rd1 = rate * d[0], rate * d[1]
+        # n = 1: v = rate d, P = B
+        v0 = np.full(len(W), rd0)
+        v1 = np.full(len(W), rd1)
+        p, q, s = b00, b01, b11
+        for bit in bin(int(iterations))[3:]:
+            # n -> 2n
+            v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
+            p, q, s = p * p + q * q, q * (p + s), q * q + s * s
+            if bit == "1":  # n -> n + 1
+                v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
+                p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
+        return v0[:, None] * W[:, 0, :] + v1[:, None] * W[:, 1, :]
+
+    @staticmethod
+    def iterate_reference(W, d, rate, iterations):
+        """The paper's iteration as written, ``u += rate W^T (d - W u)`` from u = 0 on the 3-vectors
+        of all M classifiers at once: the reference ``iterate`` is tested against (n steps)."""
+        u = np.zeros((W.shape[0], W.shape[2]))
+        Wt = np.swapaxes(W, 1, 2)
+        for _ in range(int(iterations)):
+            u = u + rate * np.einsum("mji,mi->mj", Wt, d - np.einsum("mij,mj->mi", W, u))
+        return u
 
 
 class PseudoInverse(Controller):

@@ -200,6 +200,66 @@ def test_transpose_averages_per_classifier_iterations_over_micro_classifiers():
     assert np.allclose(got, unit(want))
 
 
+def random_jacobians(m, seed):
+    """M per-radian Jacobians of the arm's size: well-conditioned, near-singular (rows parallel up to
+    1e-7 .. 1e-12) and exactly singular (rank 1, one zero row, all zero)."""
+    rng = np.random.default_rng(seed)
+    J = rng.normal(scale=1.5, size=(m, 2, 3))
+    k = m // 6
+    row = rng.normal(size=(k, 1, 3))
+    J[k:2 * k] = row * np.array([1.0, -0.75])[None, :, None] + 10.0 ** rng.uniform(-12, -7, (k, 1, 1)) \
+        * rng.normal(size=(k, 2, 3))                      # near-singular
+    J[2 * k:3 * k] = row * np.array([1.0, 2.0])[None, :, None]  # rank 1, exactly (factor 2)
+    J[3 * k, 1] = 0.0                                       # one zero row
+    J[3 * k + 1] = 0.0                                      # no map at all
+    return J
+
+
+def assert_rows_close(got, want, rtol):
+    err = np.linalg.norm(got - want, axis=-1)
+    size = np.linalg.norm(want, axis=-1)
+    assert np.all(err <= rtol * size), np.max(err / np.where(size > 0, size, 1))
+
+
+@pytest.mark.parametrize("units", ["radian", "degree"])
+@pytest.mark.parametrize("iterations", [1, 2, 3, 64, 100, 101, 255])
+@pytest.mark.parametrize("seed", range(3))
+def test_transpose_closed_form_equals_literal_iteration(units, iterations, seed):
+    J = random_jacobians(60, seed)
+    W = J if units == "radian" else J * (np.pi / 180.0)
+    d = np.random.default_rng(100 + seed).normal(size=2)
+    got = TransposeInverse.iterate(W, d, 0.05, iterations)
+    want = TransposeInverse.iterate_reference(W, d, 0.05, iterations)
+    assert got.shape == want.shape == (60, 3)
+    assert_rows_close(got, want, 1e-9)
+    assert np.all(got[31] == 0) and np.all(want[31] == 0)  # zero map: zero command, no NaN
+    # the whole controller: numerosity-weighted mean of the literal iterates, in degrees or not
+    num = np.random.default_rng(seed).integers(1, 20, 60).astype(float)
+    ctl = TransposeInverse(iterations=iterations, units=units)
+    raw = ctl.raw_command(J, num, np.ones(60), np.zeros(3), np.zeros(2), d)
+    mean = (num / num.sum()) @ want
+    assert_rows_close(raw, np.degrees(mean) if units == "radian" else mean, 1e-9)
+
+
+def test_transpose_closed_form_exactly_singular_match_sets():
+    d = np.array([0.3, -0.2])
+    rank1 = np.array([[1.0, 2.0]]).T * np.array([[0.5, -1.5, 0.25]])  # row 2 = 2 x row 1, exactly
+    for J in (rank1[None], np.zeros((1, 2, 3)), np.array([[[1.0, 0.5, 0.2], [0.0, 0.0, 0.0]]])):
+        for rate in (0.05, 0.01):
+            assert_rows_close(TransposeInverse.iterate(J, d, rate, 100),
+                              TransposeInverse.iterate_reference(J, d, rate, 100), 1e-9)
+    assert np.all(TransposeInverse()(np.zeros((2, 2, 3)), np.ones(2), np.ones(2), np.zeros(3), np.zeros(2), d) == 0)
+
+
+def test_transpose_closed_form_on_the_arm_jacobian():
+    for q, g in itertools.product(POSTURES, GOALS):
+        J, num, fit = match_set(q)
+        d = g - fk(q)
+        for units, W in (("radian", J), ("degree", J * np.pi / 180)):
+            assert_rows_close(TransposeInverse.iterate(W, d, 0.05, 100),
+                              TransposeInverse.iterate_reference(W, d, 0.05, 100), 1e-9)
+
+
 def test_pinv_uses_fitness_weighted_mean_jacobian():
     J, num, fit = two_classifiers()
     d = np.array([0.3, -0.2])
