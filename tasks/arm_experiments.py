@@ -13,7 +13,8 @@ efficiency over the successful tests and mean steps are recorded, then averaged 
 evaluation at the compaction iteration (100k) sees the model just before compaction starts (XCSF
 switches at its first learning iteration numbered 100000); the next ones see the compacting model.
 
-Runs are independent: they run in a ``ProcessPoolExecutor`` (``jobs`` workers, spawn start method),
+Runs are independent: they run in worker processes (``jobs`` workers, spawn start method; a worker that
+dies costs only its own run, see ``tasks.pool``),
 each finished run is written at once to its own JSON file in the output folder (atomically), and a
 run whose file already exists (same configuration: the file name carries a hash of it) is loaded
 instead of recomputed, so an interrupted experiment resumes. The aggregate (mean and std over runs
@@ -25,14 +26,13 @@ configuration.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
-import multiprocessing
 import os
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -283,18 +283,21 @@ def run_specs(specs, out_dir, jobs: int | None = None, progress: bool = True):
                 if bar is not None:
                     bar.update(1)
         elif todo:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx) as pool:
-                futures = {pool.submit(_execute, s, str(out)): s for s in todo}
-                for f in as_completed(futures):
-                    s = futures[f]
-                    try:
-                        computed.append(f.result())
-                    except Exception as e:  # noqa: BLE001
-                        log.error("run %s failed: %s", s["name"], e)
-                        failed.append((s["name"], f"{type(e).__name__}: {e}"))
-                    if bar is not None:
-                        bar.update(1)
+            from tasks.pool import run_in_processes
+
+            def on_done(s, f):
+                try:
+                    computed.append(f.result())
+                except Exception as e:  # noqa: BLE001
+                    log.error("run %s failed: %s", s["name"], e)
+                    failed.append((s["name"], f"{type(e).__name__}: {e}"))
+                if bar is not None:
+                    bar.update(1)
+
+            # a worker that dies costs only its own run: the runs its broken pool took down are run
+            # again, each in its own process (tasks.pool)
+            run_in_processes(functools.partial(_execute, out_dir=str(out)), todo, min(jobs, len(todo)),
+                             on_done, start_method="spawn")
     finally:
         if bar is not None:
             bar.close()

@@ -1,0 +1,509 @@
+"""Experiment runner for the function experiments (Butz & Herbort 2008, section 3; Figures 1-3).
+
+* :class:`RunSpec` describes one run: function, condition dimensions ``k`` (the paper's ``n``),
+  outputs ``m``, modifiers ``a`` and ``b``, population size ``n_max``, ``iterations``,
+  ``compaction_iteration``, evaluation interval and test-set size, ``seed`` and any further
+  :class:`xcsf.XCSF` keyword (``params``).
+* :func:`run_one` trains one XCSF online on fresh samples and records, every ``eval_every``
+  iterations, the mean absolute error on a fixed test set and the population sizes.
+* :func:`run_sweep` runs many specs in parallel (local process pool, a Dask cluster, or Ray),
+  saving each finished run as its own JSON file the moment it ends; rerunning resumes.
+* :func:`aggregate` averages the curves over seeds, per configuration.
+
+Choices the paper leaves open (written down here and in the README):
+
+* Learning is online: every learning iteration sees a fresh uniform sample (drawn in chunks of
+  ``chunk`` samples from a generator seeded by the run's seed); nothing is ever reused.
+* The error curve is the mean absolute error (over outputs and samples) of the system prediction on
+  a fixed test set of ``n_test`` fresh uniform samples drawn once per run from the seed (the same
+  test set for every configuration that shares a seed, function shape and ``k``/``m``). The paper's
+  XCSFJava plots the moving average of training errors instead; on fresh uniform samples both
+  estimate the same generalisation error.
+* The population sizes recorded are the macro-classifier count (distinct classifiers, what the
+  paper's figures show) and the micro count (sum of numerosities, at most ``n_max``).
+* Random streams: the test set comes from ``SeedSequence([seed, 0])``, the training samples from
+  ``SeedSequence([seed, 1])`` and the XCSF model gets ``random_state=seed``. Same spec, same record,
+  bit for bit, whichever engine runs it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Iterable, Optional
+
+import numpy as np
+
+from .functions import FUNCTIONS, get_function, sample
+
+__all__ = ["RunSpec", "run_one", "run_sweep", "aggregate", "load_records", "spec_path",
+           "config_label", "ENGINES"]
+
+ENGINES = ("process", "dask", "ray", "serial")
+RECORD_FORMAT = 1
+
+
+# ---------------------------------------------------------------------------------------- specs
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run. ``k`` is the number of condition dimensions (the paper's ``n``).
+
+    ``params`` holds further :class:`xcsf.XCSF` keywords (``eps0``, ``beta``, ...), as a dict
+    (stored sorted). ``snapshots`` lists iterations at which the whole population is kept in the
+    record (besides the final one when ``keep_final_population``): Figures 1 and 3 need them.
+    """
+    function: str = "f1"
+    k: int = 3
+    m: int = 1
+    a: float = 1.0
+    b: float = 1.0
+    n_max: int = 6400
+    iterations: int = 500_000
+    compaction_iteration: Optional[int] = 400_000
+    eval_every: int = 1000
+    n_test: int = 1000
+    seed: int = 0
+    eps0: float = 0.01
+    params: tuple = ()
+    snapshots: tuple = ()
+    keep_final_population: bool = False
+    chunk: int = 1000
+
+    def __post_init__(self):
+        # normalise so that equal specs have equal dicts, hashes and file names
+        params = self.params
+        if isinstance(params, dict):
+            params = tuple(sorted(params.items()))
+        object.__setattr__(self, "params", tuple((str(k), v) for k, v in params))
+        object.__setattr__(self, "snapshots", tuple(sorted(int(s) for s in self.snapshots)))
+        for name in ("a", "b", "eps0"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        self.validate()
+
+    def validate(self):
+        def integer(name, low):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < low:
+                raise ValueError(f"{name}={v!r} is invalid: must be an integer >= {low}")
+
+        if self.function not in FUNCTIONS:
+            raise ValueError(f"function={self.function!r} is invalid: choose one of {sorted(FUNCTIONS)}")
+        integer("k", 1)
+        integer("m", 1)
+        integer("n_max", 1)
+        integer("iterations", 1)
+        integer("eval_every", 1)
+        integer("n_test", 1)
+        integer("seed", 0)
+        integer("chunk", 1)
+        if self.function == "f3" and self.m > self.k:
+            raise ValueError(f"f3 needs m <= k (output j uses condition dimension x_j), "
+                             f"got m={self.m}, k={self.k}")
+        ci = self.compaction_iteration
+        if ci is not None and (not isinstance(ci, (int, np.integer)) or isinstance(ci, bool) or ci < 0):
+            raise ValueError(f"compaction_iteration={ci!r} is invalid: must be None or an integer >= 0")
+        for s in self.snapshots:
+            if not 0 < s <= self.iterations:
+                raise ValueError(f"snapshot iteration {s} is outside 1..{self.iterations}")
+        for name in ("a", "b", "eps0"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: must be finite")
+        reserved = {"n_max", "eps0", "compaction_iteration", "random_state"}
+        clash = reserved.intersection(k for k, _ in self.params)
+        if clash:
+            raise ValueError(f"params may not set {sorted(clash)}: they are RunSpec fields")
+
+    # ------------------------------------------------------------------ identity
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["params"] = {k: v for k, v in self.params}
+        d["snapshots"] = list(self.snapshots)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunSpec":
+        d = dict(d)
+        d["params"] = tuple(sorted(d.get("params", {}).items()))
+        d["snapshots"] = tuple(d.get("snapshots", ()))
+        return cls(**d)
+
+    def config(self) -> dict:
+        """The spec without its seed: runs with equal configs are averaged by :func:`aggregate`."""
+        d = self.to_dict()
+        d.pop("seed")
+        return d
+
+    def digest(self) -> str:
+        return hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:10]
+
+    def name(self) -> str:
+        """A readable, stable file stem: ``f2_k3_m1_a1_b1_N6400_it500000_c400000_s0_<hash>``."""
+        c = "none" if self.compaction_iteration is None else self.compaction_iteration
+        return (f"{self.function}_k{self.k}_m{self.m}_a{_num(self.a)}_b{_num(self.b)}_N{self.n_max}"
+                f"_it{self.iterations}_c{c}_s{self.seed}_{self.digest()}")
+
+    def xcsf_kwargs(self) -> dict:
+        kw = {k: v for k, v in self.params}
+        kw.update(n_max=self.n_max, eps0=self.eps0, compaction_iteration=self.compaction_iteration,
+                  random_state=self.seed)
+        return kw
+
+
+def _num(v: float) -> str:
+    """A short file-name-safe rendering of a number: 1.0 -> 1, 6.283185 -> 6.28319, -0.5 -> m0.5."""
+    s = f"{v:.6g}"
+    return s.replace("-", "m").replace("+", "")
+
+
+def config_label(config: dict) -> str:
+    """``f2 m=1 a=1 b=1`` (for legends and tables)."""
+    return f"{config['function']} m={config['m']} a={_num(config['a'])} b={_num(config['b'])}"
+
+
+# ---------------------------------------------------------------------------------------- one run
+def _population(model) -> dict:
+    """The population as JSON-able lists (what the ellipse plots need, plus a little more)."""
+    c = model.classifiers()
+    keep = ("center", "stretch", "rotation", "numerosity", "error", "experience", "fitness")
+    return {key: c[key].tolist() for key in keep}
+
+
+def run_one(spec: RunSpec) -> dict:
+    """Train one XCSF on fresh samples of ``spec.function`` and return its learning curves.
+
+    Returns a JSON-able dict: ``spec``, ``name``, ``curves`` (``iterations``, ``test_error``,
+    ``macro``, ``micro``, one entry per ``eval_every`` iterations and at the end), ``final``
+    (``test_error``, ``macro``, ``micro``, ``summary``), ``compaction`` (macro/micro/error at the
+    last evaluation before compaction starts and at the end), ``populations`` (snapshots) and
+    ``timing`` (seconds; the only entry that differs between identical runs).
+    """
+    if isinstance(spec, dict):
+        spec = RunSpec.from_dict(spec)
+    from xcsf import XCSF   # imported here: workers of a remote cluster import it on first use
+
+    f = get_function(spec.function)
+    test_ctx, test_in, test_out = sample(f, spec.n_test, spec.k, spec.m, spec.a, spec.b,
+                                         np.random.default_rng(np.random.SeedSequence([spec.seed, 0])))
+    train_rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 1]))
+    model = XCSF(**spec.xcsf_kwargs())
+
+    stops = set(range(spec.eval_every, spec.iterations + 1, spec.eval_every))
+    stops.add(spec.iterations)
+    snapshot_set = set(spec.snapshots)
+    stops |= snapshot_set
+    curves = {"iterations": [], "test_error": [], "macro": [], "micro": []}
+    populations = {}
+    t0 = time.perf_counter()
+    done = 0
+    for stop in sorted(stops):
+        while done < stop:
+            n = min(spec.chunk, stop - done)
+            ctx, inp, out = sample(f, n, spec.k, spec.m, spec.a, spec.b, train_rng)
+            model.partial_fit(inp, out, context=ctx)
+            done += n
+        if stop % spec.eval_every == 0 or stop == spec.iterations:
+            pred = np.asarray(model.predict(test_in, context=test_ctx)).reshape(test_out.shape)
+            curves["iterations"].append(done)
+            curves["test_error"].append(float(np.abs(pred - test_out).mean()))
+            curves["macro"].append(model.n_macro_)
+            curves["micro"].append(model.n_micro_)
+        if stop in snapshot_set:
+            populations[str(stop)] = _population(model)
+    seconds = time.perf_counter() - t0
+    if spec.keep_final_population:
+        populations["final"] = _population(model)
+
+    ci = spec.compaction_iteration
+    compaction = None
+    if ci is not None and ci < spec.iterations:
+        before = [i for i, it in enumerate(curves["iterations"]) if it <= ci]
+        b = before[-1] if before else None
+        compaction = {
+            "iteration": ci,
+            "macro_before": None if b is None else curves["macro"][b],
+            "micro_before": None if b is None else curves["micro"][b],
+            "error_before": None if b is None else curves["test_error"][b],
+            "macro_after": curves["macro"][-1], "micro_after": curves["micro"][-1],
+            "error_after": curves["test_error"][-1],
+        }
+    return {
+        "format": RECORD_FORMAT,
+        "name": spec.name(),
+        "spec": spec.to_dict(),
+        "curves": curves,
+        "final": {"test_error": curves["test_error"][-1], "macro": curves["macro"][-1],
+                  "micro": curves["micro"][-1], "summary": model.summary()},
+        "compaction": compaction,
+        "populations": populations,
+        "timing": {"seconds": seconds, "iterations_per_second": spec.iterations / max(seconds, 1e-9)},
+    }
+
+
+# ---------------------------------------------------------------------------------------- files
+def spec_path(spec: RunSpec, out_dir) -> Path:
+    return Path(out_dir) / f"{spec.name()}.json"
+
+
+def _write_json_atomic(path: Path, obj):
+    """Write ``obj`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(obj, fh, separators=(",", ":"))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _load_existing(spec: RunSpec, path: Path) -> Optional[dict]:
+    """The saved record for ``spec``, or None if missing, unreadable or for another spec."""
+    if not path.exists():
+        return None
+    try:
+        with open(path) as fh:
+            rec = json.load(fh)
+    except (OSError, ValueError) as exc:
+        warnings.warn(f"ignoring unreadable run file {path} ({exc}); it will be recomputed")
+        return None
+    if not isinstance(rec, dict) or rec.get("spec") != spec.to_dict() or "curves" not in rec:
+        warnings.warn(f"run file {path} does not hold this spec; it will be recomputed")
+        return None
+    return rec
+
+
+def load_records(out_dir) -> list:
+    """Every run record (``*.json`` with a ``spec`` and ``curves``) in ``out_dir``."""
+    records = []
+    for path in sorted(Path(out_dir).glob("*.json")):
+        try:
+            with open(path) as fh:
+                rec = json.load(fh)
+        except (OSError, ValueError):
+            continue
+        if isinstance(rec, dict) and "spec" in rec and "curves" in rec:
+            records.append(rec)
+    return records
+
+
+# ---------------------------------------------------------------------------------------- sweeps
+def _engine_process(todo, jobs, on_done):
+    from .pool import run_in_processes
+
+    # spawn, not fork: the caller may hold threads (a Dask client, tqdm's monitor) and numba's
+    # compiled functions load from their cache in each worker anyway. A worker that dies (killed,
+    # out of memory) costs only its own run: the runs its broken pool took down are run again.
+    # Interrupted: the queued runs are dropped and the running ones not waited for.
+    run_in_processes(run_one, todo, jobs, on_done, start_method="spawn")
+
+
+def _engine_serial(todo, jobs, on_done):
+    import concurrent.futures as cf
+
+    for spec in todo:
+        fut = cf.Future()
+        try:
+            fut.set_result(run_one(spec))
+        except Exception as exc:   # noqa: BLE001 - handed to on_done like the other engines
+            fut.set_exception(exc)
+        on_done(spec, fut)
+
+
+def _engine_dask(todo, jobs, on_done, address, cluster_kwargs):
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ImportError("engine='dask' needs dask's distributed scheduler: "
+                          "pip install 'dask[distributed]'") from None
+    cluster = None
+    own_client = True
+    if isinstance(address, Client):
+        client, own_client = address, False
+    elif address is None:
+        kw = {"n_workers": jobs, "threads_per_worker": 1, "processes": True,
+              "dashboard_address": None}
+        kw.update(cluster_kwargs or {})
+        cluster = LocalCluster(**kw)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        futures = {}
+        for spec in todo:
+            fut = client.submit(run_one, spec, pure=False, key=f"xcsf-run-{spec.name()}")
+            futures[fut] = spec
+        for fut in as_completed(list(futures)):
+            on_done(futures[fut], fut)
+            fut.release()
+    finally:
+        if own_client:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _RayFuture:
+    def __init__(self, ray, ref):
+        self._ray, self._ref = ray, ref
+
+    def result(self):
+        return self._ray.get(self._ref)
+
+
+def _engine_ray(todo, jobs, on_done, address):
+    try:
+        import ray
+    except ImportError:
+        raise ImportError("engine='ray' needs the ray package, which is not installed "
+                          "(pip install 'ray[default]'), or use engine='process' or 'dask'") from None
+    started = False
+    if not ray.is_initialized():
+        kw = {"address": address} if address else {"num_cpus": jobs}
+        ray.init(**kw)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(run_one)
+        refs = {remote.remote(spec): spec for spec in todo}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                on_done(refs[ref], _RayFuture(ray, ref))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def run_sweep(specs: Iterable[RunSpec], out_dir, engine: str = "process", address=None,
+              jobs: Optional[int] = None, progress: bool = True, cluster_kwargs: Optional[dict] = None,
+              desc: str = "runs") -> list:
+    """Run every spec (skipping those already saved in ``out_dir``); return their records in order.
+
+    ``engine``: ``'process'`` (a local ``ProcessPoolExecutor`` with ``jobs`` workers, default
+    ``os.cpu_count()``), ``'dask'`` (``address`` of a scheduler, a ``distributed.Client``, or None
+    for a ``LocalCluster`` of ``jobs`` single-threaded workers; ``cluster_kwargs`` go to it),
+    ``'ray'`` (``address`` of a Ray cluster or None for a local one) or ``'serial'`` (in this
+    process, no pool). Each finished run is written at once to ``out_dir/<spec name>.json``
+    (atomically), so an interrupted sweep keeps what it finished and a rerun computes only the
+    missing runs. A run that fails does not stop the others; after all have ended a RuntimeError
+    lists the failures.
+    """
+    specs = [s if isinstance(s, RunSpec) else RunSpec.from_dict(s) for s in specs]
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} is invalid: choose one of {ENGINES}")
+    if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
+        raise ValueError(f"jobs={jobs!r} is invalid: must be an integer >= 1")
+    names = [s.name() for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError("the sweep lists the same spec more than once")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or os.cpu_count() or 1
+
+    records = {}
+    for spec in specs:
+        rec = _load_existing(spec, spec_path(spec, out_dir))
+        if rec is not None:
+            records[spec.name()] = rec
+    todo = [s for s in specs if s.name() not in records]
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc=desc)
+    failures = {}
+
+    def on_done(spec, fut):
+        try:
+            rec = fut.result()
+        except Exception as exc:   # noqa: BLE001 - reported after the sweep
+            failures[spec.name()] = f"{type(exc).__name__}: {exc}"
+        else:
+            _write_json_atomic(spec_path(spec, out_dir), rec)
+            records[spec.name()] = rec
+            if bar is not None:
+                bar.set_postfix(err=f"{rec['final']['test_error']:.2e}", macro=rec["final"]["macro"],
+                                refresh=False)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        if todo:
+            if engine == "process":
+                _engine_process(todo, min(jobs, len(todo)), on_done)
+            elif engine == "serial":
+                _engine_serial(todo, jobs, on_done)
+            elif engine == "dask":
+                _engine_dask(todo, min(jobs, len(todo)), on_done, address, cluster_kwargs)
+            else:
+                _engine_ray(todo, jobs, on_done, address)
+    finally:
+        if bar is not None:
+            bar.close()
+    if failures:
+        lines = "; ".join(f"{k}: {v}" for k, v in sorted(failures.items()))
+        raise RuntimeError(f"{len(failures)} of {len(specs)} runs failed (the others are saved in "
+                           f"{out_dir}): {lines}")
+    return [records[n] for n in names]
+
+
+# ---------------------------------------------------------------------------------------- averaging
+def _stats(rows):
+    arr = np.asarray(rows, dtype=float)
+    return {"mean": arr.mean(axis=0).tolist(), "std": arr.std(axis=0).tolist()}
+
+
+def aggregate(records_or_dir) -> dict:
+    """Average the curves over seeds, one entry per configuration (spec without its seed).
+
+    Accepts a folder of run files or a list of records. Returns ``{"configs": [...]}``, each with
+    ``config``, ``label``, ``n_runs``, ``seeds``, ``iterations`` and, for ``test_error``, ``macro``
+    and ``micro``, the per-iteration ``mean`` and ``std`` (population standard deviation, ddof=0),
+    plus ``final`` and ``compaction`` means. Configurations keep the order they first appear in.
+    """
+    if isinstance(records_or_dir, (str, os.PathLike)):
+        records = load_records(records_or_dir)
+    else:
+        records = list(records_or_dir)
+    groups = {}
+    for rec in records:
+        config = dict(rec["spec"])
+        config.pop("seed")
+        key = json.dumps(config, sort_keys=True)
+        groups.setdefault(key, (config, []))[1].append(rec)
+    out = []
+    for config, recs in groups.values():
+        recs = sorted(recs, key=lambda r: r["spec"]["seed"])
+        its = recs[0]["curves"]["iterations"]
+        for r in recs:
+            if r["curves"]["iterations"] != its:
+                raise ValueError(f"runs of {config_label(config)} have different evaluation points")
+        entry = {"config": config, "label": config_label(config), "n_runs": len(recs),
+                 "seeds": [r["spec"]["seed"] for r in recs], "iterations": its}
+        for key in ("test_error", "macro", "micro"):
+            entry[key] = _stats([r["curves"][key] for r in recs])
+        entry["final"] = {key: float(np.mean([r["final"][key] for r in recs]))
+                          for key in ("test_error", "macro", "micro")}
+        comps = [r["compaction"] for r in recs if r.get("compaction")]
+        if comps and all(c["macro_before"] is not None for c in comps):
+            entry["compaction"] = {"iteration": comps[0]["iteration"]}
+            for key in ("macro_before", "micro_before", "error_before", "macro_after",
+                        "micro_after", "error_after"):
+                entry["compaction"][key] = float(np.mean([c[key] for c in comps]))
+        else:
+            entry["compaction"] = None
+        out.append(entry)
+    return {"configs": out}
