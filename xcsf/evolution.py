@@ -7,11 +7,41 @@ a tie). During compaction crossover and mutation are off, so offspring are copie
 parents that subsumption or the identical-condition merge fold back in (condensation).
 """
 import numpy as np
+from numba.extending import overload
 
 from ._jit import njit
 from .conditions import ELLIPSOID, contains, rotation_matrix, write_transform
 from .population import COMPACTING, N_MACRO, commit_new_row, copy_row, delete_excess
 from .rls import reset_gain
+
+
+def draw_below(rng, n):
+    """``rng.integers(0, n)`` for ``n >= 1``: the same draw from the same bits.
+
+    Compiled, ``Generator.integers`` allocates a one-element array per call (about 60 ns, more
+    than the draw); the overload below calls the very routine numba's ``integers`` uses (Lemire's
+    bounded integers on the bit generator) without the array. Plain Python (``NUMBA_DISABLE_JIT``)
+    runs this function itself.
+    """
+    return rng.integers(0, n)
+
+
+@overload(draw_below, jit_options={"cache": True, "nogil": True})
+def _draw_below_compiled(rng, n):
+    from numba.np.random import random_methods as rm
+
+    def impl(rng, n):
+        # numba's Generator.integers(0, n) with dtype int64: high = n - 1, range = high - low;
+        # random_bounded_uint64_fill for one value
+        r = np.int64(n) - np.int64(1)
+        if r == 0:
+            return np.int64(0)
+        if r <= 0xFFFFFFFF:
+            if r == 0xFFFFFFFF:
+                return np.int64(rm.next_uint32(rng.bit_generator))
+            return np.int64(rm.buffered_bounded_lemire_uint32(rng.bit_generator, r))
+        return np.int64(rm.bounded_lemire_uint64(rng.bit_generator, r))
+    return impl
 
 
 @njit
@@ -26,7 +56,7 @@ def tournament(pop, prm, mset, n_match, micro_buf, rng):
     best = -1
     best_f = -1.0
     for s in range(n_draw):
-        j = s + rng.integers(0, size - s)
+        j = s + draw_below(rng, size - s)
         cl = micro_buf[j]
         micro_buf[j] = micro_buf[s]
         micro_buf[s] = cl

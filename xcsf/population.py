@@ -140,15 +140,38 @@ def same_condition(pop, i, j):
 def commit_new_row(pop):
     """Keep the classifier written into the first free row: merge it into an identical one if any."""
     new = pop.meta[N_MACRO]
-    for j in range(new):
-        if same_condition(pop, j, new):
-            pop.numerosity[j] += 1
-            pop.meta[N_MICRO] += 1
-            pop.numerosity[new] = 0
-            return j
+    j = find_same_condition(pop.center, pop.stretch, pop.angle, new)
+    if j >= 0:
+        pop.numerosity[j] += 1
+        pop.meta[N_MICRO] += 1
+        pop.numerosity[new] = 0
+        return j
     pop.meta[N_MACRO] = new + 1
     pop.meta[N_MICRO] += pop.numerosity[new]
     return new
+
+
+@njit
+def find_same_condition(center, stretch, angle, new):
+    """The first row below ``new`` whose condition equals row ``new``'s (``same_condition``), or
+    -1. Written out over single arrays: a call per row with the population tuple costs more than
+    the comparison, which usually fails on the first allele."""
+    k = center.shape[1]
+    n_ang = angle.shape[1]
+    for j in range(new):
+        same = True
+        for d in range(k):
+            if center[j, d] != center[new, d] or stretch[j, d] != stretch[new, d]:
+                same = False
+                break
+        if same:
+            for d in range(n_ang):
+                if angle[j, d] != angle[new, d]:
+                    same = False
+                    break
+        if same:
+            return j
+    return -1
 
 
 @njit_inline
@@ -173,12 +196,19 @@ def delete_excess(pop, prm, rng, votes):
     total_f = 0.0
     for i in range(n):
         total_f += pop.fitness[i]
+    fitness, set_size, numerosity, experience = pop.fitness, pop.set_size, pop.numerosity, pop.experience
+    theta_del, delta = prm.theta_del, prm.delta
     while pop.meta[N_MICRO] > prm.n_max:
         n = pop.meta[N_MACRO]
         mean_f = total_f / pop.meta[N_MICRO]
+        # deletion_vote, written out over single arrays
         acc = 0.0
         for i in range(n):
-            acc += deletion_vote(pop, prm, i, mean_f)
+            micro_fitness = fitness[i] / numerosity[i]
+            vote = set_size[i] * numerosity[i]
+            if experience[i] > theta_del and micro_fitness < delta * mean_f:
+                vote *= mean_f / micro_fitness
+            acc += vote
             votes[i] = acc
         point = rng.random() * acc
         victim = min(np.searchsorted(votes[:n], point, side="right"), n - 1)
