@@ -12,17 +12,22 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_inline
-from .conditions import distance2
+from ._jit import njit
+from ._unrolled import match_ellipsoid, update_members
+from .conditions import ELLIPSOID, distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
-from .rls import linear_output, rls_update
+from .rls import reset_gain
 
 
 @njit
 def match(pop, prm, x, mset, d2buf):
     """Indices of the classifiers whose condition matches ``x``; ``d2buf`` gets every distance."""
     n = pop.meta[N_MACRO]
+    if prm.kind == ELLIPSOID:
+        count = match_ellipsoid(pop.center, pop.transform, x, mset, d2buf, n)
+        if count >= 0:
+            return count
     count = 0
     for i in range(n):
         d2 = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)
@@ -62,32 +67,33 @@ def closest(pop, prm, mset, d2buf):
     return count
 
 
-@njit_inline
-def fill_input(center, i, x, phi, inp, classic, x0):
-    """Write classifier ``i``'s prediction input into ``inp``: ``phi``, or ``[x0, x - c_i]`` in
-    classic XCSF. Hot helpers take single arrays and scalars, never the population tuple:
-    binding a tuple of arrays costs reference counting on every one of them, per call."""
-    if classic:
-        inp[0] = x0
-        for j in range(x.shape[0]):
-            inp[j + 1] = x[j] - center[i, j]
-    else:
-        for j in range(phi.shape[0]):
-            inp[j] = phi[j]
-
-
 @njit
 def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
     """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,); the plain
     mean if every fitness is zero."""
-    weights, center, fitness = pop.weights, pop.center, pop.fitness
-    classic, x0 = prm.classic, prm.x0
+    prediction_kernel(pop.weights, pop.center, pop.fitness, mset, n_match, x, phi, out, inp,
+                      prm.classic, prm.x0)
+
+
+@njit
+def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0):
+    """``system_prediction`` on single arrays. The per-member loops are written out here: an
+    inlined helper that takes arrays costs reference counting per call, far more than the
+    arithmetic (tens of ns per member)."""
     m, p = weights.shape[1], weights.shape[2]
-    out[:] = 0.0
+    k = x.shape[0]
+    for o in range(m):
+        out[o] = 0.0
+    if not classic:
+        for j in range(p):
+            inp[j] = phi[j]
     total = 0.0
     for a in range(n_match):
         i = mset[a]
-        fill_input(center, i, x, phi, inp, classic, x0)
+        if classic:
+            inp[0] = x0
+            for j in range(k):
+                inp[j + 1] = x[j] - center[i, j]
         f = fitness[i]
         total += f
         for o in range(m):
@@ -101,38 +107,103 @@ def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
         return
     for a in range(n_match):
         i = mset[a]
-        fill_input(center, i, x, phi, inp, classic, x0)
+        if classic:
+            inp[0] = x0
+            for j in range(k):
+                inp[j + 1] = x[j] - center[i, j]
         for o in range(m):
-            out[o] += linear_output(weights, i, inp, o) / n_match
+            v = 0.0
+            for j in range(p):
+                v += weights[i, o, j] * inp[j]
+            out[o] += v / n_match
 
 
 @njit
 def update_set(pop, prm, mset, n_match, x, phi, target, inp, scratch, kappa):
     """Experience, RLS weights, error, set-size estimate, then fitness, for the match set."""
-    weights, gain, center = pop.weights, pop.gain, pop.center
-    error, set_size, fitness = pop.error, pop.set_size, pop.fitness
-    experience, numerosity = pop.experience, pop.numerosity
-    classic, x0, beta = prm.classic, prm.x0, prm.beta
-    lam, delta, eps0, alpha, nu = prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu
+    p = pop.weights.shape[2]
+    update_kernel(pop.weights, pop.gain, pop.center, pop.error, pop.set_size, pop.fitness,
+                  pop.experience, pop.numerosity, mset, n_match, x, phi, target, inp,
+                  scratch[:p], scratch[p:2 * p], scratch[2 * p:3 * p], scratch[3 * p:4 * p],
+                  scratch[4 * p:4 * p + p * p], kappa, prm.classic, prm.x0, prm.beta,
+                  prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu)
+
+
+@njit
+def update_kernel(weights, gain, center, error, set_size, fitness, experience, numerosity,
+                  mset, n_match, x, phi, target, inp, g_phi, kvec, phi_g, left_phi, left, kappa,
+                  classic, x0, beta, lam, delta, eps0, alpha, nu):
+    """``update_set`` on single arrays, the RLS step (``rls.rls_update``, the same operations in
+    the same order) written out in the loop over the members: see ``prediction_kernel``."""
     m, p = weights.shape[1], weights.shape[2]
+    k = x.shape[0]
+    if not classic:
+        for j in range(p):
+            inp[j] = phi[j]
     micro_total = 0
     for a in range(n_match):
         micro_total += numerosity[mset[a]]
-    for a in range(n_match):
-        i = mset[a]
-        experience[i] += 1
-        rate = max(1.0 / experience[i], beta)
-        fill_input(center, i, x, phi, inp, classic, x0)
-        rls_update(weights, gain, i, inp, target, lam, delta, scratch)
-        err = 0.0
-        for o in range(m):
-            v = 0.0
-            for j in range(p):
-                v += weights[i, o, j] * inp[j]
-            err += abs(target[o] - v)
-        err /= m
-        error[i] += rate * (err - error[i])
-        set_size[i] += rate * (micro_total - set_size[i])
+    if not update_members(weights, gain, center, error, set_size, experience, mset, n_match, x,
+                          inp, target, classic, x0, beta, lam, delta, micro_total):
+        for a in range(n_match):
+            i = mset[a]
+            experience[i] += 1
+            rate = max(1.0 / experience[i], beta)
+            if classic:
+                inp[0] = x0
+                for j in range(k):
+                    inp[j + 1] = x[j] - center[i, j]
+            # ---- RLS (rls.rls_update)
+            denom = lam
+            for r in range(p):
+                acc = 0.0
+                acc2 = 0.0
+                for j in range(p):
+                    acc += gain[i, r, j] * inp[j]
+                    acc2 += inp[j] * gain[i, j, r]
+                g_phi[r] = acc
+                phi_g[r] = acc2
+                denom += inp[r] * acc
+            for r in range(p):
+                kvec[r] = g_phi[r] / denom
+            for o in range(m):
+                err = target[o]
+                for j in range(p):
+                    err -= weights[i, o, j] * inp[j]
+                for j in range(p):
+                    weights[i, o, j] += kvec[j] * err
+            for r in range(p):
+                for j in range(p):
+                    left[r * p + j] = gain[i, r, j] - kvec[r] * phi_g[j]
+            for r in range(p):
+                acc = 0.0
+                for j in range(p):
+                    acc += left[r * p + j] * inp[j]
+                left_phi[r] = acc
+            healthy = True
+            for r in range(p):
+                for j in range(r, p):
+                    aa = left[r * p + j] - left_phi[r] * kvec[j]
+                    bb = left[j * p + r] - left_phi[j] * kvec[r]
+                    v = 0.5 * (aa + bb) / lam + kvec[r] * kvec[j]
+                    if not math.isfinite(v):
+                        healthy = False
+                    gain[i, r, j] = v
+                    gain[i, j, r] = v
+                if not gain[i, r, r] > 0.0:
+                    healthy = False
+            if not healthy:
+                reset_gain(gain[i], delta)
+            # ---- error and set-size estimates
+            err = 0.0
+            for o in range(m):
+                v = 0.0
+                for j in range(p):
+                    v += weights[i, o, j] * inp[j]
+                err += abs(target[o] - v)
+            err /= m
+            error[i] += rate * (err - error[i])
+            set_size[i] += rate * (micro_total - set_size[i])
     # fitness from the relative accuracy within the match set
     acc_sum = 0.0
     for a in range(n_match):
