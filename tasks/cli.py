@@ -2,8 +2,11 @@
 
 Subcommands (``xcsf-arm <command> --help`` for every option):
 
-- ``train --iterations N --seed S --train-border B --out MODEL``: learns a forward model (progress bar),
-  prints its prediction error on fresh samples and its population size, writes MODEL and its sidecar.
+- ``train --iterations N --seed S --train-border B --out MODEL [--checkpoint PATH --checkpoint-every N]``:
+  learns a forward model (progress bar), prints its prediction error on fresh samples and its
+  population size, writes MODEL and its sidecar. With ``--checkpoint``, a checkpoint is written every
+  N iterations (default 10000) and at the end; if PATH exists, the run resumes from it (it prints the
+  iteration) and ends with the model an uninterrupted run would have given, bit for bit.
 - ``reach --model MODEL --method {zero,transpose,pinv,oracle} --test-border B [--tests FILE] --out RESULTS.json``:
   runs the 78 tests (or the tests of FILE, a JSON list of {"start": [deg x3], "goal": [x, y]}),
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
@@ -102,6 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (plus MODEL.arm.json)")
+    t.add_argument("--checkpoint", metavar="PATH", default=None,
+                   help="checkpoint file, written every --checkpoint-every iterations and at the end; "
+                        "if PATH exists, training resumes from it (same options needed)")
+    t.add_argument("--checkpoint-every", type=_int("checkpoint-every", 1), default=None, metavar="N",
+                   help="iterations between checkpoints (default 10000; needs --checkpoint)")
 
     r = sub.add_parser("reach", help="run the reaching tests with a model (or the oracle)")
     r.add_argument("--model", metavar="MODEL", help="model file from 'train' (not needed for oracle)")
@@ -176,16 +184,34 @@ def cmd_train(a) -> int:
     from tasks.forward_model import prediction_error, train_arm_model
 
     out = _out_file(a.out)
+    if a.checkpoint_every is not None and a.checkpoint is None:
+        raise UsageError("--checkpoint-every needs --checkpoint PATH")
+    ckpt = None
+    if a.checkpoint is not None:
+        ckpt = Path(a.checkpoint)
+        if ckpt.is_dir():
+            raise UsageError(f"--checkpoint {ckpt} is a folder; give a file name")
+        if ckpt.resolve() == out.resolve():
+            raise UsageError("--checkpoint and --out must be different files")
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+    resumed = []
+
+    def on_resume(iteration):
+        resumed.append(iteration)
+        print(f"resuming from iteration {iteration} (checkpoint {ckpt})", flush=True)
     if a.compaction is not None and a.compaction >= a.iterations:
         log.warning("compaction at %d never starts in %d iterations", a.compaction, a.iterations)
     t0 = time.perf_counter()
     model = train_arm_model(a.iterations, a.seed, train_border=a.train_border, n_max=a.n_max,
-                            compaction_iteration=a.compaction, plant_mode=a.plant, progress=not a.no_progress)
+                            compaction_iteration=a.compaction, plant_mode=a.plant, progress=not a.no_progress,
+                            checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
+                            on_resume=on_resume)
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
     model.save(out)
     print(f"trained {model.n_iter} iterations in {wall:.1f} s (seed {a.seed}, train border {a.train_border:g}, "
-          f"plant {a.plant}{'' if a.compaction is None else f', compaction at {a.compaction}'})")
+          f"plant {a.plant}{'' if a.compaction is None else f', compaction at {a.compaction}'}"
+          f"{f', resumed at iteration {resumed[0]}' if resumed else ''})")
     print(f"prediction error (mean |dx|,|dy| on 5000 fresh samples): {err:.3e}")
     print(f"population: {model.n_macro} macro-classifiers, {model.n_micro} micro-classifiers")
     print(f"model written to {out}")

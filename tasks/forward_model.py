@@ -32,8 +32,10 @@ import math
 import os
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tasks import arm
 from xcsf import XCSF, ModelFileError
@@ -41,6 +43,7 @@ from xcsf import XCSF, ModelFileError
 __all__ = [
     "JOINT_SCALE_DEG",
     "DEFAULT_CHUNK",
+    "RANGE_SLACK_DEG",
     "ModelLoadError",
     "ArmForwardModel",
     "train_arm_model",
@@ -53,10 +56,17 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+#: ``callback(model, iteration, train_errors)`` of the training loops.
+Callback = Callable[["ArmForwardModel", int, np.ndarray], None]
+
 #: Joint changes are divided by this before XCSF sees them (the largest training change, degrees).
 JOINT_SCALE_DEG = arm.MAX_TRAINING_CHANGE_DEG
 #: Samples generated at once while training (memory stays a few hundred kB).
 DEFAULT_CHUNK = 1000
+#: Postures up to this far (degrees) outside the joint ranges are accepted by the model's
+#: ``local_models``/``jacobians``/``predict_hand_change`` (servo overshoot, round-off) and used as
+#: they are; farther out they are refused with a ValueError naming the joint.
+RANGE_SLACK_DEG = 0.01
 
 SIDECAR_FORMAT = "xcsf-arm-forward-model"
 SIDECAR_VERSION = 1
@@ -66,7 +76,7 @@ class ModelLoadError(ValueError):
     """A forward-model file (or its sidecar) that is missing, corrupt or not an arm model."""
 
 
-def sidecar_path(path) -> Path:
+def sidecar_path(path: str | os.PathLike) -> Path:
     """Where the JSON sidecar of the model file ``path`` lives: ``<path>.arm.json``."""
     path = Path(path)
     return path.with_name(path.name + ".arm.json")
@@ -114,12 +124,38 @@ class ArmForwardModel:
         self._per_radian = 1.0 / math.radians(self.joint_scale_deg)
 
     # -- learned model
-    def local_models(self, posture_deg) -> dict:
-        """The XCSF match set at a posture (degrees): see ``XCSF.local_models``."""
-        ctx = arm.normalise_posture(np.asarray(posture_deg, dtype=float), self._ranges).reshape(1, 3)
+    def _postures(self, posture_deg, name: str = "posture_deg") -> np.ndarray:
+        """``posture_deg`` as floats (..., 3), or ValueError naming the problem: not numbers, not 3
+        angles per posture, NaN/infinity, or an angle more than ``RANGE_SLACK_DEG`` outside the
+        model's joint ranges. Accepted values are returned unchanged (not clipped)."""
+        try:
+            p = np.asarray(posture_deg, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be joint angles in degrees, got {posture_deg!r}") from None
+        if p.ndim == 0 or p.shape[-1] != 3:
+            raise ValueError(f"{name} must hold 3 joint angles (shoulder, elbow, wrist in degrees) per "
+                             f"posture, got shape {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"{name} contains NaN or infinity: {p.tolist()}")
+        lo = self._ranges[:, 0] - RANGE_SLACK_DEG
+        hi = self._ranges[:, 1] + RANGE_SLACK_DEG
+        bad = np.argwhere((p < lo) | (p > hi))
+        if bad.size:
+            j = int(bad[0][-1])
+            raise ValueError(f"{name}: {arm.JOINT_NAMES[j]} angle {p[tuple(bad[0])]:g} degrees is outside "
+                             f"the model's range [{self._ranges[j, 0]:g}, {self._ranges[j, 1]:g}]")
+        return p
+
+    def local_models(self, posture_deg: ArrayLike) -> dict:
+        """The XCSF match set at a posture (degrees): see ``XCSF.local_models``. A posture outside the
+        joint ranges (see ``RANGE_SLACK_DEG``), NaN, or not 3 angles raises ValueError."""
+        p = self._postures(posture_deg)
+        if p.size != 3:
+            raise ValueError(f"posture_deg must be one posture (3 joint angles), got shape {p.shape}")
+        ctx = arm.normalise_posture(p, self._ranges).reshape(1, 3)
         return self.xcsf.local_models(ctx)
 
-    def jacobians(self, posture_deg):
+    def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, 2, 3) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.
 
         M is 0 only for an empty population (XCSF falls back to the closest classifiers when none
@@ -129,10 +165,17 @@ class ArmForwardModel:
         w = lm["weights"]
         return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"])
 
-    def predict_hand_change(self, posture_deg, joint_change_deg) -> np.ndarray:
+    def predict_hand_change(self, posture_deg: ArrayLike, joint_change_deg: ArrayLike) -> np.ndarray:
         """XCSF's predicted hand change (n, 2) for postures (n, 3) and joint changes (n, 3), degrees."""
-        p = np.asarray(posture_deg, dtype=float).reshape(-1, 3)
-        u = np.asarray(joint_change_deg, dtype=float).reshape(-1, 3)
+        p = self._postures(posture_deg).reshape(-1, 3)
+        try:
+            u = np.asarray(joint_change_deg, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"joint_change_deg must be joint changes in degrees, got {joint_change_deg!r}") from None
+        if u.ndim == 0 or u.shape[-1] != 3 or u.size != p.size:
+            raise ValueError(f"joint_change_deg must hold 3 joint changes per posture ({p.shape[0]} "
+                             f"postures), got shape {u.shape}")
+        u = u.reshape(-1, 3)
         return self.xcsf.predict(u / self.joint_scale_deg, context=arm.normalise_posture(p, self._ranges))
 
     # -- shortcuts
@@ -152,7 +195,7 @@ class ArmForwardModel:
         return {**self.xcsf.summary(), "joint_scale_deg": self.joint_scale_deg}
 
     # -- files
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike) -> None:
         """Writes the XCSF to ``path`` and the sidecar ``<path>.arm.json`` (each atomically)."""
         path = Path(path)
         directory = path.parent if str(path.parent) else Path(".")
@@ -165,7 +208,7 @@ class ArmForwardModel:
         _atomic_write_text(sidecar_path(path), json.dumps(meta, indent=1) + "\n")
 
     @classmethod
-    def load(cls, path) -> "ArmForwardModel":
+    def load(cls, path: str | os.PathLike) -> "ArmForwardModel":
         """Reads a model written by ``save``; ``ModelLoadError`` naming the problem otherwise."""
         path = Path(path)
         if not path.is_file():
@@ -250,7 +293,8 @@ def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
 
 def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Generator,
                       train_border: float = 0.1, plant_mode: str = "kinematic", progress: bool = False,
-                      callback=None, callback_every: int = 1000, chunk: int = DEFAULT_CHUNK) -> ArmForwardModel:
+                      callback: Callback | None = None, callback_every: int = 1000,
+                      chunk: int = DEFAULT_CHUNK) -> ArmForwardModel:
     """``n_iter`` more iterations, one fresh sample each (drawn from ``rng``), on ``model``.
 
     ``callback(model, iteration, train_errors)`` runs after every ``callback_every`` iterations
@@ -261,6 +305,17 @@ def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Genera
     boundaries): with the defaults, training 20k iterations at once, or in stretches of 10k, with or
     without a callback every 1000, sees the same samples and gives the same model.
     """
+    return _train(model, n_iter, rng, train_border, plant_mode, progress, callback, callback_every, chunk)
+
+
+def _train(model: ArmForwardModel, n_iter: int, rng: np.random.Generator, train_border: float,
+           plant_mode: str, progress: bool, callback, callback_every: int, chunk: int,
+           checkpoint=None, checkpoint_every: int = 10_000, run: dict | None = None,
+           pending: list | None = None) -> ArmForwardModel:
+    """``continue_training``; with ``checkpoint``, also writes a checkpoint (``run`` + position +
+    the sample generator's state) at the first block end at or after every multiple of
+    ``checkpoint_every`` and at the end. Checkpoints fall on block ends only, so the resumed run
+    draws the very blocks of an uninterrupted one."""
     n_iter = int(n_iter)
     if n_iter < 0:
         raise ValueError(f"n_iter must be >= 0, got {n_iter}")
@@ -274,8 +329,9 @@ def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Genera
         from tqdm.auto import tqdm
         bar = tqdm(total=n_iter, unit="it", desc="XCSF arm", smoothing=0.1)
     est = model.xcsf
-    pending = []
+    pending = list(pending or [])
     done = 0
+    last_checkpoint = int(getattr(est, "n_iter_", 0))
     try:
         while done < n_iter:
             t = int(getattr(est, "n_iter_", 0))
@@ -296,10 +352,28 @@ def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Genera
             if callback is not None and (est.n_iter_ % callback_every == 0 or done == n_iter):
                 callback(model, int(est.n_iter_), np.concatenate(pending))
                 pending = []
+            t = int(est.n_iter_)
+            if checkpoint is not None and (t // checkpoint_every > last_checkpoint // checkpoint_every
+                                           or done == n_iter):
+                _write_checkpoint(checkpoint, model, rng, run, pending)
+                last_checkpoint = t
     finally:
         if bar is not None:
             bar.close()
     return model
+
+
+CHECKPOINT_KIND = "tasks.forward_model.train_arm_model"
+
+
+def _write_checkpoint(path, model: ArmForwardModel, rng, run, pending) -> None:
+    from xcsf.checkpoint import rng_state, save_checkpoint
+
+    state = {**run, "position": model.n_iter, "sample_rng": rng_state(rng),
+             "joint_scale_deg": model.joint_scale_deg, "info": _jsonable(model.info)}
+    save_checkpoint(path, model.xcsf, state,
+                    {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)})
+    log.info("checkpoint: iteration %d written to %s", model.n_iter, path)
 
 
 def sample_rng(seed: int) -> np.random.Generator:
@@ -327,27 +401,81 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
 
 def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float = 1e-4,
                     compaction_iteration: int | None = None, plant_mode: str = "kinematic",
-                    progress: bool = False, callback=None, callback_every: int = 1000,
-                    chunk: int = DEFAULT_CHUNK, **xcsf_kwargs) -> ArmForwardModel:
+                    progress: bool = False, callback: Callback | None = None, callback_every: int = 1000,
+                    chunk: int = DEFAULT_CHUNK, checkpoint: str | os.PathLike | None = None,
+                    checkpoint_every: int = 10_000, resume: bool = False,
+                    on_resume: Callable[[int], None] | None = None, **xcsf_kwargs) -> ArmForwardModel:
     """Trains a forward model from scratch for ``n_iter`` iterations (one fresh sample each).
 
     ``seed`` seeds both the sample stream (``sample_rng``: ``default_rng([seed, 0])``) and XCSF
     (``default_rng([seed, 1])``), so a seed fixes the run. Other keywords go to ``XCSF`` (its defaults are SPEC's; ``eps0`` is the
     arm's 0.0001). ``callback(model, iteration, train_errors)``: see ``continue_training``.
+
+    ``checkpoint``: a file that receives a checkpoint (``xcsf.checkpoint``: the XCSF model, the
+    sample generator's state, the position and this call's configuration) at the first block end
+    (a multiple of ``chunk``) at or after every multiple of ``checkpoint_every`` iterations, and at
+    the end, each time atomically. ``resume=True`` with an existing checkpoint continues from it
+    (after checking it was written by a call with the same arguments: ``CheckpointMismatch``
+    otherwise); the final model is bit for bit the one of an uninterrupted run. Callbacks of the
+    stretches finished before the checkpoint are not called again; ``on_resume(iteration)`` is
+    called once the checkpoint has been read and checked.
     """
     n_iter = int(n_iter)
     if n_iter < 0:
         raise ValueError(f"n_iter must be >= 0, got {n_iter}")
     train_border = _check_border("train_border", train_border)
     seed = int(seed)
+    if checkpoint is None and resume:
+        raise ValueError("resume=True needs checkpoint=<file>")
+    if checkpoint is not None:
+        if isinstance(checkpoint_every, bool) or int(checkpoint_every) != checkpoint_every or checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every must be an integer >= 1, got {checkpoint_every!r}")
+        checkpoint_every = int(checkpoint_every)
+        directory = Path(checkpoint).parent
+        if not directory.is_dir():
+            raise FileNotFoundError(f"cannot write checkpoints: folder {directory} does not exist")
     model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, **xcsf_kwargs)
     rng = sample_rng(seed)
-    log.info("training the arm forward model: %d iterations, seed %d, train border %g, plant %s",
-             n_iter, seed, train_border, plant_mode)
-    continue_training(model, n_iter, rng, train_border, plant_mode, progress, callback, callback_every, chunk)
+    run = {"kind": CHECKPOINT_KIND,
+           "config": _jsonable({"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
+                                "eps0": eps0, "compaction_iteration": compaction_iteration,
+                                "plant_mode": plant_mode, "chunk": max(1, int(chunk)),
+                                "callback_every": int(callback_every) if callback is not None else None,
+                                "xcsf_kwargs": xcsf_kwargs})}
+    remaining, pending = n_iter, []
+    if checkpoint is not None and resume and os.path.exists(checkpoint):
+        model, rng, pending = _resume(checkpoint, run)
+        remaining = n_iter - model.n_iter
+        if on_resume is not None:
+            on_resume(model.n_iter)
+        log.info("resuming the arm forward model from checkpoint %s at iteration %d of %d",
+                 checkpoint, model.n_iter, n_iter)
+    else:
+        log.info("training the arm forward model: %d iterations, seed %d, train border %g, plant %s",
+                 n_iter, seed, train_border, plant_mode)
+    _train(model, remaining, rng, train_border, plant_mode, progress, callback, callback_every, chunk,
+           checkpoint=checkpoint, checkpoint_every=checkpoint_every, run=run, pending=pending)
     if n_iter:
         log.info("trained: %d macro-classifiers, %d micro", model.n_macro, model.n_micro)
     return model
+
+
+def _resume(path, run):
+    from xcsf.checkpoint import check_same_run, load_checkpoint, restore_rng
+
+    saved = load_checkpoint(path)
+    check_same_run(path, saved.state, run)
+    est = saved.model
+    position = saved.state.get("position")
+    if position != est.n_iter_ or not 0 <= est.n_iter_ <= run["config"]["n_iter"]:
+        raise ModelFileError(f"checkpoint {path} has an inconsistent position {position!r}")
+    try:
+        model = ArmForwardModel(est, saved.state["joint_scale_deg"], saved.state["info"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ModelFileError(f"checkpoint {path} has invalid arm metadata: {e}") from None
+    pending = saved.arrays.get("pending_errors")
+    pending = [pending] if pending is not None and pending.size else []
+    return model, restore_rng(saved.state.get("sample_rng")), pending
 
 
 def prediction_error(model: ArmForwardModel, n_test: int, rng: np.random.Generator,

@@ -87,7 +87,8 @@ def _isolated(fn, items, jobs, on_done, ctx) -> None:
                 pool.shutdown(wait=not isinstance(exc, BrokenProcessPool))
                 if isinstance(exc, BrokenProcessPool):
                     fut = _finished(WorkerDied(
-                        "its worker process died (killed, os._exit, out of memory or a crash), twice"))
+                        "its worker process died while running it alone (killed, os._exit, out of "
+                        "memory or a crash)"))
                 on_done(item, fut)
     except BaseException:
         for _, pool in running.values():

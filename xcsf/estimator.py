@@ -16,43 +16,100 @@ order given. Every random choice comes from ``random_state``, so a seed fixes a 
 """
 from __future__ import annotations
 
+import logging
 import math
 import numbers
-from typing import Callable, Optional
+import os
+from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.metrics import r2_score
 
 from . import learning
+from .io import ModelFileError, _params_for_json as _params_json
 from .conditions import KINDS, n_angles, rotation_matrix
 from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate
 
 COMPACTION_KINDS = ("closest", "greedy")
+#: What ``random_state`` accepts: None, a non-negative int or a numpy Generator.
+RandomState = Union[None, int, np.random.Generator]
+#: What ``condition_range`` accepts: ``'data'`` or a (low, high) pair of scalars or arrays.
+ConditionRange = Union[str, Tuple[ArrayLike, ArrayLike]]
+PathLike = Union[str, os.PathLike]
+#: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
+#: and errors would overflow to infinity and poison the population with NaN.
+MAX_ABS_VALUE = 1e150
+
+log = logging.getLogger(__name__)
 
 
-def _as_2d(name, a, n_cols=None):
-    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem."""
+class NonNumericInputError(ValueError, TypeError):
+    """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
+
+
+def _as_2d(name: str, a, n_cols: Optional[int] = None, allow_1d: bool = False) -> np.ndarray:
+    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem.
+
+    ``allow_1d``: a 1-D array is one column (targets); otherwise 1-D input is refused, as
+    scikit-learn does (a single feature and a single sample would be ambiguous).
+    """
     if a is None:
+        if name == "y":
+            raise ValueError("XCSF requires y to be passed, but the target y is None")
         raise ValueError(f"{name} is required")
+    if _is_sparse(a):
+        raise ValueError(f"{name} is a sparse matrix: sparse input is not supported, pass a dense "
+                         f"array ({name}.toarray())")
     try:
-        arr = np.asarray(a, dtype=np.float64)
+        raw = np.asarray(a)
+    except (TypeError, ValueError) as exc:   # ragged nested lists
+        raise NonNumericInputError(f"{name} must be a numeric array: {exc}") from None
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{name} has complex values: Complex data not supported")
+    try:
+        arr = raw.astype(np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric: {exc}") from None
-    if arr.ndim == 1:
+        raise NonNumericInputError(f"{name} must be numeric: {exc}") from None
+    if arr.ndim == 1 and allow_1d:
         arr = arr.reshape(-1, 1)
     if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 1-D or 2-D array, got shape {arr.shape}")
+        if arr.ndim < 2 and not allow_1d:
+            raise ValueError(f"{name} must be a 2-D array (n_samples, n_features), got a {arr.ndim}-D "
+                             f"array of shape {arr.shape}: Reshape your data either using "
+                             f"{name}.reshape(-1, 1) if it has a single feature or "
+                             f"{name}.reshape(1, -1) if it is a single sample")
+        allowed = "a 1-D or 2-D array" if allow_1d else "a 2-D array (n_samples, n_features)"
+        raise ValueError(f"{name} must be {allowed}, got a {arr.ndim}-D array of shape {arr.shape}")
     if arr.shape[0] == 0:
-        raise ValueError(f"{name} is empty (0 samples)")
+        raise ValueError(f"{name} is empty: 0 sample(s) (shape={arr.shape}) while a minimum of 1 "
+                         "is required.")
     if arr.shape[1] == 0:
-        raise ValueError(f"{name} has 0 features")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
+        raise ValueError(f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is "
+                         "required.")
+    magnitude = np.abs(arr)
+    if not np.all(magnitude <= MAX_ABS_VALUE):   # False for NaN too: one pass for both checks
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
+        bad = np.argwhere(magnitude > MAX_ABS_VALUE)[0]
+        raise ValueError(f"{name} has a value too large for XCSF's arithmetic ({arr[bad[0], bad[1]]:g} at "
+                         f"row {bad[0]}, column {bad[1]}; the limit is |value| <= {MAX_ABS_VALUE:g}): "
+                         "scale the data")
     if n_cols is not None and arr.shape[1] != n_cols:
-        raise ValueError(f"{name} has {arr.shape[1]} features, but the model was fitted with {n_cols}")
+        raise ValueError(f"{name} has {arr.shape[1]} features, but XCSF is expecting {n_cols} "
+                         f"features as input (called with {arr.shape[1]} features, but the model "
+                         f"was fitted with {n_cols})")
     return np.ascontiguousarray(arr)
+
+
+def _is_sparse(a) -> bool:
+    try:
+        from scipy import sparse
+    except ImportError:  # pragma: no cover - scipy comes with scikit-learn
+        return False
+    return sparse.issparse(a)
 
 
 class XCSF(RegressorMixin, BaseEstimator):
@@ -76,7 +133,8 @@ class XCSF(RegressorMixin, BaseEstimator):
                  init_fitness: float = 0.01, fitness_reduction: float = 0.1,
                  angle_step: float = math.pi / 4, condition: str = "ellipsoid",
                  compaction_iteration: Optional[int] = None, compaction: str = "closest",
-                 n_closest: int = 20, condition_range=(0.0, 1.0), random_state=None):
+                 n_closest: int = 20, condition_range: ConditionRange = (0.0, 1.0),
+                 random_state: RandomState = None):
         self.n_max = n_max
         self.beta = beta
         self.alpha = alpha
@@ -135,7 +193,8 @@ class XCSF(RegressorMixin, BaseEstimator):
         check("r0", real("r0") and self.r0 > 0, "must be > 0")
         check("rls_delta", real("rls_delta") and self.rls_delta > 0, "must be > 0")
         check("rls_lambda", real("rls_lambda") and 0 < self.rls_lambda <= 1, "must be in (0, 1]")
-        check("x0", real("x0"), "must be a finite number")
+        check("x0", real("x0") and abs(self.x0) <= MAX_ABS_VALUE,
+              f"must be a finite number with |x0| <= {MAX_ABS_VALUE:g}")
         check("init_fitness", real("init_fitness") and self.init_fitness > 0, "must be > 0")
         check("fitness_reduction", real("fitness_reduction") and 0 < self.fitness_reduction <= 1,
               "must be in (0, 1]")
@@ -160,9 +219,17 @@ class XCSF(RegressorMixin, BaseEstimator):
             check("condition_range", np.all(np.isfinite(low)) and np.all(np.isfinite(high))
                   and np.all(high > low), "needs finite bounds with high > low")
 
-    def set_params(self, **params):
-        super().set_params(**params)
-        self._validate_params()
+    def set_params(self, **params) -> "XCSF":
+        """scikit-learn's ``set_params``; a value out of range raises ValueError and leaves every
+        parameter as it was."""
+        before = dict(self.__dict__)
+        try:
+            super().set_params(**params)
+            self._validate_params()
+        except ValueError:
+            self.__dict__.clear()
+            self.__dict__.update(before)
+            raise
         return self
 
     def _params(self, k):
@@ -201,7 +268,7 @@ class XCSF(RegressorMixin, BaseEstimator):
             raise ValueError(f"X has {X.shape[0]} rows but context has {context.shape[0]}")
         targets = None
         if y is not None or fitting:
-            targets = _as_2d("y", y)
+            targets = _as_2d("y", y, allow_1d=True)
             if targets.shape[0] != X.shape[0]:
                 raise ValueError(f"X has {X.shape[0]} rows but y has {targets.shape[0]}")
             if hasattr(self, "population_") and targets.shape[1] != self.n_outputs_:
@@ -253,52 +320,135 @@ class XCSF(RegressorMixin, BaseEstimator):
     def _learn(self, cond, phi, targets, order):
         work_i, work_f = self._work()
         errors = np.empty(order.shape[0])
-        self.n_iter_ = int(learning.learn(self.population_, self.params_, cond, phi, targets,
-                                          order, self.n_iter_, self.rng_, work_i, work_f, errors))
+        try:
+            self.n_iter_ = int(learning.learn(self.population_, self.params_, cond, phi, targets,
+                                              order, self.n_iter_, self.rng_, work_i, work_f, errors))
+        except ZeroDivisionError:   # compiled code raises where Python floats would give NaN
+            raise FloatingPointError(
+                "fitness is undefined: the accuracies of a match set sum to 0 (every "
+                f"(eps0 / error) ** nu underflows with eps0={self.eps0!r}, nu={self.nu!r}, or the errors "
+                "overflow); lower nu or rescale the targets (the model is left partially updated)") from None
         return errors
 
-    def fit(self, X, y, context=None, n_iter: Optional[int] = None, progress: bool = False,
-            callback: Optional[Callable] = None, callback_every: int = 1000):
+    def fit(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
+            n_iter: Optional[int] = None, progress: bool = False,
+            callback: Optional[Callable] = None, callback_every: int = 1000,
+            checkpoint: Union[str, os.PathLike, None] = None, checkpoint_every: int = 10_000,
+            resume: bool = False) -> "XCSF":
         """Learn from scratch for ``n_iter`` iterations (default: one per sample).
 
         ``callback(model, iteration, train_errors)`` runs every ``callback_every`` iterations
         (and at the end) with the training errors of that stretch: this is how the experiment
         runner records learning curves. ``progress=True`` shows a progress bar.
+
+        ``checkpoint``: a file that receives a checkpoint (:mod:`xcsf.checkpoint`: the model plus
+        the position in the sample order) every ``checkpoint_every`` iterations and at the end,
+        atomically. With ``resume=True`` and an existing checkpoint, ``fit`` continues from it
+        instead of starting over (it first checks the checkpoint was written by a fit of the same
+        data, parameters, seed and ``n_iter``, and raises ``CheckpointMismatch`` otherwise); the
+        final model is then bit for bit the model of an uninterrupted fit. Callbacks of the
+        stretches finished before the checkpoint are not called again. Without a checkpoint file
+        ``resume=True`` starts from scratch.
         """
         for attr in ("population_", "params_", "n_iter_", "rng_", "train_errors_"):
             self.__dict__.pop(attr, None)
         self._validate_params()
+        if not isinstance(callback_every, numbers.Integral) or isinstance(callback_every, bool) \
+                or callback_every < 1:
+            raise ValueError(f"callback_every={callback_every!r} is invalid: must be an integer >= 1")
+        if checkpoint is None and resume:
+            raise ValueError("resume=True needs checkpoint=<file>")
+        if checkpoint is not None and (not isinstance(checkpoint_every, numbers.Integral)
+                                       or isinstance(checkpoint_every, bool) or checkpoint_every < 1):
+            raise ValueError(f"checkpoint_every={checkpoint_every!r} is invalid: must be an integer >= 1")
+        if n_iter is not None and (not isinstance(n_iter, numbers.Integral)
+                                   or isinstance(n_iter, bool) or n_iter < 1):
+            raise ValueError(f"n_iter={n_iter!r} is invalid: must be an integer >= 1")
+        if checkpoint is not None:
+            folder = os.path.dirname(os.fspath(checkpoint)) or "."
+            if not os.path.isdir(folder):
+                raise FileNotFoundError(f"cannot write checkpoints: folder {folder} does not exist")
+            if os.path.isdir(checkpoint):
+                raise IsADirectoryError(f"checkpoint {checkpoint} is a folder; give a file name")
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
         n = cond.shape[0]
-        if n_iter is None:
-            n_iter = n
-        if not isinstance(n_iter, numbers.Integral) or isinstance(n_iter, bool) or n_iter < 1:
-            raise ValueError(f"n_iter={n_iter!r} is invalid: must be an integer >= 1")
+        n_iter = n if n_iter is None else int(n_iter)
+        from .checkpoint import rng_state
+        start_rng = rng_state(self.rng_) if checkpoint is not None else None
         if n_iter <= n:
             order = self.rng_.permutation(n)[:n_iter]
         else:
             order = self.rng_.integers(0, n, size=n_iter)
-        if not isinstance(callback_every, numbers.Integral) or callback_every < 1:
-            raise ValueError(f"callback_every={callback_every!r} is invalid: must be an integer >= 1")
         step = callback_every if callback is not None else max(1000, min(n_iter // 100, 20000))
+        position, pending = 0, []
+        run = None
+        if checkpoint is not None:
+            from .checkpoint import data_digest
+            run = {"kind": "XCSF.fit", "params": _params_json(self), "n_iter": n_iter,
+                   "n_samples": n, "data": data_digest(cond, phi, targets),
+                   "order_rng": start_rng}
+            if resume and os.path.exists(checkpoint):
+                position, pending = self._resume(checkpoint, run, step)
         bar = None
         if progress:
             from tqdm.auto import tqdm
-            bar = tqdm(total=n_iter, unit="it", desc="XCSF", smoothing=0.1)
-        for start in range(0, n_iter, step):
-            chunk = order[start:start + step]
-            errors = self._learn(cond, phi, targets, chunk)
-            self.train_errors_ = errors
+            bar = tqdm(total=n_iter, initial=position, unit="it", desc="XCSF", smoothing=0.1)
+        t = position
+        while t < n_iter:
+            stop = min(n_iter, (t // step + 1) * step)
+            if run is not None:
+                stop = min(stop, (t // checkpoint_every + 1) * checkpoint_every)
+            errors = self._learn(cond, phi, targets, order[t:stop])
+            pending.append(errors)
             if bar is not None:
-                bar.update(chunk.shape[0])
-                bar.set_postfix(err=f"{errors.mean():.2e}", macro=self.n_macro_, refresh=False)
-            if callback is not None:
-                callback(self, self.n_iter_, errors)
+                bar.update(stop - t)
+            t = stop
+            if t % step == 0 or t == n_iter:
+                errors = np.concatenate(pending) if len(pending) > 1 else pending[0]
+                pending = []
+                self.train_errors_ = errors
+                if bar is not None:
+                    bar.set_postfix(err=f"{errors.mean():.2e}", macro=self.n_macro_, refresh=False)
+                if callback is not None:
+                    callback(self, self.n_iter_, errors)
+            if run is not None and (t % checkpoint_every == 0 or t == n_iter):
+                self._write_checkpoint(checkpoint, run, t, step, pending)
         if bar is not None:
             bar.close()
         return self
 
-    def partial_fit(self, X, y, context=None):
+    def _write_checkpoint(self, path, run, position, step, pending):
+        from .checkpoint import save_checkpoint
+        arrays = {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)}
+        if hasattr(self, "train_errors_"):
+            arrays["train_errors"] = self.train_errors_
+        save_checkpoint(path, self, {**run, "position": int(position), "step": int(step)}, arrays)
+
+    def _resume(self, path, run, step):
+        """Takes over the state of the checkpoint at ``path``; returns (position, pending errors)."""
+        from .checkpoint import check_same_run, load_checkpoint
+        saved = load_checkpoint(path)
+        check_same_run(path, saved.state, run)
+        position = saved.state.get("position")
+        loaded = saved.model
+        if (not isinstance(position, int) or not 0 <= position <= run["n_iter"]
+                or loaded.n_iter_ != position):
+            raise ModelFileError(f"checkpoint {path} has an inconsistent position {position!r}")
+        if (loaded.population_.center.shape != self.population_.center.shape
+                or loaded.population_.weights.shape != self.population_.weights.shape):
+            raise ModelFileError(f"checkpoint {path} holds a population of another shape")
+        self.population_ = loaded.population_
+        self.rng_ = loaded.rng_
+        self.n_iter_ = loaded.n_iter_
+        if "train_errors" in saved.arrays:
+            self.train_errors_ = np.asarray(saved.arrays["train_errors"], dtype=float)
+        pending = []
+        if saved.state.get("step") == step and saved.arrays.get("pending_errors", np.zeros(0)).size:
+            pending = [np.asarray(saved.arrays["pending_errors"], dtype=float)]
+        log.info("resuming fit from checkpoint %s at iteration %d of %d", path, position, run["n_iter"])
+        return position, pending
+
+    def partial_fit(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None) -> "XCSF":
         """Learn from each row once, in the order given (continues an existing model).
 
         Afterwards ``train_errors_`` holds, per row, the mean absolute error of the system
@@ -311,7 +461,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         return self
 
     # ------------------------------------------------------------------ prediction
-    def predict(self, X, context=None):
+    def predict(self, X: ArrayLike, context: Optional[ArrayLike] = None) -> np.ndarray:
         cond, phi, _ = self._prepare(X, None, context, fitting=False)
         out = np.zeros((cond.shape[0], self.n_outputs_))
         if self.population_.meta[N_MACRO] > 0:
@@ -319,11 +469,12 @@ class XCSF(RegressorMixin, BaseEstimator):
             learning.predict(self.population_, self.params_, cond, phi, out, work_i, work_f)
         return out[:, 0] if self.single_output_ else out
 
-    def score(self, X, y, context=None, sample_weight=None):
+    def score(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
+              sample_weight: Optional[ArrayLike] = None) -> float:
         """Coefficient of determination R^2 (scikit-learn's regressor convention)."""
         return r2_score(y, self.predict(X, context=context), sample_weight=sample_weight)
 
-    def match_set(self, context):
+    def match_set(self, context: ArrayLike) -> np.ndarray:
         """Rows of the classifiers that match one condition input (closest ones if none or if
         compacting), as the learner would use them."""
         self._check_fitted()
@@ -339,7 +490,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         return learning.match_set(self.population_, self.params_, np.ascontiguousarray(cond),
                                   work_i, work_f)
 
-    def local_models(self, context):
+    def local_models(self, context: ArrayLike) -> dict:
         """The match set's linear models for one condition input: ``weights`` (M, m, 1 + d) with
         column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
         rows = self.match_set(context)
@@ -396,13 +547,13 @@ class XCSF(RegressorMixin, BaseEstimator):
                 "accurate_fraction": float(w @ (pop.error[:n] < self.eps0)) if n else float("nan")}
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path):
+    def save(self, path: PathLike) -> None:
         """Write the model to ``path`` (atomically; see :mod:`xcsf.io` for the format)."""
         from .io import save_model
         save_model(self, path)
 
     @classmethod
-    def load(cls, path) -> "XCSF":
+    def load(cls, path: PathLike) -> "XCSF":
         from .io import load_model
         return load_model(path)
 

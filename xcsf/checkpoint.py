@@ -1,0 +1,129 @@
+"""Checkpoints of long training runs, so a killed run resumes where it stopped.
+
+A checkpoint is an ordinary model file (:mod:`xcsf.io`: the population, the learning iteration
+``n_iter_`` and the model's random generator state) with two additions: a ``checkpoint`` entry in
+the header, a JSON object with the training loop's own state (its kind, its position, the
+configuration it checks a resumed run against, other random generators' states), and arrays stored
+as ``extra_<name>`` (for instance the errors of a learning-curve stretch not yet reported). It is
+written atomically like every model file (temporary file, then rename), so a run killed at any
+moment, even while writing a checkpoint, leaves the previous checkpoint intact. ``XCSF.load`` reads
+a checkpoint as the model it holds.
+
+Used by ``XCSF.fit(..., checkpoint=path, checkpoint_every=N, resume=True)`` and by
+``tasks.forward_model.train_arm_model`` (``xcsf-arm train --checkpoint PATH``).
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import logging
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Dict, NamedTuple, Optional, Union
+
+import numpy as np
+
+from .io import ModelFileError, read_model, save_model
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .estimator import XCSF
+
+__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "Checkpoint", "CheckpointMismatch",
+           "save_checkpoint", "load_checkpoint", "rng_state", "restore_rng", "data_digest",
+           "check_same_run"]
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_FORMAT = "xcsf-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointMismatch(ValueError):
+    """A checkpoint that belongs to another run (other data, parameters or length)."""
+
+
+class Checkpoint(NamedTuple):
+    """What ``load_checkpoint`` returns: the model, the loop's state (JSON) and extra arrays."""
+    model: "object"
+    state: dict
+    arrays: Dict[str, np.ndarray]
+
+
+def rng_state(generator: np.random.Generator) -> dict:
+    """A JSON-able copy of a numpy Generator's state (``restore_rng`` rebuilds it)."""
+    bitgen = generator.bit_generator
+    return {"class": type(bitgen).__name__, "state": copy.deepcopy(bitgen.state)}
+
+
+def restore_rng(state: dict) -> np.random.Generator:
+    """The Generator whose state ``rng_state`` recorded."""
+    try:
+        bitgen = getattr(np.random, state["class"])()
+        bitgen.state = state["state"]
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ModelFileError(f"checkpoint holds an invalid random generator state: {exc!r}") from None
+    return np.random.Generator(bitgen)
+
+
+def data_digest(*arrays: np.ndarray) -> str:
+    """A SHA-256 of arrays' shapes, dtypes and bytes: a resumed run checks it sees the same data."""
+    h = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(repr((a.shape, a.dtype.str)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _jsonable(obj):
+    return json.loads(json.dumps(obj))
+
+
+def save_checkpoint(path: Union[str, os.PathLike], model: "XCSF", state: dict, arrays: Optional[dict] = None) -> None:
+    """Writes ``model`` plus the loop's ``state`` (JSON-able) and ``arrays`` to ``path``, atomically."""
+    header = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **_jsonable(state)}
+    save_model(model, path, extra_header=header, extra_arrays=arrays)
+    log.debug("checkpoint written to %s at iteration %d", path, model.n_iter_)
+
+
+def load_checkpoint(path: Union[str, os.PathLike]) -> Checkpoint:
+    """Reads a checkpoint written by ``save_checkpoint``.
+
+    FileNotFoundError if there is no file; ``ModelFileError`` naming the problem if the file is not
+    a model file (see ``xcsf.io``), is a plain model file without checkpoint state, or is a
+    checkpoint of a newer version.
+    """
+    model, header, arrays = read_model(path)
+    state = header.get("checkpoint")
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ModelFileError(f"{path} is an XCSF model file but not a checkpoint (no checkpoint state)")
+    version = state.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version > CHECKPOINT_VERSION:
+        raise ModelFileError(f"{path} is a checkpoint of a newer version ({version!r}); this library "
+                             f"reads versions up to {CHECKPOINT_VERSION}")
+    return Checkpoint(model, state, arrays)
+
+
+def check_same_run(path: Union[str, os.PathLike], saved: dict, expected: dict) -> None:
+    """Raises ``CheckpointMismatch`` naming the first entry of ``expected`` that ``saved`` differs in."""
+    saved, expected = _jsonable(saved), _jsonable(expected)
+    for key, value in expected.items():
+        there = saved.get(key)
+        if there == value:
+            continue
+        name = key
+        if isinstance(there, dict) and isinstance(value, dict):   # name the differing sub-entry
+            for sub in sorted(set(there) | set(value)):
+                if there.get(sub) != value.get(sub):
+                    name, there, value = f"{key}.{sub}", there.get(sub), value.get(sub)
+                    break
+        raise CheckpointMismatch(
+            f"checkpoint {Path(path)} belongs to another run: its {name} is {_short(there)}, this "
+            f"run's is {_short(value)}; delete the checkpoint or rerun with the options it was "
+            "written with")
+
+
+def _short(v, limit=120):
+    text = json.dumps(v, sort_keys=True)
+    return text if len(text) <= limit else text[:limit] + "..."
