@@ -16,6 +16,7 @@ or MuJoCo.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "DEFAULT_JOINT_RANGES_DEG",
@@ -72,7 +73,7 @@ def _match_set(jacobians, numerosity, fitness):
     return J, num, fit
 
 
-def step_direction(hand, goal):
+def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
     """Wanted hand change: the full error vector ``goal - hand`` (hand units).
 
     The magnitude does not matter for any controller here: every one of them is linear (the zero-joint
@@ -83,7 +84,7 @@ def step_direction(hand, goal):
     return _vector(goal, 2, "goal") - _vector(hand, 2, "hand")
 
 
-def rescale(u_deg, step_deg=1.8, norm="l2"):
+def rescale(u_deg: ArrayLike, step_deg: float = 1.8, norm: str = "l2") -> np.ndarray:
     """Scale a joint command (degrees) to a total movement of ``step_deg``; zeros if it is degenerate.
 
     ``norm='l2'`` (default) makes the Euclidean length of the 3-vector equal ``step_deg``; ``'l1'``
@@ -325,7 +326,7 @@ CONTROLLERS = {
 }
 
 
-def make_controller(name, **kw):
+def make_controller(name: str, **kw) -> Controller:
     """Build a controller by registry name; keyword arguments go to its constructor."""
     try:
         cls = CONTROLLERS[name]

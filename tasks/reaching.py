@@ -22,7 +22,9 @@ import itertools
 import json
 import math
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 from dm_control.rl import control
@@ -127,7 +129,7 @@ def _check_goal(goal: np.ndarray, where: str, success_radius: float) -> None:
                          f"gets no closer than {dist:.4g} (success radius {success_radius:g})")
 
 
-def load_tests(path, success_radius: float = SUCCESS_RADIUS) -> list[ReachTest]:
+def load_tests(path: str | os.PathLike, success_radius: float = SUCCESS_RADIUS) -> list[ReachTest]:
     """Tests from a JSON list of {"start": [shoulder, elbow, wrist] degrees, "goal": [x, y]}.
 
     Refused with ValueError naming the test index and the problem: not JSON, not a non-empty list of
@@ -169,7 +171,7 @@ def load_tests(path, success_radius: float = SUCCESS_RADIUS) -> list[ReachTest]:
     return tests
 
 
-def save_tests(tests, path) -> None:
+def save_tests(tests: Iterable[ReachTest], path: str | os.PathLike) -> None:
     """Writes tests in the format ``load_tests`` reads."""
     Path(path).write_text(json.dumps([t.to_json() for t in tests], indent=1) + "\n")
 
@@ -279,7 +281,8 @@ SUITE = containers.TaggedTasks()
 @SUITE.add("paper")
 def reach(test: ReachTest | int | None = None, mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
           success_radius: float = SUCCESS_RADIUS, physics: arm.ArmPhysics | None = None,
-          random=None, environment_kwargs=None) -> control.Environment:
+          random: int | np.random.RandomState | None = None,
+          environment_kwargs: dict | None = None) -> control.Environment:
     """The reaching environment for one test.
 
     ``test``: a ReachTest, or an index into ``suite_tests(DEFAULT_TEST_BORDER)``, or None for its first.

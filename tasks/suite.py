@@ -34,10 +34,11 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import IO, Any, Protocol, Sequence
 
 import numpy as np
 
-from control.inverse import NoLocalModel, make_controller
+from control.inverse import Controller, NoLocalModel, make_controller
 from tasks import arm, metrics
 from tasks.reaching import DEFAULT_MAX_STEPS, SUCCESS_RADIUS, ReachTest
 
@@ -71,6 +72,13 @@ _POSTURE_DECIMALS = 6
 _HAND_DECIMALS = 8
 
 
+class JacobianSource(Protocol):
+    """What ``reach`` needs of a model (an ``ArmForwardModel`` is one)."""
+
+    def jacobians(self, posture_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J (M, 2, 3) per radian, numerosity (M,), fitness (M,)) at a posture in degrees."""
+
+
 class _Oracle:
     """The plant's true Jacobian as a one-classifier match set."""
 
@@ -99,8 +107,9 @@ def _check_method(method):
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
 
 
-def reach(model, test: ReachTest, method: str, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
-          radius: float = SUCCESS_RADIUS, *, controller=None, plant: arm.Plant | None = None,
+def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode: str = "kinematic",
+          max_steps: int = DEFAULT_MAX_STEPS, radius: float = SUCCESS_RADIUS, *,
+          controller: Controller | None = None, plant: arm.Plant | None = None,
           controller_kwargs: dict | None = None) -> dict:
     """Runs one test in the closed loop; returns its record (see the module docstring).
 
@@ -183,7 +192,7 @@ def reach(model, test: ReachTest, method: str, plant_mode: str = "kinematic", ma
     }
 
 
-def summarise_records(records, method: str | None = None, wall_time_s: float | None = None) -> dict:
+def summarise_records(records: Sequence[dict], method: str | None = None, wall_time_s: float | None = None) -> dict:
     """``tasks.metrics.summarise`` plus the count of each outcome (and method, wall time if given)."""
     s = metrics.summarise(records)
     s["outcomes"] = {o: sum(1 for r in records if r["outcome"] == o) for o in OUTCOMES}
@@ -194,9 +203,11 @@ def summarise_records(records, method: str | None = None, wall_time_s: float | N
     return s
 
 
-def run_suite(model, method: str, tests, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
+def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTest], plant_mode: str = "kinematic",
+              max_steps: int = DEFAULT_MAX_STEPS,
               radius: float = SUCCESS_RADIUS, controller_kwargs: dict | None = None,
-              stream=None, verbose: bool = False, title: str | None = None):
+              stream: IO[str] | None = None, verbose: bool = False,
+              title: str | None = None) -> tuple[dict, list[dict]]:
     """Runs every test with one controller and one plant; returns (summary, records).
 
     Summary: method, n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over the
@@ -228,7 +239,8 @@ def _fmt(x, spec=".4f"):
     return "-" if x is None else format(x, spec)
 
 
-def format_table(summaries, records=None, title: str | None = None) -> str:
+def format_table(summaries: Sequence[dict], records: Sequence[dict] | None = None,
+                 title: str | None = None) -> str:
     """Text table: with ``records``, one row per test first; then one summary row per method."""
     lines = []
     if title:
@@ -274,7 +286,7 @@ def _umask() -> int:
     return mask
 
 
-def write_json_atomic(path, data, indent: int | None = None) -> None:
+def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> None:
     """Writes ``data`` as strict JSON to ``path`` via a temporary file beside it and ``os.replace``."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
@@ -295,13 +307,13 @@ def write_json_atomic(path, data, indent: int | None = None) -> None:
         raise
 
 
-def save_results(path, summary: dict, records, meta: dict | None = None) -> None:
+def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict], meta: dict | None = None) -> None:
     """Writes one suite run as JSON: {"format", "version", "meta", "summary", "tests": records}."""
     write_json_atomic(path, {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "meta": meta or {},
                              "summary": summary, "tests": list(records)})
 
 
-def load_results(path) -> dict:
+def load_results(path: str | os.PathLike) -> dict:
     """Reads a file written by ``save_results`` (ValueError if it is not one)."""
     path = Path(path)
     try:
