@@ -8,7 +8,6 @@ from .rls import reset_gain
 @njit
 def match_ellipsoid_1(center, transform, x, mset, d2buf, n):
     x0 = x[0]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         d2 = 0.0
@@ -16,7 +15,9 @@ def match_ellipsoid_1(center, transform, x, mset, d2buf, n):
         z += transform[i, 0, 0] * e0
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -25,7 +26,6 @@ def match_ellipsoid_1(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_2(center, transform, x, mset, d2buf, n):
     x0, x1 = x[0], x[1]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -39,7 +39,9 @@ def match_ellipsoid_2(center, transform, x, mset, d2buf, n):
         z += transform[i, 1, 1] * e1
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -48,7 +50,6 @@ def match_ellipsoid_2(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_3(center, transform, x, mset, d2buf, n):
     x0, x1, x2 = x[0], x[1], x[2]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -70,7 +71,9 @@ def match_ellipsoid_3(center, transform, x, mset, d2buf, n):
         z += transform[i, 2, 2] * e2
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -79,7 +82,6 @@ def match_ellipsoid_3(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_4(center, transform, x, mset, d2buf, n):
     x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -111,7 +113,9 @@ def match_ellipsoid_4(center, transform, x, mset, d2buf, n):
         z += transform[i, 3, 3] * e3
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -120,7 +124,6 @@ def match_ellipsoid_4(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_5(center, transform, x, mset, d2buf, n):
     x0, x1, x2, x3, x4 = x[0], x[1], x[2], x[3], x[4]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -164,7 +167,9 @@ def match_ellipsoid_5(center, transform, x, mset, d2buf, n):
         z += transform[i, 4, 4] * e4
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -173,7 +178,6 @@ def match_ellipsoid_5(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_6(center, transform, x, mset, d2buf, n):
     x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -231,7 +235,9 @@ def match_ellipsoid_6(center, transform, x, mset, d2buf, n):
         z += transform[i, 5, 5] * e5
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -240,7 +246,6 @@ def match_ellipsoid_6(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_7(center, transform, x, mset, d2buf, n):
     x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -314,7 +319,9 @@ def match_ellipsoid_7(center, transform, x, mset, d2buf, n):
         z += transform[i, 6, 6] * e6
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -323,7 +330,6 @@ def match_ellipsoid_7(center, transform, x, mset, d2buf, n):
 @njit
 def match_ellipsoid_8(center, transform, x, mset, d2buf, n):
     x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
-    count = 0
     for i in range(n):
         e0 = x0 - center[i, 0]
         e1 = x1 - center[i, 1]
@@ -415,7 +421,9 @@ def match_ellipsoid_8(center, transform, x, mset, d2buf, n):
         z += transform[i, 7, 7] * e7
         d2 += z * z
         d2buf[i] = d2
-        if d2 < 1.0:
+    count = 0
+    for i in range(n):
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -451,6 +459,7 @@ def update_members_2(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -505,18 +514,27 @@ def update_members_2(weights, gain, center, error, set_size, experience, mset, n
         acc += l1_1 * h1
         lp1 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
@@ -543,6 +561,7 @@ def update_members_3(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -633,34 +652,52 @@ def update_members_3(weights, gain, center, error, set_size, experience, mset, n
         acc += l2_2 * h2
         lp2 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
@@ -688,6 +725,7 @@ def update_members_4(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -824,55 +862,85 @@ def update_members_4(weights, gain, center, error, set_size, experience, mset, n
         acc += l3_3 * h3
         lp3 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
@@ -901,6 +969,7 @@ def update_members_5(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -1093,81 +1162,126 @@ def update_members_5(weights, gain, center, error, set_size, experience, mset, n
         acc += l4_4 * h4
         lp4 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0)) / lam + k0 * k4
+        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 4] = v
         gain[i, 4, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1)) / lam + k1 * k4
+        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 4] = v
         gain[i, 4, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2)) / lam + k2 * k4
+        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 4] = v
         gain[i, 4, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3)) / lam + k3 * k4
+        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 4] = v
         gain[i, 4, 3] = v
-        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4)) / lam + k4 * k4
+        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 4] = v
@@ -1197,6 +1311,7 @@ def update_members_6(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -1455,112 +1570,175 @@ def update_members_6(weights, gain, center, error, set_size, experience, mset, n
         acc += l5_5 * h5
         lp5 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0)) / lam + k0 * k4
+        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 4] = v
         gain[i, 4, 0] = v
-        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0)) / lam + k0 * k5
+        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 5] = v
         gain[i, 5, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1)) / lam + k1 * k4
+        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 4] = v
         gain[i, 4, 1] = v
-        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1)) / lam + k1 * k5
+        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 5] = v
         gain[i, 5, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2)) / lam + k2 * k4
+        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 4] = v
         gain[i, 4, 2] = v
-        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2)) / lam + k2 * k5
+        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 5] = v
         gain[i, 5, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3)) / lam + k3 * k4
+        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 4] = v
         gain[i, 4, 3] = v
-        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3)) / lam + k3 * k5
+        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 5] = v
         gain[i, 5, 3] = v
-        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4)) / lam + k4 * k4
+        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 4] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4)) / lam + k4 * k5
+        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 5] = v
         gain[i, 5, 4] = v
-        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5)) / lam + k5 * k5
+        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 5] = v
@@ -1591,6 +1769,7 @@ def update_members_7(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -1925,148 +2104,232 @@ def update_members_7(weights, gain, center, error, set_size, experience, mset, n
         acc += l6_6 * h6
         lp6 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0)) / lam + k0 * k4
+        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 4] = v
         gain[i, 4, 0] = v
-        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0)) / lam + k0 * k5
+        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 5] = v
         gain[i, 5, 0] = v
-        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0)) / lam + k0 * k6
+        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 6] = v
         gain[i, 6, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1)) / lam + k1 * k4
+        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 4] = v
         gain[i, 4, 1] = v
-        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1)) / lam + k1 * k5
+        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 5] = v
         gain[i, 5, 1] = v
-        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1)) / lam + k1 * k6
+        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 6] = v
         gain[i, 6, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2)) / lam + k2 * k4
+        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 4] = v
         gain[i, 4, 2] = v
-        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2)) / lam + k2 * k5
+        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 5] = v
         gain[i, 5, 2] = v
-        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2)) / lam + k2 * k6
+        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 6] = v
         gain[i, 6, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3)) / lam + k3 * k4
+        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 4] = v
         gain[i, 4, 3] = v
-        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3)) / lam + k3 * k5
+        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 5] = v
         gain[i, 5, 3] = v
-        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3)) / lam + k3 * k6
+        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 6] = v
         gain[i, 6, 3] = v
-        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4)) / lam + k4 * k4
+        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 4] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4)) / lam + k4 * k5
+        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 5] = v
         gain[i, 5, 4] = v
-        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4)) / lam + k4 * k6
+        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 6] = v
         gain[i, 6, 4] = v
-        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5)) / lam + k5 * k5
+        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 5] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5)) / lam + k5 * k6
+        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 6] = v
         gain[i, 6, 5] = v
-        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6)) / lam + k6 * k6
+        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 6] = v
@@ -2098,6 +2361,7 @@ def update_members_8(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -2518,189 +2782,297 @@ def update_members_8(weights, gain, center, error, set_size, experience, mset, n
         acc += l7_7 * h7
         lp7 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0)) / lam + k0 * k4
+        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 4] = v
         gain[i, 4, 0] = v
-        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0)) / lam + k0 * k5
+        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 5] = v
         gain[i, 5, 0] = v
-        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0)) / lam + k0 * k6
+        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 6] = v
         gain[i, 6, 0] = v
-        v = 0.5 * ((l0_7 - lp0 * k7) + (l7_0 - lp7 * k0)) / lam + k0 * k7
+        v = 0.5 * ((l0_7 - lp0 * k7) + (l7_0 - lp7 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 7] = v
         gain[i, 7, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1)) / lam + k1 * k4
+        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 4] = v
         gain[i, 4, 1] = v
-        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1)) / lam + k1 * k5
+        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 5] = v
         gain[i, 5, 1] = v
-        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1)) / lam + k1 * k6
+        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 6] = v
         gain[i, 6, 1] = v
-        v = 0.5 * ((l1_7 - lp1 * k7) + (l7_1 - lp7 * k1)) / lam + k1 * k7
+        v = 0.5 * ((l1_7 - lp1 * k7) + (l7_1 - lp7 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 7] = v
         gain[i, 7, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2)) / lam + k2 * k4
+        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 4] = v
         gain[i, 4, 2] = v
-        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2)) / lam + k2 * k5
+        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 5] = v
         gain[i, 5, 2] = v
-        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2)) / lam + k2 * k6
+        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 6] = v
         gain[i, 6, 2] = v
-        v = 0.5 * ((l2_7 - lp2 * k7) + (l7_2 - lp7 * k2)) / lam + k2 * k7
+        v = 0.5 * ((l2_7 - lp2 * k7) + (l7_2 - lp7 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 7] = v
         gain[i, 7, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3)) / lam + k3 * k4
+        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 4] = v
         gain[i, 4, 3] = v
-        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3)) / lam + k3 * k5
+        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 5] = v
         gain[i, 5, 3] = v
-        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3)) / lam + k3 * k6
+        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 6] = v
         gain[i, 6, 3] = v
-        v = 0.5 * ((l3_7 - lp3 * k7) + (l7_3 - lp7 * k3)) / lam + k3 * k7
+        v = 0.5 * ((l3_7 - lp3 * k7) + (l7_3 - lp7 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 7] = v
         gain[i, 7, 3] = v
-        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4)) / lam + k4 * k4
+        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 4] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4)) / lam + k4 * k5
+        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 5] = v
         gain[i, 5, 4] = v
-        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4)) / lam + k4 * k6
+        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 6] = v
         gain[i, 6, 4] = v
-        v = 0.5 * ((l4_7 - lp4 * k7) + (l7_4 - lp7 * k4)) / lam + k4 * k7
+        v = 0.5 * ((l4_7 - lp4 * k7) + (l7_4 - lp7 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 7] = v
         gain[i, 7, 4] = v
-        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5)) / lam + k5 * k5
+        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 5] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5)) / lam + k5 * k6
+        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 6] = v
         gain[i, 6, 5] = v
-        v = 0.5 * ((l5_7 - lp5 * k7) + (l7_5 - lp7 * k5)) / lam + k5 * k7
+        v = 0.5 * ((l5_7 - lp5 * k7) + (l7_5 - lp7 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 7] = v
         gain[i, 7, 5] = v
-        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6)) / lam + k6 * k6
+        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 6] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l6_7 - lp6 * k7) + (l7_6 - lp7 * k6)) / lam + k6 * k7
+        v = 0.5 * ((l6_7 - lp6 * k7) + (l7_6 - lp7 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 7] = v
         gain[i, 7, 6] = v
-        v = 0.5 * ((l7_7 - lp7 * k7) + (l7_7 - lp7 * k7)) / lam + k7 * k7
+        v = 0.5 * ((l7_7 - lp7 * k7) + (l7_7 - lp7 * k7))
+        if divide:
+            v = v / lam
+        v += k7 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 7, 7] = v
@@ -2733,6 +3105,7 @@ def update_members_9(weights, gain, center, error, set_size, experience, mset, n
     m = weights.shape[1]
     k = x.shape[0]
     healthy_all = True
+    divide = lam != 1.0
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -3249,235 +3622,370 @@ def update_members_9(weights, gain, center, error, set_size, experience, mset, n
         acc += l8_8 * h8
         lp8 = acc
         healthy = True
-        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0)) / lam + k0 * k0
+        v = 0.5 * ((l0_0 - lp0 * k0) + (l0_0 - lp0 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k0
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 0] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0)) / lam + k0 * k1
+        v = 0.5 * ((l0_1 - lp0 * k1) + (l1_0 - lp1 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 1] = v
         gain[i, 1, 0] = v
-        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0)) / lam + k0 * k2
+        v = 0.5 * ((l0_2 - lp0 * k2) + (l2_0 - lp2 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 2] = v
         gain[i, 2, 0] = v
-        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0)) / lam + k0 * k3
+        v = 0.5 * ((l0_3 - lp0 * k3) + (l3_0 - lp3 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 3] = v
         gain[i, 3, 0] = v
-        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0)) / lam + k0 * k4
+        v = 0.5 * ((l0_4 - lp0 * k4) + (l4_0 - lp4 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 4] = v
         gain[i, 4, 0] = v
-        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0)) / lam + k0 * k5
+        v = 0.5 * ((l0_5 - lp0 * k5) + (l5_0 - lp5 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 5] = v
         gain[i, 5, 0] = v
-        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0)) / lam + k0 * k6
+        v = 0.5 * ((l0_6 - lp0 * k6) + (l6_0 - lp6 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 6] = v
         gain[i, 6, 0] = v
-        v = 0.5 * ((l0_7 - lp0 * k7) + (l7_0 - lp7 * k0)) / lam + k0 * k7
+        v = 0.5 * ((l0_7 - lp0 * k7) + (l7_0 - lp7 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 7] = v
         gain[i, 7, 0] = v
-        v = 0.5 * ((l0_8 - lp0 * k8) + (l8_0 - lp8 * k0)) / lam + k0 * k8
+        v = 0.5 * ((l0_8 - lp0 * k8) + (l8_0 - lp8 * k0))
+        if divide:
+            v = v / lam
+        v += k0 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 0, 8] = v
         gain[i, 8, 0] = v
-        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1)) / lam + k1 * k1
+        v = 0.5 * ((l1_1 - lp1 * k1) + (l1_1 - lp1 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k1
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 1] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1)) / lam + k1 * k2
+        v = 0.5 * ((l1_2 - lp1 * k2) + (l2_1 - lp2 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 2] = v
         gain[i, 2, 1] = v
-        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1)) / lam + k1 * k3
+        v = 0.5 * ((l1_3 - lp1 * k3) + (l3_1 - lp3 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 3] = v
         gain[i, 3, 1] = v
-        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1)) / lam + k1 * k4
+        v = 0.5 * ((l1_4 - lp1 * k4) + (l4_1 - lp4 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 4] = v
         gain[i, 4, 1] = v
-        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1)) / lam + k1 * k5
+        v = 0.5 * ((l1_5 - lp1 * k5) + (l5_1 - lp5 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 5] = v
         gain[i, 5, 1] = v
-        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1)) / lam + k1 * k6
+        v = 0.5 * ((l1_6 - lp1 * k6) + (l6_1 - lp6 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 6] = v
         gain[i, 6, 1] = v
-        v = 0.5 * ((l1_7 - lp1 * k7) + (l7_1 - lp7 * k1)) / lam + k1 * k7
+        v = 0.5 * ((l1_7 - lp1 * k7) + (l7_1 - lp7 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 7] = v
         gain[i, 7, 1] = v
-        v = 0.5 * ((l1_8 - lp1 * k8) + (l8_1 - lp8 * k1)) / lam + k1 * k8
+        v = 0.5 * ((l1_8 - lp1 * k8) + (l8_1 - lp8 * k1))
+        if divide:
+            v = v / lam
+        v += k1 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 1, 8] = v
         gain[i, 8, 1] = v
-        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2)) / lam + k2 * k2
+        v = 0.5 * ((l2_2 - lp2 * k2) + (l2_2 - lp2 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k2
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 2] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2)) / lam + k2 * k3
+        v = 0.5 * ((l2_3 - lp2 * k3) + (l3_2 - lp3 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 3] = v
         gain[i, 3, 2] = v
-        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2)) / lam + k2 * k4
+        v = 0.5 * ((l2_4 - lp2 * k4) + (l4_2 - lp4 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 4] = v
         gain[i, 4, 2] = v
-        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2)) / lam + k2 * k5
+        v = 0.5 * ((l2_5 - lp2 * k5) + (l5_2 - lp5 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 5] = v
         gain[i, 5, 2] = v
-        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2)) / lam + k2 * k6
+        v = 0.5 * ((l2_6 - lp2 * k6) + (l6_2 - lp6 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 6] = v
         gain[i, 6, 2] = v
-        v = 0.5 * ((l2_7 - lp2 * k7) + (l7_2 - lp7 * k2)) / lam + k2 * k7
+        v = 0.5 * ((l2_7 - lp2 * k7) + (l7_2 - lp7 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 7] = v
         gain[i, 7, 2] = v
-        v = 0.5 * ((l2_8 - lp2 * k8) + (l8_2 - lp8 * k2)) / lam + k2 * k8
+        v = 0.5 * ((l2_8 - lp2 * k8) + (l8_2 - lp8 * k2))
+        if divide:
+            v = v / lam
+        v += k2 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 2, 8] = v
         gain[i, 8, 2] = v
-        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3)) / lam + k3 * k3
+        v = 0.5 * ((l3_3 - lp3 * k3) + (l3_3 - lp3 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k3
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 3] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3)) / lam + k3 * k4
+        v = 0.5 * ((l3_4 - lp3 * k4) + (l4_3 - lp4 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 4] = v
         gain[i, 4, 3] = v
-        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3)) / lam + k3 * k5
+        v = 0.5 * ((l3_5 - lp3 * k5) + (l5_3 - lp5 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 5] = v
         gain[i, 5, 3] = v
-        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3)) / lam + k3 * k6
+        v = 0.5 * ((l3_6 - lp3 * k6) + (l6_3 - lp6 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 6] = v
         gain[i, 6, 3] = v
-        v = 0.5 * ((l3_7 - lp3 * k7) + (l7_3 - lp7 * k3)) / lam + k3 * k7
+        v = 0.5 * ((l3_7 - lp3 * k7) + (l7_3 - lp7 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 7] = v
         gain[i, 7, 3] = v
-        v = 0.5 * ((l3_8 - lp3 * k8) + (l8_3 - lp8 * k3)) / lam + k3 * k8
+        v = 0.5 * ((l3_8 - lp3 * k8) + (l8_3 - lp8 * k3))
+        if divide:
+            v = v / lam
+        v += k3 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 3, 8] = v
         gain[i, 8, 3] = v
-        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4)) / lam + k4 * k4
+        v = 0.5 * ((l4_4 - lp4 * k4) + (l4_4 - lp4 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k4
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 4] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4)) / lam + k4 * k5
+        v = 0.5 * ((l4_5 - lp4 * k5) + (l5_4 - lp5 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 5] = v
         gain[i, 5, 4] = v
-        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4)) / lam + k4 * k6
+        v = 0.5 * ((l4_6 - lp4 * k6) + (l6_4 - lp6 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 6] = v
         gain[i, 6, 4] = v
-        v = 0.5 * ((l4_7 - lp4 * k7) + (l7_4 - lp7 * k4)) / lam + k4 * k7
+        v = 0.5 * ((l4_7 - lp4 * k7) + (l7_4 - lp7 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 7] = v
         gain[i, 7, 4] = v
-        v = 0.5 * ((l4_8 - lp4 * k8) + (l8_4 - lp8 * k4)) / lam + k4 * k8
+        v = 0.5 * ((l4_8 - lp4 * k8) + (l8_4 - lp8 * k4))
+        if divide:
+            v = v / lam
+        v += k4 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 4, 8] = v
         gain[i, 8, 4] = v
-        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5)) / lam + k5 * k5
+        v = 0.5 * ((l5_5 - lp5 * k5) + (l5_5 - lp5 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k5
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 5] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5)) / lam + k5 * k6
+        v = 0.5 * ((l5_6 - lp5 * k6) + (l6_5 - lp6 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 6] = v
         gain[i, 6, 5] = v
-        v = 0.5 * ((l5_7 - lp5 * k7) + (l7_5 - lp7 * k5)) / lam + k5 * k7
+        v = 0.5 * ((l5_7 - lp5 * k7) + (l7_5 - lp7 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 7] = v
         gain[i, 7, 5] = v
-        v = 0.5 * ((l5_8 - lp5 * k8) + (l8_5 - lp8 * k5)) / lam + k5 * k8
+        v = 0.5 * ((l5_8 - lp5 * k8) + (l8_5 - lp8 * k5))
+        if divide:
+            v = v / lam
+        v += k5 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 5, 8] = v
         gain[i, 8, 5] = v
-        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6)) / lam + k6 * k6
+        v = 0.5 * ((l6_6 - lp6 * k6) + (l6_6 - lp6 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k6
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 6] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l6_7 - lp6 * k7) + (l7_6 - lp7 * k6)) / lam + k6 * k7
+        v = 0.5 * ((l6_7 - lp6 * k7) + (l7_6 - lp7 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 7] = v
         gain[i, 7, 6] = v
-        v = 0.5 * ((l6_8 - lp6 * k8) + (l8_6 - lp8 * k6)) / lam + k6 * k8
+        v = 0.5 * ((l6_8 - lp6 * k8) + (l8_6 - lp8 * k6))
+        if divide:
+            v = v / lam
+        v += k6 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 6, 8] = v
         gain[i, 8, 6] = v
-        v = 0.5 * ((l7_7 - lp7 * k7) + (l7_7 - lp7 * k7)) / lam + k7 * k7
+        v = 0.5 * ((l7_7 - lp7 * k7) + (l7_7 - lp7 * k7))
+        if divide:
+            v = v / lam
+        v += k7 * k7
         if not math.isfinite(v):
             healthy = False
         gain[i, 7, 7] = v
         if not v > 0.0:
             healthy = False
-        v = 0.5 * ((l7_8 - lp7 * k8) + (l8_7 - lp8 * k7)) / lam + k7 * k8
+        v = 0.5 * ((l7_8 - lp7 * k8) + (l8_7 - lp8 * k7))
+        if divide:
+            v = v / lam
+        v += k7 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 7, 8] = v
         gain[i, 8, 7] = v
-        v = 0.5 * ((l8_8 - lp8 * k8) + (l8_8 - lp8 * k8)) / lam + k8 * k8
+        v = 0.5 * ((l8_8 - lp8 * k8) + (l8_8 - lp8 * k8))
+        if divide:
+            v = v / lam
+        v += k8 * k8
         if not math.isfinite(v):
             healthy = False
         gain[i, 8, 8] = v

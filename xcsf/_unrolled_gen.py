@@ -3,7 +3,10 @@ over it written out, for k = 1 .. MAX_K.
 
 Numba compiles a loop over a run-time ``k`` of 2 to 8 as a loop: counters, branches and reloads
 cost more than the few multiply-adds. With ``k`` fixed in the source every operand stays in a
-register. The generated code performs exactly the floating-point operations of the generic code
+register. Matching runs in two loops, distances first, then the indices of the matching
+classifiers: the first loop has no data-dependent store, so with the population's centres and
+transforms stored classifier-fastest (Fortran order, ``population.allocate``) it vectorises across
+classifiers. The generated code performs exactly the floating-point operations of the generic code
 (``conditions.distance2``), in the same order, so results are bit for bit the same; a test checks
 this and that the file is up to date (``python -m xcsf._unrolled_gen`` rewrites it).
 """
@@ -20,7 +23,6 @@ def _match(k):
         "@njit",
         f"def match_ellipsoid_{k}(center, transform, x, mset, d2buf, n):",
         f"    {e} = {', '.join(f'x[{b}]' for b in range(k))}",
-        "    count = 0",
         "    for i in range(n):",
     ]
     lines += [f"        e{b} = x{b} - center[i, {b}]" for b in range(k)]
@@ -31,7 +33,9 @@ def _match(k):
         lines.append("        d2 += z * z")
     lines += [
         "        d2buf[i] = d2",
-        "        if d2 < 1.0:",
+        "    count = 0",
+        "    for i in range(n):",
+        "        if d2buf[i] < 1.0:",
         "            mset[count] = i",
         "            count += 1",
         "    return count",
@@ -52,6 +56,7 @@ def _members(p):
         "    m = weights.shape[1]",
         "    k = x.shape[0]",
         "    healthy_all = True",
+        "    divide = lam != 1.0",
         "    for a in range(n_match):",
         "        i = mset[a]",
         "        experience[i] += 1",
@@ -87,8 +92,12 @@ def _members(p):
     L.append(ind + "healthy = True")
     for r in R:
         for j in range(r, p):
-            L.append(ind + f"v = 0.5 * ((l{r}_{j} - lp{r} * k{j}) + (l{j}_{r} - lp{j} * k{r})) / lam"
-                     f" + k{r} * k{j}")
+            # 0.5 * (a + b) / lam + k_r k_j; x / 1.0 is x exactly, so the division is skipped
+            # when lam == 1 (the usual case)
+            L.append(ind + f"v = 0.5 * ((l{r}_{j} - lp{r} * k{j}) + (l{j}_{r} - lp{j} * k{r}))")
+            L.append(ind + "if divide:")
+            L.append(ind + "    v = v / lam")
+            L.append(ind + f"v += k{r} * k{j}")
             L.append(ind + "if not math.isfinite(v):")
             L.append(ind + "    healthy = False")
             L.append(ind + f"gain[i, {r}, {j}] = v")

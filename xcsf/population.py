@@ -64,9 +64,12 @@ class Params(NamedTuple):
 def allocate(n_max, k, n_ang, m, p):
     """An empty population with room for ``n_max`` classifiers plus the GA's and covering's slack."""
     cap = n_max + 3
+    # Centres and transforms are stored classifier-fastest (Fortran order): matching reads them for
+    # every classifier, and this way its loop vectorises across classifiers (``_unrolled``). Any
+    # layout gives the same numbers (a loaded model's C-ordered arrays just match more slowly).
     return Population(
-        center=np.zeros((cap, k)), stretch=np.ones((cap, k)), angle=np.zeros((cap, n_ang)),
-        transform=np.zeros((cap, k, k)), weights=np.zeros((cap, m, p)), gain=np.zeros((cap, p, p)),
+        center=np.zeros((cap, k), order="F"), stretch=np.ones((cap, k)),
+        angle=np.zeros((cap, n_ang)), transform=np.zeros((cap, k, k), order="F"), weights=np.zeros((cap, m, p)), gain=np.zeros((cap, p, p)),
         error=np.zeros(cap), fitness=np.zeros(cap), set_size=np.ones(cap), timestamp=np.zeros(cap),
         experience=np.zeros(cap, np.int64), numerosity=np.zeros(cap, np.int64),
         meta=np.zeros(3, np.int64))
@@ -158,19 +161,33 @@ def find_same_condition(center, stretch, angle, new):
     the comparison, which usually fails on the first allele."""
     k = center.shape[1]
     n_ang = angle.shape[1]
-    for j in range(new):
-        same = True
-        for d in range(k):
-            if center[j, d] != center[new, d] or stretch[j, d] != stretch[new, d]:
-                same = False
-                break
-        if same:
-            for d in range(n_ang):
-                if angle[j, d] != angle[new, d]:
+    c0 = center[new, 0] if k > 0 else 0.0
+    block = 64
+    for start in range(0, new, block):
+        stop = min(new, start + block)
+        # a branch-free count first (it vectorises over the first allele, contiguous in the
+        # Fortran-ordered centres); only a block with a candidate is examined row by row
+        hits = 0
+        if k > 0:
+            for j in range(start, stop):
+                hits += center[j, 0] == c0
+        else:
+            hits = 1
+        if hits == 0:
+            continue
+        for j in range(start, stop):
+            same = True
+            for d in range(k):
+                if center[j, d] != center[new, d] or stretch[j, d] != stretch[new, d]:
                     same = False
                     break
-        if same:
-            return j
+            if same:
+                for d in range(n_ang):
+                    if angle[j, d] != angle[new, d]:
+                        same = False
+                        break
+            if same:
+                return j
     return -1
 
 
