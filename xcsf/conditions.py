@@ -146,6 +146,17 @@ def contains(c_out, s_out, a_out, c_in, s_in, ang_in, kind):
             if c_in[i] + s_in[i] > c_out[i] + s_out[i] + tol:
                 return False
         return True
+    # |A_out (c_in - c_out)| first: if the centre is already outside, no spread can help (the
+    # sum below is at least this term). Returns exactly what the full test would.
+    b2 = 0.0
+    for i in range(k):
+        z = 0.0
+        for j in range(k):
+            z += a_out[i, j] * (c_in[j] - c_out[j])
+        b2 += z * z
+    b = math.sqrt(b2)
+    if b > 1.0 + tol:
+        return False
     if kind == ELLIPSOID:
         rot_in = rotation_matrix(ang_in, k)
     else:
@@ -157,10 +168,16 @@ def contains(c_out, s_out, a_out, c_in, s_in, ang_in, kind):
             for r in range(k):
                 acc += a_out[i, r] * rot_in[r, j]
             m[i, j] = acc * s_in[j]
-    b2 = 0.0
-    for i in range(k):
-        z = 0.0
-        for j in range(k):
-            z += a_out[i, j] * (c_in[j] - c_out[j])
-        b2 += z * z
-    return math.sqrt(b2) + largest_singular_value(m) <= 1.0 + tol
+    # sigma_max(m) >= every column norm: a clear miss needs no eigenvalues. The margin (1e-9,
+    # relative) is far above the rounding of either estimate, so this never decides a case the
+    # Jacobi value below would decide the other way.
+    col = 0.0
+    for j in range(k):
+        c2 = 0.0
+        for i in range(k):
+            c2 += m[i, j] * m[i, j]
+        if c2 > col:
+            col = c2
+    if b + math.sqrt(col) * (1.0 - 1e-9) > (1.0 + tol) * (1.0 + 1e-9):
+        return False
+    return b + largest_singular_value(m) <= 1.0 + tol

@@ -162,15 +162,17 @@ def find_same_condition(center, stretch, angle, new):
     k = center.shape[1]
     n_ang = angle.shape[1]
     c0 = center[new, 0] if k > 0 else 0.0
+    c1 = center[new, k - 1] if k > 0 else 0.0
     block = 64
     for start in range(0, new, block):
         stop = min(new, start + block)
-        # a branch-free count first (it vectorises over the first allele, contiguous in the
-        # Fortran-ordered centres); only a block with a candidate is examined row by row
+        # a branch-free count first (it vectorises over the first and last centre coordinates,
+        # contiguous in the Fortran-ordered centres; offspring share their parents' alleles, so
+        # one coordinate alone often hits); only a block with a candidate is examined row by row
         hits = 0
         if k > 0:
             for j in range(start, stop):
-                hits += center[j, 0] == c0
+                hits += (center[j, 0] == c0) & (center[j, k - 1] == c1)
         else:
             hits = 1
         if hits == 0:
