@@ -1,0 +1,218 @@
+"""Where the reaching suite's per-step time goes: a cProfile of the 78 tests with the pinv and transpose
+controllers on a trained arm model, and a low-overhead breakdown of the same runs.
+
+Run with the project venv (``arm_timings.py`` saves the model it trains; without one this trains it)::
+
+    nice -n 0 .venv/bin/python benchmarks/profile_suite.py [--model benchmarks/results/arm_model_100k.npz]
+        [--methods pinv transpose] [--border 0.3] [--top 15] [--out docs/benchmarks/profile_suite.json]
+
+Per method, two runs of ``tasks.suite.run_suite`` on the 78 tests, after an untimed warm-up:
+
+1. under ``cProfile``: the top ``--top`` functions by cumulative and by own time (``pstats``);
+   cProfile's cost per Python call inflates Python-heavy code, so its shares lean that way;
+2. without the profiler, with timers around the four parts of a step, which cost about 1 us per call:
+
+   - matching: the numba kernel ``xcsf.learning.match_set`` (N ellipsoids against the posture, or the
+     closest classifiers when compacting);
+   - match-set arrays: the rest of ``ArmForwardModel.jacobians`` (normalising the posture, the
+     estimator's checks, copying the match set's weights, numerosity and fitness, scaling to
+     Jacobians per radian);
+   - controller: ``Controller.__call__`` (input checks, the inversion, rescaling to 1.8 degrees);
+   - plant: ``tasks.arm.Plant.step`` (clip, MuJoCo ``mj_kinematics``, reading posture and hand);
+   - loop overhead: everything else in ``reach`` / ``run_suite`` (distance checks, trajectory lists,
+     rounding the trajectories for the record, path efficiency, summaries).
+
+The shares of the second run are the numbers to quote; the profile shows which functions are inside.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ[_k] = "1"
+
+import argparse  # noqa: E402
+import cProfile  # noqa: E402
+import io  # noqa: E402
+import pstats  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+for _p in (ROOT, HERE):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
+
+from scaling import loadavg, machine_meta, shown, write_json  # noqa: E402
+
+DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
+DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "profile_suite.json")
+PARTS = ("matching", "match-set arrays", "controller", "plant", "loop overhead")
+
+
+def load_or_train(path, iterations, seed):
+    from tasks.forward_model import ArmForwardModel, train_arm_model
+
+    if path and os.path.exists(path):
+        return ArmForwardModel.load(path), "loaded"
+    print(f"no model at {path}: training {iterations:,} iterations ...", file=sys.stderr, flush=True)
+    model = train_arm_model(iterations, seed, train_border=0.1, n_max=6400)
+    if path:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        model.save(path)
+    return model, "trained"
+
+
+class _Timers:
+    """Accumulating wall timers around methods, installed by patching and removed afterwards."""
+
+    def __init__(self):
+        self.total = dict.fromkeys(("matching", "jacobians", "controller", "plant"), 0.0)
+        self.calls = dict.fromkeys(self.total, 0)
+        self._undo = []
+
+    def wrap(self, owner, name, key):
+        original = getattr(owner, name)
+        total, calls = self.total, self.calls
+        clock = time.perf_counter
+
+        def timed(*args, **kw):
+            t0 = clock()
+            try:
+                return original(*args, **kw)
+            finally:
+                total[key] += clock() - t0
+                calls[key] += 1
+
+        setattr(owner, name, timed)
+        self._undo.append((owner, name, original))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, original in reversed(self._undo):
+            setattr(owner, name, original)
+        return False
+
+
+def breakdown(model, method, tests) -> dict:
+    from control import inverse
+    from tasks import arm
+    from tasks.suite import run_suite
+    from xcsf import learning
+
+    with _Timers() as t:
+        t.wrap(learning, "match_set", "matching")
+        t.wrap(model, "jacobians", "jacobians")  # instance attribute: this model only
+        t.wrap(inverse.Controller, "__call__", "controller")
+        t.wrap(arm.Plant, "step", "plant")
+        load = os.getloadavg()[0]
+        w0, c0 = time.perf_counter(), time.process_time()
+        s, records = run_suite(model, method, tests)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        tot = dict(t.total)
+        calls = dict(t.calls)
+    steps = sum(r["steps"] for r in records)
+    parts = {"matching": tot["matching"], "match-set arrays": tot["jacobians"] - tot["matching"],
+             "controller": tot["controller"], "plant": tot["plant"]}
+    parts["loop overhead"] = wall - sum(parts.values())
+    return {"method": method, "wall_s": wall, "cpu_s": cpu, "steps": steps, "calls": calls,
+            "us_per_step": 1e6 * wall / max(steps, 1), "loadavg": round(load, 2),
+            "n_success": s["n_success"], "n_tests": s["n_tests"],
+            "seconds": parts, "us_per_step_by_part": {k: 1e6 * v / max(steps, 1) for k, v in parts.items()},
+            "share": {k: v / wall for k, v in parts.items()}}
+
+
+def profile(model, method, tests, top) -> dict:
+    from tasks.suite import run_suite
+
+    prof = cProfile.Profile()
+    load = os.getloadavg()[0]
+    w0 = time.perf_counter()
+    prof.enable()
+    _, records = run_suite(model, method, tests)
+    prof.disable()
+    wall = time.perf_counter() - w0
+    texts = {}
+    for key in ("cumulative", "tottime"):
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).strip_dirs().sort_stats(key).print_stats(top)
+        texts[key] = _trim(buf.getvalue())
+    return {"method": method, "wall_s": wall, "steps": sum(r["steps"] for r in records),
+            "loadavg": round(load, 2), "text": texts}
+
+
+def _trim(text):
+    """pstats output from the column header on (drops the preamble lines)."""
+    lines = text.rstrip().splitlines()
+    start = next((i for i, l in enumerate(lines) if l.lstrip().startswith("ncalls")), 0)
+    head = [l for l in lines[:start] if "function calls" in l]
+    return "\n".join(head + lines[start:])
+
+
+def share_table(rows) -> str:
+    head = ["method", "steps", "us/step", *[f"{p} us (%)" for p in PARTS], "load"]
+    lines = [head]
+    for r in rows:
+        lines.append([r["method"], f"{r['steps']:,}", f"{r['us_per_step']:.0f}",
+                      *[f"{r['us_per_step_by_part'][p]:.0f} ({100 * r['share'][p]:.0f}%)" for p in PARTS],
+                      f"{r['loadavg']:.2f}"])
+    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    out = []
+    for j, l in enumerate(lines):
+        out.append("  ".join(c.ljust(w) if i < 1 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths))))
+        if j == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default=DEFAULT_MODEL)
+    ap.add_argument("--iterations", type=int, default=100_000, help="training, if there is no model file")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--methods", nargs="+", default=["pinv", "transpose"])
+    ap.add_argument("--border", type=float, default=0.3)
+    ap.add_argument("--top", type=int, default=15)
+    ap.add_argument("--out", default=DEFAULT_OUT)
+    a = ap.parse_args(argv)
+
+    from tasks.reaching import suite_tests
+    from tasks.suite import run_suite
+
+    meta = machine_meta(sys.argv[1:] if argv is None else argv)
+    model, how = load_or_train(a.model, a.iterations, a.seed)
+    meta.update(model=shown(a.model) if a.model else None, model_source=how, model_iterations=model.n_iter,
+                model_macro=model.n_macro, test_border=a.border)
+    tests = suite_tests(a.border)
+    for method in a.methods:  # warm-up: numba, MuJoCo, numpy paths
+        run_suite(model, method, tests[:3], max_steps=50)
+
+    profiles, shares = [], []
+    for method in a.methods:
+        print(f"{method}: profile ...", file=sys.stderr, flush=True)
+        profiles.append(profile(model, method, tests, a.top))
+        print(f"{method}: breakdown ...", file=sys.stderr, flush=True)
+        shares.append(breakdown(model, method, tests))
+    meta["loadavg_end"] = loadavg()
+    write_json(a.out, {"meta": meta, "breakdown": shares, "profiles": profiles})
+
+    print(f"model: {meta['model']} ({how}; {model.n_iter:,} iterations, {model.n_macro:,} macro-classifiers), "
+          f"78 tests at test border {a.border:g}")
+    for p in profiles:
+        for key in ("cumulative", "tottime"):
+            print(f"\n=== {p['method']}: cProfile, top {a.top} by {key} (profiled run {p['wall_s']:.2f} s, "
+                  f"{p['steps']:,} steps, load {p['loadavg']:.2f}) ===")
+            print(p["text"][key])
+    print("\n=== per-step breakdown without the profiler (wall time) ===")
+    print(share_table(shares))
+    print(f"load average (1, 5, 15 min): start {meta['loadavg_start']}, end {meta['loadavg_end']}")
+    print(f"\nwritten to {shown(a.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
