@@ -277,3 +277,40 @@ def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
     pop = population([1.0], [4])
     delete_excess(pop, params(n_max=2), np.random.default_rng(0), np.zeros(64))
     assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2
+
+
+def test_classic_offspring_inherit_the_parents_functions_around_their_own_centre():
+    """Classic XCSF predicts from [x0, x - c]: a child whose centre moved must predict, everywhere,
+    the mean of what its parents predicted (one parent: exactly its function)."""
+    from xcsf.evolution import inherit_weights
+
+    rng = np.random.default_rng(3)
+    k, m, x0 = 3, 2, 0.7
+    weights = rng.normal(size=(3, m, k + 1))
+    center = rng.uniform(size=(3, k))
+    child, p1, p2 = 2, 0, 1
+
+    def predict(i, x):
+        return weights[i] @ np.concatenate([[x0], x - center[i]])
+
+    inherit_weights(weights, center, child, p1, p2, x0)
+    for x in rng.uniform(size=(20, k)):
+        assert np.allclose(predict(child, x), 0.5 * (predict(p1, x) + predict(p2, x)), atol=1e-12)
+    inherit_weights(weights, center, child, p2, p2, x0)
+    for x in rng.uniform(size=(20, k)):
+        assert np.allclose(predict(child, x), predict(p2, x), atol=1e-12)
+
+
+def test_classic_mode_learns_a_linear_function_to_rounding_error():
+    """Every classifier can represent a linear target exactly; offspring inherit exact functions, so
+    the system error falls to rounding. Subsumption is off so that offspring enter the population
+    (with it, accurate parents absorb most of them); with weights copied unchanged around a moved
+    centre, the error here stays near 2e-5."""
+    from xcsf import XCSF
+
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(3, 2))
+    x = rng.uniform(size=(20_000, 3))
+    model = XCSF(n_max=400, random_state=0, subsumption=False).fit(x, 0.3 + x @ w)
+    xt = rng.uniform(size=(2000, 3))
+    assert np.abs(model.predict(xt) - (0.3 + xt @ w)).mean() < 1e-9

@@ -145,6 +145,28 @@ def insert_offspring(pop, prm, child, p1, p2):
 
 
 @njit
+def inherit_weights(weights, center, child, p1, p2, x0):
+    """Offspring weights: the mean of the parents' linear functions, in the child's coordinates.
+
+    Classic XCSF predicts from ``[x0, x - c]``, so a weight vector means a different function around
+    a different centre: copied unchanged to a child whose centre moved by ``dc``, it would shift the
+    prediction by ``w . dc``. The offset weight takes that shift back, so the child inherits exactly
+    what its parents predicted (with ``p1 == p2``, one parent's function).
+    """
+    m, p = weights.shape[1], weights.shape[2]
+    for o in range(m):
+        w0 = 0.0
+        for par in (p1, p2):
+            shift = 0.0
+            for j in range(p - 1):
+                shift += weights[par, o, j + 1] * (center[child, j] - center[par, j])
+            w0 += weights[par, o, 0] + shift / x0
+        weights[child, o, 0] = 0.5 * w0
+        for j in range(1, p):
+            weights[child, o, j] = 0.5 * (weights[p1, o, j] + weights[p2, o, j])
+
+
+@njit
 def run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng):
     """One GA event in the match set ``mset[:n_match]`` at iteration ``t``."""
     for a in range(n_match):
@@ -182,6 +204,9 @@ def run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng):
         pop.experience[c] = 0
         pop.numerosity[c] = 1
         pop.timestamp[c] = t
+    if prm.classic and prm.x0 != 0.0:
+        inherit_weights(pop.weights, pop.center, c1, p1, p2 if crossed else p1, prm.x0)
+        inherit_weights(pop.weights, pop.center, c2, p1 if crossed else p2, p2, prm.x0)
     # The second child sits right behind the first; if the first is subsumed or merged, move the
     # second into the first free row before committing it.
     insert_offspring(pop, prm, c1, p1, p2)
