@@ -572,21 +572,15 @@ def test_huge_values_are_refused_not_turned_into_nan():
         model.predict(np.array([[1e151]]))
 
 
-def test_accuracies_that_all_underflow_give_a_defined_fitness_or_a_clear_error():
+def test_accuracies_that_all_underflow_give_a_defined_fitness():
     """With a large nu (or errors above about 1e61 * eps0 at nu = 5) every accuracy
-    alpha * (eps0 / error) ** nu of a match set underflows to 0, and the relative accuracy is 0 / 0.
-    The kernel should fall back to the numerosity share (the relative accuracy of equal
-    accuracies); until it does, the estimator turns the compiled code's ZeroDivisionError into a
-    FloatingPointError that says why."""
+    alpha * (eps0 / error) ** nu of a match set underflows to 0, and the relative accuracy would be
+    0 / 0: the kernel falls back to the numerosity share (the relative accuracy of equal accuracies)."""
     rng = np.random.default_rng(0)
     x = rng.uniform(size=(500, 1))
     y = 10 * rng.normal(size=500)
     for kw, target in ((dict(nu=200.0), y), ({}, 1e70 * y)):
-        try:
-            model = XCSF(n_max=20, random_state=0, **kw).fit(x, target)
-        except FloatingPointError as exc:
-            assert "underflows" in str(exc) and "nu=" in str(exc)
-            pytest.xfail("learning.update_kernel divides by a zero accuracy sum (fix pending)")
+        model = XCSF(n_max=20, random_state=0, **kw).fit(x, target)
         assert np.all(np.isfinite(model.population_.fitness)) and np.all(np.isfinite(model.predict(x)))
 
 

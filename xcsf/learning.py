@@ -214,7 +214,9 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
         acc_sum += kappa[a]
     for a in range(n_match):
         i = mset[a]
-        fitness[i] += beta * (kappa[a] / acc_sum - fitness[i])
+        # every accuracy can underflow to 0 (large nu, huge errors): then share by numerosity
+        share = kappa[a] / acc_sum if acc_sum > 0.0 else numerosity[i] / micro_total
+        fitness[i] += beta * (share - fitness[i])
 
 
 @njit
