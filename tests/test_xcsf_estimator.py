@@ -236,3 +236,17 @@ def test_bad_input_raises_value_errors_that_name_the_problem():
     with pytest.raises(ValueError, match="without one"):
         classic.predict(c, context=c)
     assert classic.predict(c).shape == (200,)
+
+
+def test_loaded_models_keep_the_fast_memory_layout(tmp_path):
+    """Centres and transforms are stored classifier-fastest so that matching vectorises; a loaded
+    model gets the same layout (and the same predictions)."""
+    rng = np.random.default_rng(0)
+    x = rng.uniform(size=(3000, 2))
+    model = XCSF(n_max=100, random_state=0).fit(x, np.sin(4 * x[:, 0]))
+    model.save(tmp_path / "m.npz")
+    loaded = XCSF.load(tmp_path / "m.npz")
+    for m in (model, loaded):
+        assert m.population_.center.flags.f_contiguous and m.population_.transform.flags.f_contiguous
+        assert m.population_.weights.flags.c_contiguous
+    assert np.array_equal(model.predict(x[:100]), loaded.predict(x[:100]))

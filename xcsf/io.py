@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Optional, Tuple, Union
 
 import numpy as np
 
-from .population import Population
+from .population import Population, in_layout
 
 if TYPE_CHECKING:  # pragma: no cover
     from .estimator import XCSF
@@ -168,7 +168,7 @@ def read_model(path: Union[str, os.PathLike]) -> Tuple["XCSF", dict, dict]:
         bitgen = getattr(np.random, header["rng_class"])()
         bitgen.state = header["rng_state"]
         model.rng_ = np.random.Generator(bitgen)
-        pop = Population(**{f: np.ascontiguousarray(data[f"pop_{f}"]) for f in Population._fields})
+        pop = Population(**{f: in_layout(f, data[f"pop_{f}"]) for f in Population._fields})
         model.params_ = model._params(model.n_context_)
     except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
         raise ModelFileError(f"{path} is an XCSF model file with missing or invalid content: "

@@ -61,12 +61,21 @@ class Params(NamedTuple):
     n_closest: int
 
 
+#: Fields stored classifier-fastest (Fortran order), see ``allocate``.
+FORTRAN_FIELDS = ("center", "transform")
+
+
+def in_layout(field, array):
+    """``array`` in the memory layout ``allocate`` gives ``field`` (for loaded populations)."""
+    return np.asfortranarray(array) if field in FORTRAN_FIELDS else np.ascontiguousarray(array)
+
+
 def allocate(n_max, k, n_ang, m, p):
     """An empty population with room for ``n_max`` classifiers plus the GA's and covering's slack."""
     cap = n_max + 3
     # Centres and transforms are stored classifier-fastest (Fortran order): matching reads them for
     # every classifier, and this way its loop vectorises across classifiers (``_unrolled``). Any
-    # layout gives the same numbers (a loaded model's C-ordered arrays just match more slowly).
+    # layout gives the same numbers; ``in_layout`` gives loaded populations this one.
     return Population(
         center=np.zeros((cap, k), order="F"), stretch=np.ones((cap, k)),
         angle=np.zeros((cap, n_ang)), transform=np.zeros((cap, k, k), order="F"), weights=np.zeros((cap, m, p)), gain=np.zeros((cap, p, p)),
