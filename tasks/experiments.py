@@ -250,6 +250,12 @@ def spec_path(spec: RunSpec, out_dir) -> Path:
     return Path(out_dir) / f"{spec.name()}.json"
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _write_json_atomic(path: Path, obj):
     """Write ``obj`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
     path = Path(path)
@@ -260,6 +266,7 @@ def _write_json_atomic(path: Path, obj):
             json.dump(obj, fh, separators=(",", ":"))
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes it 0600; a result file is for everyone
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -222,8 +222,10 @@ def draw_conditions(ax, population: dict, scale=ELLIPSE_SCALE, title=None):
 
     c, w, h, angles = ellipse_params(population, scale)
     if len(c):
+        # thousands of overlapping outlines: thin and translucent, so that density stays readable
+        lw, alpha = (0.5, 0.8) if len(c) <= 1500 else (0.15, 0.35)
         coll = EllipseCollection(w, h, angles, units="xy", offsets=c, offset_transform=ax.transData,
-                                 facecolors="none", edgecolors="C0", linewidths=0.5, alpha=0.8)
+                                 facecolors="none", edgecolors="C0", linewidths=lw, alpha=alpha)
         ax.add_collection(coll)
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
@@ -251,7 +253,7 @@ def plot_figure1(rec, path):
         draw_conditions(ax, rec["populations"][key], title=_panel_title("$f_1$ (n=2, m=1)", when, rec, key))
     fig.suptitle("Figure 1: classifier conditions (20% of their size) in $f_1$", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 

@@ -348,3 +348,16 @@ def test_f2_full_run_reaches_target_error():
     assert rec["final"]["test_error"] < 0.01
     assert rec["compaction"]["macro_after"] < 0.5 * rec["compaction"]["macro_before"]
     assert rec["compaction"]["error_after"] <= rec["compaction"]["error_before"] * 1.05
+
+
+def test_result_files_are_readable_by_others(tmp_path):
+    from tasks.experiments import _write_json_atomic
+
+    old = os.umask(0o022)
+    try:
+        _write_json_atomic(tmp_path / "r.json", {"a": 1})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o644
+    assert json.loads((tmp_path / "r.json").read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
