@@ -8,8 +8,6 @@ the match set's average time stamp is more than ``theta_ga`` iterations old.
 Inputs: ``cond`` is the condition input, already normalised to [0, 1]; ``phi`` is the prediction
 input ``[x0, y]``. In classic XCSF (``prm.classic``) each classifier predicts from ``[x0, x - c]``.
 """
-import math
-
 import numpy as np
 
 from ._jit import njit
@@ -17,7 +15,7 @@ from ._unrolled import match_ellipsoid, update_members
 from .conditions import ELLIPSOID, distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
-from .rls import reset_gain
+from .rls import rls_update
 
 
 @njit
@@ -121,20 +119,19 @@ def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp,
 @njit
 def update_set(pop, prm, mset, n_match, x, phi, target, inp, scratch, kappa):
     """Experience, RLS weights, error, set-size estimate, then fitness, for the match set."""
-    p = pop.weights.shape[2]
     update_kernel(pop.weights, pop.gain, pop.center, pop.error, pop.set_size, pop.fitness,
                   pop.experience, pop.numerosity, mset, n_match, x, phi, target, inp,
-                  scratch[:p], scratch[p:2 * p], scratch[2 * p:3 * p], scratch[3 * p:4 * p],
-                  scratch[4 * p:4 * p + p * p], kappa, prm.classic, prm.x0, prm.beta,
+                  scratch, kappa, prm.classic, prm.x0, prm.beta,
                   prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu)
 
 
 @njit
 def update_kernel(weights, gain, center, error, set_size, fitness, experience, numerosity,
-                  mset, n_match, x, phi, target, inp, g_phi, kvec, phi_g, left_phi, left, kappa,
+                  mset, n_match, x, phi, target, inp, scratch, kappa,
                   classic, x0, beta, lam, delta, eps0, alpha, nu):
-    """``update_set`` on single arrays, the RLS step (``rls.rls_update``, the same operations in
-    the same order) written out in the loop over the members: see ``prediction_kernel``."""
+    """``update_set`` on single arrays (see ``prediction_kernel``). The member loop runs in
+    ``_unrolled.update_members`` where ``p`` has a written-out version, else here with
+    ``rls.rls_update``: the same operations in the same order."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
     if not classic:
@@ -153,47 +150,7 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
                 inp[0] = x0
                 for j in range(k):
                     inp[j + 1] = x[j] - center[i, j]
-            # ---- RLS (rls.rls_update)
-            denom = lam
-            for r in range(p):
-                acc = 0.0
-                acc2 = 0.0
-                for j in range(p):
-                    acc += gain[i, r, j] * inp[j]
-                    acc2 += inp[j] * gain[i, j, r]
-                g_phi[r] = acc
-                phi_g[r] = acc2
-                denom += inp[r] * acc
-            for r in range(p):
-                kvec[r] = g_phi[r] / denom
-            for o in range(m):
-                err = target[o]
-                for j in range(p):
-                    err -= weights[i, o, j] * inp[j]
-                for j in range(p):
-                    weights[i, o, j] += kvec[j] * err
-            for r in range(p):
-                for j in range(p):
-                    left[r * p + j] = gain[i, r, j] - kvec[r] * phi_g[j]
-            for r in range(p):
-                acc = 0.0
-                for j in range(p):
-                    acc += left[r * p + j] * inp[j]
-                left_phi[r] = acc
-            healthy = True
-            for r in range(p):
-                for j in range(r, p):
-                    aa = left[r * p + j] - left_phi[r] * kvec[j]
-                    bb = left[j * p + r] - left_phi[j] * kvec[r]
-                    v = 0.5 * (aa + bb) / lam + kvec[r] * kvec[j]
-                    if not math.isfinite(v):
-                        healthy = False
-                    gain[i, r, j] = v
-                    gain[i, j, r] = v
-                if not gain[i, r, r] > 0.0:
-                    healthy = False
-            if not healthy:
-                reset_gain(gain[i], delta)
+            rls_update(weights, gain, i, inp, target, lam, delta, scratch)
             # ---- error and set-size estimates
             err = 0.0
             for o in range(m):
