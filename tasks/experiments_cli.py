@@ -37,26 +37,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive(name):
+def _int(name, minimum):
+    """An argparse type: an integer >= ``minimum`` (as ``tasks.cli._int``, which this module does
+    not import: that one sets up MuJoCo, which the function experiments never use)."""
     def parse(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
-        return v
-    return parse
-
-
-def _non_negative(name):
-    def parse(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 0:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {v}")
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"{name} must be >= {minimum}, got {v}")
         return v
     return parse
 
@@ -68,17 +58,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     def common(sp, iterations=500_000, compaction=400_000, out="results/figure2"):
-        sp.add_argument("--iterations", type=_positive("--iterations"), default=iterations,
+        sp.add_argument("--iterations", type=_int("--iterations", 1), default=iterations,
                         help="learning iterations per run (default %(default)s)")
-        sp.add_argument("--compaction", type=_non_negative("--compaction"), default=compaction,
+        sp.add_argument("--compaction", type=_int("--compaction", 0), default=compaction,
                         help="iteration at which compaction starts (default %(default)s)")
-        sp.add_argument("--n-max", type=_positive("--n-max"), default=6400,
+        sp.add_argument("--n-max", type=_int("--n-max", 1), default=6400,
                         help="population size N in micro-classifiers (default %(default)s)")
-        sp.add_argument("--eval-every", type=_positive("--eval-every"), default=1000,
+        sp.add_argument("--eval-every", type=_int("--eval-every", 1), default=1000,
                         help="evaluate the test error every this many iterations (default %(default)s)")
-        sp.add_argument("--n-test", type=_positive("--n-test"), default=1000,
+        sp.add_argument("--n-test", type=_int("--n-test", 1), default=1000,
                         help="size of the fixed test set (default %(default)s)")
-        sp.add_argument("--jobs", type=_positive("--jobs"), default=None,
+        sp.add_argument("--jobs", type=_int("--jobs", 1), default=None,
                         help="parallel runs (default: all cores)")
         sp.add_argument("--engine", choices=[e for e in ENGINES], default="process",
                         help="where runs execute (default %(default)s)")
@@ -88,15 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     f2 = sub.add_parser("figure2", help="Figure 2: error and population size in f1, f2, f3")
-    f2.add_argument("--runs", type=_positive("--runs"), default=20,
+    f2.add_argument("--runs", type=_int("--runs", 1), default=20,
                     help="runs (seeds 0..runs-1) per configuration (default %(default)s)")
-    f2.add_argument("--seed0", type=_non_negative("--seed0"), default=0, help="first seed")
+    f2.add_argument("--seed0", type=_int("--seed0", 0), default=0, help="first seed")
     common(f2)
 
     f13 = sub.add_parser("figure13", help="Figures 1 and 3: condition ellipses (n = 2)")
-    f13.add_argument("--snapshot", type=_positive("--snapshot"), default=380_000,
+    f13.add_argument("--snapshot", type=_int("--snapshot", 1), default=380_000,
                      help="iteration of the 'before compaction' population (default %(default)s)")
-    f13.add_argument("--seed", type=_non_negative("--seed"), default=0, help="run seed")
+    f13.add_argument("--seed", type=_int("--seed", 0), default=0, help="run seed")
     common(f13, out="results/figure13")
     return p
 
