@@ -32,13 +32,14 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 import warnings
 from pathlib import Path
 from typing import Iterable, Optional
 
 import numpy as np
+
+from xcsf.io import atomic_write
 
 from .functions import FUNCTIONS, get_function, sample
 
@@ -250,30 +251,12 @@ def spec_path(spec: RunSpec, out_dir) -> Path:
     return Path(out_dir) / f"{spec.name()}.json"
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def _write_json_atomic(path: Path, obj):
-    """Write ``obj`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
+    """Write ``obj`` to ``path`` (its folder created) atomically: ``xcsf.io.atomic_write``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, separators=(",", ":"))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes it 0600; a result file is for everyone
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    text = json.dumps(obj, separators=(",", ":"))
+    atomic_write(path, lambda fh: fh.write(text.encode()))
 
 
 def _load_existing(spec: RunSpec, path: Path) -> Optional[dict]:

@@ -30,7 +30,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Callable
 
@@ -39,6 +38,7 @@ from numpy.typing import ArrayLike
 
 from tasks import arm
 from xcsf import XCSF, ModelFileError
+from xcsf.io import atomic_write
 
 __all__ = [
     "JOINT_SCALE_DEG",
@@ -82,26 +82,8 @@ def sidecar_path(path: str | os.PathLike) -> Path:
     return path.with_name(path.name + ".arm.json")
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def _atomic_write_text(path: Path, text: str) -> None:
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; give the usual permissions
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, lambda fh: fh.write(text.encode()))
 
 
 class ArmForwardModel:

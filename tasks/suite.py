@@ -31,13 +31,13 @@ import json
 import logging
 import math
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import IO, Any, Protocol, Sequence
 
 import numpy as np
 
+from xcsf.io import atomic_write
 from control.inverse import Controller, NoLocalModel, make_controller
 from tasks import arm, metrics
 from tasks.reaching import DEFAULT_MAX_STEPS, SUCCESS_RADIUS, ReachTest
@@ -280,31 +280,10 @@ def _jsonable(obj):
     return obj
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> None:
     """Writes ``data`` as strict JSON to ``path`` via a temporary file beside it and ``os.replace``."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise FileNotFoundError(f"cannot write {path}: folder {directory} does not exist")
-    text = json.dumps(_jsonable(data), indent=indent, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; give the usual permissions
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    text = json.dumps(_jsonable(data), indent=indent, allow_nan=False) + "\n"
+    atomic_write(path, lambda fh: fh.write(text.encode()))
 
 
 def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict], meta: dict | None = None) -> None:

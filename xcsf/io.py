@@ -82,15 +82,26 @@ def save_model(model: "XCSF", path: Union[str, os.PathLike], *, extra_header: Op
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot save model: folder {directory} does not exist")
+    atomic_write(path, lambda fh: np.savez(fh, **arrays))
+
+
+def atomic_write(path: Union[str, os.PathLike], write) -> None:
+    """Calls ``write(fh)`` on a binary file beside ``path``, syncs it, gives it the usual
+    permissions (mkstemp makes it 0600) and renames it over ``path``: a crash at any moment leaves
+    the old file or the new one, never half of one. Every file this project writes goes this way."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise FileNotFoundError(f"cannot write {path}: folder {directory} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes it private; a model file is an ordinary file
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
