@@ -1,4 +1,5 @@
-"""Inverse control of the arm from a learned (or true) local linear forward model; pure numpy."""
+"""Inverse control of the arm from a learned (or true) local linear forward model (numpy, with the
+inner loops compiled by numba)."""
 
 from .inverse import (
     CONTROLLERS,

@@ -9,14 +9,16 @@ Each step the caller hands over the match set of the current posture as arrays:
 
 A controller turns them, with the current posture, hand and goal, into a joint command in DEGREES whose
 norm is ``step_deg`` (1.8 degrees: "normalized to a total angular movement of 1.8°"), or zeros where no
-usable direction exists. Everything is vectorised over the M classifiers; nothing here knows about XCSF
-or MuJoCo.
+usable direction exists. The arithmetic runs as one compiled loop over the M classifiers per call
+(``control._kernels``); nothing here knows about XCSF or MuJoCo.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from control import _kernels as _k
 
 __all__ = [
     "DEFAULT_JOINT_RANGES_DEG",
@@ -55,22 +57,38 @@ def _vector(x, n, name):
     return a
 
 
-def _match_set(jacobians, numerosity, fitness):
-    J = np.asarray(jacobians, dtype=float)
+_MESSAGES = {
+    _k.BAD_J: "jacobians contain NaN or infinite values",
+    _k.NEG_NUM: "numerosity must be non-negative with a positive sum",
+    _k.NEG_FIT: "fitness must be non-negative",
+}
+
+
+def _checked(jacobians, numerosity, fitness, posture_deg, hand, goal):
+    """The controller inputs as contiguous float arrays, or the ValueError that names the problem
+    (``NoLocalModel`` for an empty match set). Shapes are checked here, values in one compiled pass."""
+    J = np.ascontiguousarray(jacobians, dtype=float)
     if J.size == 0:
         raise NoLocalModel("no classifier for this posture: the match set is empty (M=0)")
     if J.ndim != 3 or J.shape[1:] != (2, 3):
         raise ValueError(f"jacobians must have shape (M, 2, 3), got {J.shape}")
     m = J.shape[0]
-    if not np.all(np.isfinite(J)):
-        raise ValueError("jacobians contain NaN or infinite values")
-    num = _vector(numerosity, m, "numerosity")
-    fit = _vector(fitness, m, "fitness")
-    if np.any(num < 0) or num.sum() <= 0:
-        raise ValueError("numerosity must be non-negative with a positive sum")
-    if np.any(fit < 0):
-        raise ValueError("fitness must be non-negative")
-    return J, num, fit
+    arrays = [J]
+    for x, n, name in ((numerosity, m, "numerosity"), (fitness, m, "fitness"), (posture_deg, 3, "posture_deg"),
+                       (hand, 2, "hand"), (goal, 2, "goal")):
+        a = np.ascontiguousarray(x, dtype=float)
+        if a.shape != (n,):
+            raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
+        arrays.append(a)
+    code = _k.first_bad_input(*arrays)
+    if code != _k.OK:
+        if code in _MESSAGES:
+            raise ValueError(_MESSAGES[code])
+        name, a = {_k.BAD_NUM: ("numerosity", arrays[1]), _k.BAD_FIT: ("fitness", arrays[2]),
+                   _k.BAD_POSTURE: ("posture_deg", arrays[3]), _k.BAD_HAND: ("hand", arrays[4]),
+                   _k.BAD_GOAL: ("goal", arrays[5])}[code]
+        raise ValueError(f"{name} contains NaN or infinite values: {a}")
+    return arrays
 
 
 def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
@@ -90,19 +108,15 @@ def rescale(u_deg: ArrayLike, step_deg: float = 1.8, norm: str = "l2") -> np.nda
     ``norm='l2'`` (default) makes the Euclidean length of the 3-vector equal ``step_deg``; ``'l1'``
     makes the sum of absolute joint changes equal it (the other reading of "total angular movement").
     """
-    u = np.asarray(u_deg, dtype=float)
     if norm not in _NORMS:
         raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")
-    size = np.abs(u).sum() if norm == "l1" else np.sqrt(u @ u)
-    if not np.isfinite(size) or size < 1e-12:
-        return np.zeros(3)
-    return u * (step_deg / size)
+    u = np.ascontiguousarray(u_deg, dtype=float)
+    if u.shape != (3,):
+        raise ValueError(f"u_deg must have shape (3,), got {u.shape}")
+    return _k.rescale(u, float(step_deg), norm == "l1")
 
 
-def _weighted_mean(values, weights):
-    """Mean over the leading (classifier) axis, weights (M,)."""
-    w = weights / weights.sum()
-    return np.tensordot(w, values, axes=(0, 0))
+_DEGREES = 180.0 / np.pi  # what np.degrees multiplies by
 
 
 # --------------------------------------------------------------------------------------------------
@@ -110,7 +124,11 @@ def _weighted_mean(values, weights):
 
 
 class Controller:
-    """Shared call protocol: check inputs, compute a raw command, rescale it to ``step_deg``."""
+    """Shared call protocol: check inputs, compute a raw command, rescale it to ``step_deg``.
+
+    The arithmetic of every controller is one compiled loop over the match set (``control._kernels``);
+    this class keeps the checks, the parameters and the per-episode state.
+    """
 
     def __init__(self, step_deg=1.8, norm="l2"):
         if not (np.isfinite(step_deg) and step_deg > 0):
@@ -125,16 +143,62 @@ class Controller:
 
     def raw_command(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         """The joint change in degrees before rescaling (checks inputs; may advance internal state)."""
-        J, num, fit = _match_set(jacobians, numerosity, fitness)
-        posture = _vector(posture_deg, 3, "posture_deg")
-        d = step_direction(hand, goal)
-        return self._raw(J, num, fit, posture, d)
+        J, num, fit, posture, hand, goal = _checked(jacobians, numerosity, fitness, posture_deg, hand, goal)
+        return self._raw(J, num, fit, posture, goal - hand)
 
     def __call__(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         u = self.raw_command(jacobians, numerosity, fitness, posture_deg, hand, goal)
-        return rescale(u, self.step_deg, self.norm)
+        return _k.rescale(u, self.step_deg, self.norm == "l1")
 
     def _raw(self, J, num, fit, posture, d):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # -- many episodes at once
+    @property
+    def batched(self) -> bool:
+        """Whether ``commands`` is available: the built-in controllers' compiled batch, unless a
+        subclass changed ``_raw`` (then only the one-episode call knows what it computes)."""
+        owner = next(c for c in type(self).__mro__ if "_commands" in c.__dict__)
+        return owner is not Controller and type(self)._raw is owner.__dict__.get("_raw")
+
+    def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals):
+        """One step of n episodes side by side: episode a's match set is rows
+        ``offsets[a]:offsets[a + 1]`` of ``jacobians`` (S, 2, 3), ``numerosity``, ``fitness`` (S,);
+        ``postures_deg`` (n, 3), ``hands``, ``goals`` (n, 2). Returns (commands (n, 3) in degrees,
+        each what ``__call__`` gives for that episode; has_model (n,) bool, False where the match set
+        is empty, whose command is zeros). Advances per-episode state once, as one call per episode
+        does when the episodes run in step (the zero-joint turn)."""
+        if not self.batched:
+            raise NotImplementedError(f"{type(self).__name__} has no batched commands (its _raw is its own)")
+        J = np.ascontiguousarray(jacobians, dtype=float)
+        if J.ndim != 3 or J.shape[1:] != (2, 3):
+            raise ValueError(f"jacobians must have shape (S, 2, 3), got {J.shape}")
+        off = np.ascontiguousarray(offsets, dtype=np.int64)
+        n = off.shape[0] - 1 if off.ndim == 1 else -1
+        if n < 0 or off[0] != 0 or off[-1] != J.shape[0] or np.any(np.diff(off) < 0):
+            raise ValueError(f"offsets must rise from 0 to {J.shape[0]} (the number of rows), got {off}")
+        arrays = [J]
+        for x, shape, name in ((numerosity, (J.shape[0],), "numerosity"), (fitness, (J.shape[0],), "fitness"),
+                               (postures_deg, (n, 3), "postures_deg"), (hands, (n, 2), "hands"),
+                               (goals, (n, 2), "goals")):
+            a = np.ascontiguousarray(x, dtype=float)
+            if a.shape != shape:
+                raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+            arrays.append(a)
+        names = ("jacobians", "numerosity", "fitness", "postures_deg", "hands", "goals")
+        for name, a in zip(names, arrays):
+            if not np.isfinite(a).all():
+                raise ValueError(f"{name} contain NaN or infinite values")
+        J, num, fit, P, H, G = arrays
+        if np.any(num < 0) or np.any(fit < 0):
+            raise ValueError("numerosity and fitness must be non-negative")
+        u, status = self._commands(J, num, fit, off, P, G - H)
+        if np.any(status == _k.BAD_WEIGHTS):
+            a = int(np.flatnonzero(status == _k.BAD_WEIGHTS)[0])
+            raise ValueError(f"numerosity of episode {a}'s match set must have a positive sum")
+        return u, status == _k.HAS_MODEL
+
+    def _commands(self, J, num, fit, offsets, P, D):  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -142,9 +206,10 @@ class ZeroJointInverse(Controller):
     """Paper's method (a): freeze one joint, turn by turn, and solve each classifier's 2x2 system.
 
     Call k freezes joint ``k % 3`` (0, 1, 2, 0, ...; ``reset`` restarts at 0). Each classifier's map
-    restricted to the two free joints is inverted exactly; the solutions are averaged with numerosity
-    weights (micro-classifiers). Classifiers whose 2x2 system is singular (|det| <= ``singular_tol``
-    times the squared size of the 2x2 block) are skipped; if all are, the command is zero.
+    restricted to the two free joints is inverted exactly (Cramer's rule); the solutions are averaged
+    with numerosity weights (micro-classifiers). Classifiers whose 2x2 system is singular
+    (|det| <= ``singular_tol`` times the squared size of the 2x2 block) are skipped; if all are, the
+    command is zero.
     """
 
     def __init__(self, step_deg=1.8, norm="l2", singular_tol=1e-9):
@@ -163,20 +228,12 @@ class ZeroJointInverse(Controller):
     def _raw(self, J, num, fit, posture, d):
         zero = self.next_zero_joint
         self.turn += 1
-        free = [j for j in range(3) if j != zero]
-        A = J[:, :, free]  # (M, 2, 2)
-        a, b, c, e = A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1]
-        det = a * e - b * c
-        scale = np.einsum("mij,mij->m", A, A)
-        ok = np.abs(det) > self.singular_tol * np.maximum(scale, 1e-300)
-        if not np.any(ok) or num[ok].sum() <= 0:
-            return np.zeros(3)
-        det = np.where(ok, det, 1.0)
-        # Cramer's rule, per classifier, radians.
-        x = np.stack([(e * d[0] - b * d[1]) / det, (a * d[1] - c * d[0]) / det], axis=1)
-        u = np.zeros(3)
-        u[free] = _weighted_mean(x[ok], num[ok])
-        return np.degrees(u)
+        return _k.zero_joint(J, num, d, zero, self.singular_tol) * _DEGREES
+
+    def _commands(self, J, num, fit, offsets, P, D):
+        zero = self.next_zero_joint
+        self.turn += 1
+        return _k.zero_joint_batch(J, num, offsets, D, zero, self.singular_tol, self.step_deg, self.norm == "l1")
 
 
 class TransposeInverse(Controller):
@@ -185,8 +242,7 @@ class TransposeInverse(Controller):
     Run per classifier from u = 0 for ``iterations`` steps, then averaged with numerosity weights, which
     is what the paper describes (inverse per classifier, average over micro-classifiers). The iterations
     are not looped: ``iterate`` computes their result in closed form (a geometric series of 2x2
-    matrices, by binary doubling) on all M classifiers at once, equal to the literal loop
-    (``iterate_reference``) to rounding and about 4x faster per call.
+    matrices, by binary doubling), equal to the literal loop (``iterate_reference``) to rounding.
 
     ``units`` fixes the joint unit of u inside the iteration. The iteration converges to the minimum-norm
     inverse only where rate * sigma^2 * iterations is not small (sigma: singular values of J in that
@@ -203,12 +259,16 @@ class TransposeInverse(Controller):
         self.iterations = int(iterations)
         self.rate = float(rate)
         self.units = units
+        self._bits = _doubling_bits(self.iterations)
+        self._scale = 1.0 if units == "radian" else np.pi / 180.0  # W = scale * J: hand change per unit of u
 
     def _raw(self, J, num, fit, posture, d):
-        W = J if self.units == "radian" else J * (np.pi / 180.0)  # hand change per unit of u
-        u = self.iterate(W, d, self.rate, self.iterations)  # (M, 3)
-        u = _weighted_mean(u, num)
-        return np.degrees(u) if self.units == "radian" else u
+        u = _k.transpose(J, num, self._scale, d, self.rate, self._bits)
+        return u * _DEGREES if self.units == "radian" else u
+
+    def _commands(self, J, num, fit, offsets, P, D):
+        return _k.transpose_batch(J, num, offsets, D, self._scale, self.rate, self._bits, self.units == "radian",
+                                  self.step_deg, self.norm == "l1")
 
     @staticmethod
     def iterate(W, d, rate, iterations):
@@ -218,29 +278,13 @@ class TransposeInverse(Controller):
         The iterate stays in the row space, u_n = W^T v_n, and v_{k+1} = B v_k + rate d with the
         symmetric 2x2 ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric sum is
         built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k + rate d``,
-        ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps on (M,)-arrays instead of n, and
-        the series form needs no inverse, so singular W is fine. B^k is a polynomial in B, hence
-        symmetric, and is kept as its three entries (p, q, s) = [[p, q], [q, s]]. Equal to the literal
-        loop (``iterate_reference``) to rounding.
+        ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the series form
+        needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric, and is kept
+        as its three entries. Equal to the literal loop (``iterate_reference``) to rounding.
         """
-        x0, x1, x2, y0, y1, y2 = W.reshape(len(W), 6).T  # rows x, y of each W
-        # B = I - rate W W^T (elementwise products: much cheaper than einsum/matmul for 2x3 blocks)
-        b00 = 1.0 - rate * (x0 * x0 + x1 * x1 + x2 * x2)
-        b01 = -rate * (x0 * y0 + x1 * y1 + x2 * y2)
-        b11 = 1.0 - rate * (y0 * y0 + y1 * y1 + y2 * y2)
-        rd0, rd1 = rate * d[0], rate * d[1]
-        # n = 1: v = rate d, P = B
-        v0 = np.full(len(W), rd0)
-        v1 = np.full(len(W), rd1)
-        p, q, s = b00, b01, b11
-        for bit in bin(int(iterations))[3:]:
-            # n -> 2n
-            v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
-            p, q, s = p * p + q * q, q * (p + s), q * q + s * s
-            if bit == "1":  # n -> n + 1
-                v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
-                p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
-        return v0[:, None] * W[:, 0, :] + v1[:, None] * W[:, 1, :]
+        W = np.ascontiguousarray(W, dtype=float)
+        d = np.ascontiguousarray(d, dtype=float)
+        return _k.transpose_iterates(W, 1.0, d, float(rate), _doubling_bits(int(iterations)))
 
     @staticmethod
     def iterate_reference(W, d, rate, iterations):
@@ -253,6 +297,11 @@ class TransposeInverse(Controller):
         return u
 
 
+def _doubling_bits(n: int) -> np.ndarray:
+    """n's binary digits after the leading 1: the doubling steps (0) and extra steps (1) of ``iterate``."""
+    return np.array([c == "1" for c in bin(n)[3:]], dtype=np.bool_)
+
+
 class PseudoInverse(Controller):
     """Resolved-rate control: damped least squares on the fitness-weighted mean Jacobian, plus a
     null-space term that moves joints away from their limits without changing the predicted hand change.
@@ -261,12 +310,14 @@ class PseudoInverse(Controller):
     is used only if all fitnesses are zero). Task term: ``J+ d`` with ``J+ = J^T (J J^T + damping^2 I)^-1``;
     ``damping`` (hand units per radian, default 0.05) is well below the arm's typical singular values
     (0.5..4) and about the size of a learned map's error, so it only bends the command near
-    singularities where the exact inverse would blow up.
+    singularities where the exact inverse would blow up. With ``damping=0`` it is ``pinv(J) d``.
 
     Null-space term: ``gain * |J+ d| * N z`` with N = I - pinv(J) J the exact (undamped) projector onto
     J's null space, so J N z = 0 to rounding, and z = -s^3 where s in [-1, 1] is each joint's position
     relative to its range (centre 0, limits +-1): negligible mid-range, pushing toward the centre near a
     limit. Scaling by |J+ d| keeps the command homogeneous in d; ``null_gain=0`` disables the term.
+    For a 2x3 map both pinv products have closed forms (the null space of a rank-2 map is spanned by
+    the cross product of its rows); the rank is decided as ``np.linalg.pinv`` decides it.
     The default 2.0 was picked with the true Jacobian on the 78 tests: at test borders 0.1/0.2/0.3 it
     keeps or raises the success count of gain 0 (70/77/78 vs 70/76/78) and lifts path efficiency
     (0.997/0.998/0.9999 vs 0.963/0.984/0.9997); smaller gains (0.25..1) lost tests at border 0.1.
@@ -285,6 +336,8 @@ class PseudoInverse(Controller):
         self.damping = float(damping)
         self.null_gain = float(null_gain)
         self.joint_ranges_deg = ranges
+        self._lo = np.ascontiguousarray(ranges[:, 0])
+        self._hi = np.ascontiguousarray(ranges[:, 1])
 
     def limit_gradient(self, posture_deg):
         """z = -s^3: the descent direction of the joint-limit cost sum(s^4)/4, s = position in range."""
@@ -294,17 +347,12 @@ class PseudoInverse(Controller):
 
     def _raw(self, J, num, fit, posture, d):
         weights = fit if fit.sum() > 0 else num
-        Jm = _weighted_mean(J, weights)  # (2, 3), per radian
-        gram = Jm @ Jm.T + self.damping ** 2 * np.eye(2)
-        try:
-            u = Jm.T @ np.linalg.solve(gram, d)
-        except np.linalg.LinAlgError:  # only with damping 0 and a rank-deficient map
-            u = np.linalg.pinv(Jm) @ d
-        size = np.sqrt(u @ u)
-        if self.null_gain > 0 and size > 0:
-            null = np.eye(3) - np.linalg.pinv(Jm) @ Jm
-            u = u + self.null_gain * size * (null @ self.limit_gradient(posture))
-        return np.degrees(u)
+        u = _k.pseudo_inverse(J, weights, posture, d, self.damping, self.null_gain, self._lo, self._hi)
+        return u * _DEGREES
+
+    def _commands(self, J, num, fit, offsets, P, D):
+        return _k.pseudo_inverse_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, self._lo,
+                                       self._hi, self.step_deg, self.norm == "l1")
 
 
 class OracleInverse(PseudoInverse):

@@ -19,6 +19,7 @@ there to check the model, not to replace it.
 from __future__ import annotations
 
 import functools
+import math
 from pathlib import Path
 
 import mujoco
@@ -129,7 +130,7 @@ def finite_vector(x, n: int, name: str) -> np.ndarray:
         raise ValueError(f"{name} must be {n} numbers, got {x!r}") from None
     if a.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not all(map(math.isfinite, a.ravel().tolist())):  # 3x cheaper than np.isfinite for a few values
         raise ValueError(f"{name} must be finite, got {a}")
     return a
 
@@ -392,6 +393,7 @@ class Plant:
         self.max_settle_steps = int(max_settle_steps)
         self.last_settle_steps = 0  # physics steps the last dynamic step took
         self.ranges_deg = self.physics.joint_ranges_deg()
+        self._views = None  # (MjData, qpos view, hand view, low, high) for the kinematic step
 
     def posture(self) -> np.ndarray:
         return self.physics.posture()
@@ -407,13 +409,58 @@ class Plant:
     def step(self, joint_change_deg):
         """Moves by ``joint_change_deg`` (3,), clipped to the ranges; returns (posture_deg, hand_xy) reached."""
         change = finite_vector(joint_change_deg, 3, "joint_change_deg")
-        wanted = np.clip(self.posture() + change, self.ranges_deg[:, 0], self.ranges_deg[:, 1])
         if self.mode == "kinematic":
-            self.physics.set_posture(wanted)
-        else:
-            self.physics.command_posture(wanted)
-            self._settle()
+            return self._place(change)
+        wanted = np.clip(self.posture() + change, self.ranges_deg[:, 0], self.ranges_deg[:, 1])
+        self.physics.command_posture(wanted)
+        self._settle()
         return self.posture(), self.hand_position()
+
+    def _place(self, change_deg):
+        """Kinematic step: what ``set_posture`` does for the clipped posture, minus its checks (the
+        clip keeps it inside the ranges) and with ``mj_kinematics`` instead of a full ``mj_forward``
+        (positions are all the hand needs), through views into MjData that are set up once per
+        MjData: a reaching step costs a few microseconds instead of 30."""
+        physics = self.physics
+        d = physics.data.ptr
+        if self._views is None or self._views[0] is not d:
+            qpos, hand = physics._fast_views()
+            self._views = (d, qpos, hand, self.ranges_deg[:, 0].copy(), self.ranges_deg[:, 1].copy())
+        _, qpos, hand, lo, hi = self._views
+        q = np.radians(np.minimum(np.maximum(np.degrees(qpos) + change_deg, lo), hi))
+        qpos[:] = q
+        d.qvel[physics._dofadr] = 0.0
+        d.ctrl[physics._actuator_ids] = q
+        mujoco.mj_kinematics(physics.model.ptr, d)
+        return np.degrees(qpos), hand.copy()
+
+    def step_many(self, postures_deg, joint_changes_deg):
+        """Kinematic mode only: the step from each of n postures (n, 3) by its change (n, 3), one
+        after the other on this plant's MuJoCo model; returns (postures (n, 3), hands (n, 2)). Each
+        row is what ``step`` gives from that posture (the plant is left at the last one). For
+        episodes run side by side (``tasks.suite``)."""
+        if self.mode != "kinematic":
+            raise ValueError("step_many needs a kinematic plant (a dynamic arm has a state beyond its posture)")
+        P = np.asarray(postures_deg, dtype=float)
+        U = np.asarray(joint_changes_deg, dtype=float)
+        if P.ndim != 2 or P.shape[1] != 3 or U.shape != P.shape:
+            raise ValueError(f"postures_deg and joint_changes_deg must both have shape (n, 3), got {P.shape} and {U.shape}")
+        if not (np.isfinite(P).all() and np.isfinite(U).all()):
+            raise ValueError("postures_deg and joint_changes_deg must be finite")
+        physics = self.physics
+        m, d = physics.model.ptr, physics.data.ptr
+        qpos, hand = physics._fast_views()
+        lo, hi = self.ranges_deg[:, 0], self.ranges_deg[:, 1]
+        Q = np.radians(np.minimum(np.maximum(P + U, lo), hi))  # as in _place, row by row
+        hands = np.empty((len(Q), 2))
+        for a, q in enumerate(Q):
+            qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            hands[a] = hand
+        if len(Q):
+            d.qvel[physics._dofadr] = 0.0
+            d.ctrl[physics._actuator_ids] = Q[-1]
+        return np.degrees(Q), hands
 
     def _settle(self) -> None:
         m, d = self.physics.model.ptr, self.physics.data.ptr

@@ -102,6 +102,9 @@ class ArmForwardModel:
         self.joint_scale_deg = float(joint_scale_deg)
         self.info = dict(info or {})
         self._ranges = arm.JOINT_RANGES_DEG
+        self._span = self._ranges[:, 1] - self._ranges[:, 0]
+        self._low_slack = (self._ranges[:, 0] - RANGE_SLACK_DEG).tolist()
+        self._high_slack = (self._ranges[:, 1] + RANGE_SLACK_DEG).tolist()
         # hand change per radian = W / (joint_scale in radians)
         self._per_radian = 1.0 / math.radians(self.joint_scale_deg)
 
@@ -128,14 +131,23 @@ class ArmForwardModel:
                              f"the model's range [{self._ranges[j, 0]:g}, {self._ranges[j, 1]:g}]")
         return p
 
-    def local_models(self, posture_deg: ArrayLike) -> dict:
-        """The XCSF match set at a posture (degrees): see ``XCSF.local_models``. A posture outside the
-        joint ranges (see ``RANGE_SLACK_DEG``), NaN, or not 3 angles raises ValueError."""
+    def _one_posture(self, posture_deg) -> np.ndarray:
+        """One posture as floats (3,) (the checks of ``_postures``); a float array of 3 angles inside
+        the ranges, what a control loop passes every step, is checked on Python floats (1 us, not 10)."""
+        if type(posture_deg) is np.ndarray and posture_deg.dtype == np.float64 and posture_deg.shape == (3,):
+            values = posture_deg.tolist()
+            if all(lo <= v <= hi for v, lo, hi in zip(values, self._low_slack, self._high_slack)):
+                return posture_deg  # NaN fails the comparisons and takes the checked path
         p = self._postures(posture_deg)
         if p.size != 3:
             raise ValueError(f"posture_deg must be one posture (3 joint angles), got shape {p.shape}")
-        ctx = arm.normalise_posture(p, self._ranges).reshape(1, 3)
-        return self.xcsf.local_models(ctx)
+        return p.reshape(3)
+
+    def local_models(self, posture_deg: ArrayLike) -> dict:
+        """The XCSF match set at a posture (degrees): see ``XCSF.local_models``. A posture outside the
+        joint ranges (see ``RANGE_SLACK_DEG``), NaN, or not 3 angles raises ValueError."""
+        p = self._one_posture(posture_deg)
+        return self.xcsf.local_models((p - self._ranges[:, 0]) / self._span)  # = arm.normalise_posture
 
     def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, 2, 3) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.
@@ -146,6 +158,16 @@ class ArmForwardModel:
         lm = self.local_models(posture_deg)
         w = lm["weights"]
         return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"])
+
+    def jacobians_batch(self, postures_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``jacobians`` at each of n postures (n, 3) in one call: (J (S, 2, 3), numerosity (S,),
+        fitness (S,), offsets (n + 1,)), posture r's match set being ``offsets[r]:offsets[r + 1]``."""
+        p = self._postures(postures_deg)
+        if p.ndim != 2:
+            raise ValueError(f"postures_deg must have shape (n, 3), got {p.shape}")
+        lm = self.xcsf.local_models_batch((p - self._ranges[:, 0]) / self._span)
+        w = lm["weights"]
+        return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"], lm["offsets"])
 
     def predict_hand_change(self, posture_deg: ArrayLike, joint_change_deg: ArrayLike) -> np.ndarray:
         """XCSF's predicted hand change (n, 2) for postures (n, 3) and joint changes (n, 3), degrees."""

@@ -48,6 +48,7 @@ __all__ = [
     "STALL_STEPS",
     "RESULTS_FORMAT",
     "reach",
+    "reach_lockstep",
     "run_suite",
     "summarise_records",
     "format_table",
@@ -60,6 +61,7 @@ log = logging.getLogger(__name__)
 
 METHODS = ("zero", "transpose", "pinv", "oracle")
 OUTCOMES = ("reached", "timeout", "stalled", "no_model")
+ENGINES = ("auto", "lockstep", "sequential")
 #: The arm has not moved for this many steps in a row: 'stalled'.
 STALL_STEPS = 3
 #: Joint change (degrees) below which a step counts as no movement.
@@ -77,6 +79,13 @@ class JacobianSource(Protocol):
 
     def jacobians(self, posture_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, 2, 3) per radian, numerosity (M,), fitness (M,)) at a posture in degrees."""
+
+
+class BatchJacobianSource(Protocol):
+    """What ``reach_lockstep`` needs of a model (an ``ArmForwardModel`` is one)."""
+
+    def jacobians_batch(self, postures_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(J (S, 2, 3) per radian, numerosity (S,), fitness (S,), offsets (n + 1,)) at n postures."""
 
 
 class _Oracle:
@@ -142,7 +151,7 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
     posture, hand = plant.reset(test.start)
     postures = [posture]
     hands = [hand]
-    dist = float(np.linalg.norm(hand - goal))
+    dist = _distance(hand, goal)
     min_dist = dist
     outcome = "reached" if dist <= radius else None
     still = 0
@@ -157,16 +166,16 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
         except NoLocalModel:
             outcome = "no_model"
             break
-        if not np.any(u):
+        if not np.asarray(u).any():
             outcome = "stalled"
             break
         new_posture, hand = plant.step(u)
         steps += 1
-        moved = float(np.max(np.abs(new_posture - posture)))
+        moved = max(abs(a - b) for a, b in zip(new_posture.tolist(), posture.tolist()))  # on floats: 3x cheaper
         posture = new_posture
         postures.append(posture)
         hands.append(hand)
-        dist = float(np.linalg.norm(hand - goal))
+        dist = _distance(hand, goal)
         min_dist = min(min_dist, dist)
         if dist <= radius:
             outcome = "reached"
@@ -174,7 +183,21 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
         still = still + 1 if moved < _STILL_DEG else 0
         if still >= STALL_STEPS:
             outcome = "stalled"
-    hand_path = np.array(hands)
+    return _record(test, goal, outcome, steps, dist, min_dist, np.array(postures), np.array(hands), radius)
+
+
+def _distance(hand, goal) -> float:
+    """|hand - goal| as ``_distances`` computes it, to the last bit."""
+    dx, dy = hand[0] - goal[0], hand[1] - goal[1]
+    return math.sqrt(dx * dx + dy * dy)
+
+
+def _distances(hands, goals) -> np.ndarray:
+    d = hands - goals
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+
+def _record(test, goal, outcome, steps, dist, min_dist, postures, hand_path, radius) -> dict:
     success = outcome == "reached"
     eff = metrics.path_efficiency(hand_path, goal, radius) if success else None
     return {
@@ -183,13 +206,78 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
         "goal": goal.tolist(),
         "success": success,
         "outcome": outcome,
-        "steps": steps,
+        "steps": int(steps),
         "path_efficiency": eff,
-        "final_distance": dist,
-        "min_distance": min_dist,
-        "postures": np.round(np.array(postures), _POSTURE_DECIMALS).tolist(),
+        "final_distance": float(dist),
+        "min_distance": float(min_dist),
+        "postures": np.round(postures, _POSTURE_DECIMALS).tolist(),
         "hand_path": np.round(hand_path, _HAND_DECIMALS).tolist(),
     }
+
+
+def reach_lockstep(model: BatchJacobianSource, tests: Sequence[ReachTest], controller: Controller, plant: arm.Plant,
+                   max_steps: int = DEFAULT_MAX_STEPS, radius: float = SUCCESS_RADIUS) -> list[dict]:
+    """``reach`` for many tests side by side, step by step: each step asks the model for the match
+    sets of all running tests at once (``model.jacobians_batch``), the controller for all their
+    commands (``controller.commands``) and the kinematic plant for all their moves
+    (``plant.step_many``), so the per-call overhead is paid once per step, not once per test. The
+    records are those of ``reach`` with the same controller, bit for bit (tested): each test's
+    arithmetic is the same, only the order in which tests take their steps differs.
+    """
+    tests = list(tests)
+    if not all(isinstance(t, ReachTest) for t in tests):
+        raise TypeError("tests must be ReachTest objects")
+    max_steps = int(max_steps)
+    if max_steps < 0:
+        raise ValueError(f"max_steps must be >= 0, got {max_steps}")
+    if not (math.isfinite(radius) and radius >= 0):
+        raise ValueError(f"radius must be a non-negative number, got {radius!r}")
+    n = len(tests)
+    goals = np.array([np.asarray(t.goal, dtype=float) for t in tests]).reshape(n, 2)
+    room = min(max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
+    P = np.zeros((n, room, 3))
+    H = np.zeros((n, room, 2))
+    for i, t in enumerate(tests):
+        P[i, 0], H[i, 0] = plant.reset(t.start)
+    posture, hand = P[:, 0].copy(), H[:, 0].copy()
+    dist = _distances(hand, goals)
+    min_dist = dist.copy()
+    outcome = np.where(dist <= radius, "reached", "").astype(object)
+    steps = np.zeros(n, np.int64)
+    still = np.zeros(n, np.int64)
+    controller.reset()
+    active = np.flatnonzero(outcome == "")
+    k = 0  # every running test has taken k steps
+    while active.size:
+        if k >= max_steps:
+            outcome[active] = "timeout"
+            break
+        J, num, fit, offsets = model.jacobians_batch(posture[active])
+        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
+        moving = u.any(axis=1)
+        outcome[active[~has_model]] = "no_model"
+        outcome[active[has_model & ~moving]] = "stalled"
+        go = has_model & moving
+        idx, u = active[go], u[go]
+        new_posture, new_hand = plant.step_many(posture[idx], u)
+        k += 1
+        if k == P.shape[1]:
+            P = np.concatenate([P, np.zeros_like(P)], axis=1)
+            H = np.concatenate([H, np.zeros_like(H)], axis=1)
+        steps[idx] = k
+        moved = np.max(np.abs(new_posture - posture[idx]), axis=1)
+        posture[idx], hand[idx] = new_posture, new_hand
+        P[idx, k], H[idx, k] = new_posture, new_hand
+        d = _distances(new_hand, goals[idx])
+        dist[idx] = d
+        min_dist[idx] = np.minimum(min_dist[idx], d)
+        reached = d <= radius
+        still[idx] = np.where(moved < _STILL_DEG, still[idx] + 1, 0)
+        outcome[idx[reached]] = "reached"
+        outcome[idx[~reached & (still[idx] >= STALL_STEPS)]] = "stalled"
+        active = idx[outcome[idx] == ""]
+    return [_record(t, goals[i], outcome[i], steps[i], dist[i], min_dist[i], P[i, :steps[i] + 1],
+                    H[i, :steps[i] + 1], radius) for i, t in enumerate(tests)]
 
 
 def summarise_records(records: Sequence[dict], method: str | None = None, wall_time_s: float | None = None) -> dict:
@@ -207,8 +295,13 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
               max_steps: int = DEFAULT_MAX_STEPS,
               radius: float = SUCCESS_RADIUS, controller_kwargs: dict | None = None,
               stream: IO[str] | None = None, verbose: bool = False,
-              title: str | None = None) -> tuple[dict, list[dict]]:
+              title: str | None = None, engine: str = "auto") -> tuple[dict, list[dict]]:
     """Runs every test with one controller and one plant; returns (summary, records).
+
+    ``engine``: 'sequential' runs ``reach`` test after test; 'lockstep' runs them side by side
+    (``reach_lockstep``: same records, a fraction of the time); 'auto' (default) takes lockstep where
+    it applies (kinematic plant, a model with ``jacobians_batch``, a built-in controller, not the
+    oracle) and sequential otherwise.
 
     Summary: method, n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over the
     successful tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
@@ -219,12 +312,22 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     tests = list(tests)
     if not tests:
         raise ValueError("run_suite needs at least one test")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     plant = arm.Plant(plant_mode)
     controller = make_controller(method, **(controller_kwargs or {}))
     _jacobian_source(model, method, plant)  # fail before the first test, not inside it
+    lockstep = (plant_mode == "kinematic" and method != "oracle" and controller.batched
+                and callable(getattr(model, "jacobians_batch", None)))
+    if engine == "lockstep" and not lockstep:
+        raise ValueError("engine 'lockstep' needs a kinematic plant, a model with jacobians_batch (an "
+                         "ArmForwardModel) and a method other than 'oracle'")
     t0 = time.perf_counter()
-    records = [reach(model, t, method, plant_mode, max_steps, radius, controller=controller, plant=plant)
-               for t in tests]
+    if lockstep and engine != "sequential":
+        records = reach_lockstep(model, tests, controller, plant, int(max_steps), radius)
+    else:
+        records = [reach(model, t, method, plant_mode, max_steps, radius, controller=controller, plant=plant)
+                   for t in tests]
     wall = time.perf_counter() - t0
     summary = summarise_records(records, method, wall)
     log.info("%s: %d/%d reached, path efficiency %s, %.1f s", method, summary["n_success"], summary["n_tests"],

@@ -193,6 +193,36 @@ def test_kinematic_plant_steps_and_clips(physics):
     np.testing.assert_allclose(posture, [150, 0, 30.25], atol=1e-12)
 
 
+def test_kinematic_step_is_set_posture_with_mj_forward_bit_for_bit(physics):
+    """The plant's direct step (views into MjData, mj_kinematics) against the public, checked
+    set_posture (mj_forward), over a walk that also runs into the limits; and step_many row by row."""
+    plant = arm.Plant("kinematic", physics=physics)
+    reference = arm.Plant("kinematic")
+    rng = np.random.default_rng(4)
+    posture, _ = plant.reset([10, 20, 30])
+    reference.reset([10, 20, 30])
+    for change in rng.normal(scale=20.0, size=(60, 3)):
+        posture, hand = plant.step(change)
+        wanted = np.clip(reference.posture() + change, reference.ranges_deg[:, 0], reference.ranges_deg[:, 1])
+        reference.physics.set_posture(wanted)
+        assert np.array_equal(posture, reference.posture())
+        assert np.array_equal(hand, reference.hand_position())
+    # postures as the plant reports them (degrees of MjData's radians), as reaching passes them back
+    starts = np.array([reference.reset(s)[0] for s in
+                       rng.uniform(arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1], (20, 3))])
+    changes = rng.normal(scale=5.0, size=(20, 3))
+    many_p, many_h = plant.step_many(starts, changes)
+    for s, c, p, h in zip(starts, changes, many_p, many_h):
+        reference.reset(s)
+        assert np.array_equal(reference.step(c)[0], p) and np.array_equal(reference.hand_position(), h)
+    with pytest.raises(ValueError, match="shape"):
+        plant.step_many(starts, changes[:3])
+    with pytest.raises(ValueError, match="finite"):
+        plant.step_many(starts, changes * np.nan)
+    with pytest.raises(ValueError, match="kinematic"):
+        arm.Plant("dynamic").step_many(starts, changes)
+
+
 def test_plant_refuses_bad_input(physics):
     with pytest.raises(ValueError, match="mode"):
         arm.Plant("teleport", physics=physics)

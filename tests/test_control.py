@@ -16,6 +16,8 @@ from control import (
 )
 from tasks.metrics import path_efficiency
 
+from reference_control import reference_pinv, reference_zero
+
 LIMBS = np.array([1.4, 1.4, 0.8])
 
 
@@ -335,3 +337,108 @@ def test_make_controller_unknown_and_bad_parameters():
         make_controller("zero", norm="linf")
     with pytest.raises(ValueError, match="joint_ranges_deg"):
         make_controller("pinv", joint_ranges_deg=np.zeros((3, 2)))
+
+
+# ---- compiled kernels against plain numpy / LAPACK statements of the same methods ---------------
+
+
+def mixed_match_set(m, seed):
+    rng = np.random.default_rng(seed)
+    J = random_jacobians(m, seed)
+    return J, rng.integers(1, 20, m).astype(float), rng.uniform(0, 1, m), rng.normal(size=2)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_zero_joint_kernel_equals_per_classifier_linalg_solve(seed):
+    J, num, fit, d = mixed_match_set(60, seed)
+    ctl = ZeroJointInverse()
+    for zero in range(3):
+        got = ctl.raw_command(J, num, fit, np.zeros(3), np.zeros(2), d)
+        # the near-singular classifiers that pass the 1e-9 test have condition numbers up to ~1e9,
+        # so Cramer's rule and LU differ by up to cond * eps
+        assert_rows_close(np.radians(got), reference_zero(J, num, d, zero), 1e-6)
+        well = slice(32, 60)  # well-conditioned only (random_jacobians): agreement to rounding
+        fresh = ZeroJointInverse()
+        fresh.turn = zero
+        assert_rows_close(np.radians(fresh.raw_command(J[well], num[well], fit[well], np.zeros(3), np.zeros(2), d)),
+                          reference_zero(J[well], num[well], d, zero), 1e-12)
+    # only singular classifiers: zero command, no NaN
+    assert np.all(ZeroJointInverse().raw_command(J[31:32], num[:1], fit[:1], np.zeros(3), np.zeros(2), d) == 0)
+
+
+@pytest.mark.parametrize("damping, null_gain", [(0.05, 2.0), (0.05, 0.0), (0.0, 2.0), (0.01, 0.5)])
+@pytest.mark.parametrize("seed", range(5))
+def test_pinv_kernel_equals_linalg_solve_and_pinv(seed, damping, null_gain):
+    J, num, fit, d = mixed_match_set(60, seed)
+    rng = np.random.default_rng(seed)
+    ctl = PseudoInverse(damping=damping, null_gain=null_gain)
+    for q in [rng.uniform(RANGES[:, 0], RANGES[:, 1]) for _ in range(5)]:
+        got = np.radians(ctl.raw_command(J, num, fit, q, np.zeros(2), d))
+        assert_rows_close(got, reference_pinv(J, fit, q, d, damping, null_gain), 1e-8)
+        # single classifiers, including near-singular, rank-1, one zero row and the zero map
+        for i in (0, 12, 25, 30, 31):
+            got = np.radians(ctl.raw_command(J[i:i + 1], num[:1], fit[:1], q, np.zeros(2), d))
+            want = reference_pinv(J[i:i + 1], fit[:1], q, d, damping, null_gain)
+            if (damping == 0 or null_gain > 0) and 10 <= i < 20:
+                # near-singular (sigma_2 / sigma_1 ~ 1e-11): the undamped inverse and the null
+                # space's direction are determined only to eps / 1e-11 ~ 1e-5 on either side
+                continue
+            assert_rows_close(got, want, 1e-7)
+
+
+def test_pinv_kernel_null_space_projection_of_rank_one_and_zero_maps():
+    from control import _kernels
+
+    z = np.array([0.3, -0.7, 0.2])
+    for Jm in (np.array([[1.0, 2.0, -0.5], [2.0, 4.0, -1.0]]), np.array([[0.0, 0.0, 0.0], [0.5, 1.0, 1.5]]),
+               np.zeros((2, 3)), np.array([[1.0, 0.5, 0.2], [0.3, 2.0, 0.1]])):
+        want = (np.eye(3) - np.linalg.pinv(Jm) @ Jm) @ z
+        assert np.allclose(_kernels.null_projection(Jm, z), want, atol=1e-14)
+        assert np.allclose(_kernels.pinv_solve(Jm, z[:2]), np.linalg.pinv(Jm) @ z[:2], atol=1e-14)
+
+
+# ---- many episodes at once ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["zero", "transpose", "pinv", "oracle"])
+def test_batched_commands_equal_one_call_per_episode_bit_for_bit(name):
+    rng = np.random.default_rng(3)
+    sizes = [5, 0, 1, 12, 3]  # an empty match set among them
+    J = np.concatenate([random_jacobians(60, s)[32:32 + m] for s, m in enumerate(sizes)])
+    num = rng.integers(1, 9, len(J)).astype(float)
+    fit = rng.uniform(0, 1, len(J))
+    fit[:5] = 0.0  # episode 0: pinv falls back to numerosity weights
+    offsets = np.r_[0, np.cumsum(sizes)]
+    P = rng.uniform(RANGES[:, 0], RANGES[:, 1], (5, 3))
+    H, G = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    batch, single = make_controller(name), make_controller(name)
+    for _ in range(4):  # the zero-joint method's turn advances once per batch
+        u, has_model = batch.commands(J, num, fit, offsets, P, H, G)
+        assert has_model.tolist() == [True, False, True, True, True]
+        assert np.all(u[1] == 0)
+        for a in (0, 2, 3, 4):
+            one = make_controller(name)
+            if name == "zero":
+                one.turn = single.turn
+            sl = slice(offsets[a], offsets[a + 1])
+            assert np.array_equal(u[a], one(J[sl], num[sl], fit[sl], P[a], H[a], G[a]))
+        single.turn = getattr(single, "turn", 0) + 1
+
+
+def test_batched_commands_refuse_bad_input_and_custom_controllers():
+    from reference_control import ReferencePinv
+
+    J, num, fit = match_set(Q)
+    args = dict(jacobians=J, numerosity=num, fitness=fit, offsets=[0, 4], postures_deg=Q[None], hands=fk(Q)[None],
+                goals=np.array([[1.0, 1.0]]))
+    ctl = make_controller("pinv")
+    ctl.commands(**args)
+    for field, value, word in [("offsets", [0, 3], "offsets"), ("offsets", [1, 4], "offsets"),
+                               ("jacobians", J[:, :, :2], "jacobians"), ("numerosity", -num, "non-negative"),
+                               ("fitness", np.full(4, np.nan), "fitness"), ("goals", np.zeros((2, 2)), "goals"),
+                               ("numerosity", np.zeros(4), "positive sum")]:
+        with pytest.raises(ValueError, match=word):
+            ctl.commands(**{**args, field: value})
+    assert not ReferencePinv().batched
+    with pytest.raises(NotImplementedError, match="ReferencePinv"):
+        ReferencePinv().commands(**args)

@@ -173,3 +173,22 @@ def test_bad_arguments():
 def test_dynamic_plant_trains():
     model = train_arm_model(200, seed=0, plant_mode="dynamic")
     assert model.n_iter == 200 and model.n_macro > 0
+
+
+def test_jacobians_batch_equals_jacobians_per_posture(model30k):
+    rng = np.random.default_rng(8)
+    postures = rng.uniform(arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1], (25, 3))
+    J, num, fit, offsets = model30k.jacobians_batch(postures)
+    assert offsets[0] == 0 and offsets[-1] == len(J) == len(num) == len(fit)
+    for r, p in enumerate(postures):
+        sl = slice(offsets[r], offsets[r + 1])
+        for a, b in zip((J[sl], num[sl], fit[sl]), model30k.jacobians(p)):
+            assert np.array_equal(a, b)
+    lm = model30k.xcsf.local_models_batch(arm.normalise_posture(postures))
+    assert np.array_equal(lm["offsets"], offsets)
+    with pytest.raises(ValueError, match="shoulder"):
+        model30k.jacobians_batch([[500.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"\(n, 3\)"):
+        model30k.jacobians_batch([10.0, 20.0, 30.0])
+    with pytest.raises(ValueError, match="NaN"):
+        model30k.xcsf.local_models_batch([[np.nan, 0.5, 0.5]])

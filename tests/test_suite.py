@@ -230,3 +230,85 @@ def test_learned_model_reaches_like_the_paper():
         if not after:
             s, _ = run_suite(model, "transpose", tests)
             assert s["n_success"] == 78 and s["mean_path_efficiency"] >= 0.93
+
+
+class ReferencePlant(arm.Plant):
+    """The kinematic step through the public, checked ``set_posture`` (a full ``mj_forward``)."""
+
+    def step(self, joint_change_deg):
+        wanted = np.clip(self.posture() + joint_change_deg, self.ranges_deg[:, 0], self.ranges_deg[:, 1])
+        self.physics.set_posture(wanted)
+        return self.posture(), self.hand_position()
+
+
+@pytest.fixture(scope="module")
+def learned_model():
+    from tasks.forward_model import train_arm_model
+
+    return train_arm_model(20_000, seed=0, train_border=0.1)
+
+
+@pytest.mark.parametrize("method", ["zero", "transpose", "pinv"])
+def test_compiled_loop_reproduces_the_numpy_reference_loop(learned_model, method):
+    """The fast path (compiled controllers, the plant's direct kinematic step) against the slow one
+    (numpy / LAPACK controllers, ``set_posture``): same outcomes and step counts on every test, the
+    same trajectories to rounding."""
+    from reference_control import REFERENCE_CONTROLLERS
+
+    tests = suite_tests(0.1)[::7] + suite_tests(0.3)[::5]
+    fast_plant, slow_plant = arm.Plant(), ReferencePlant()
+    reached = 0
+    for t in tests:
+        fast = reach(learned_model, t, method, plant=fast_plant, max_steps=300)
+        slow = reach(learned_model, t, method, plant=slow_plant, max_steps=300,
+                     controller=REFERENCE_CONTROLLERS[method]())
+        assert (fast["outcome"], fast["steps"]) == (slow["outcome"], slow["steps"]), t.index
+        if fast["success"]:  # (a run that times out circling near a limit lets rounding grow)
+            reached += 1
+            assert np.max(np.abs(np.subtract(fast["postures"], slow["postures"]))) <= 2e-6  # rounded to 1e-6
+            assert np.max(np.abs(np.subtract(fast["hand_path"], slow["hand_path"]))) <= 2e-8
+            assert fast["path_efficiency"] == pytest.approx(slow["path_efficiency"], abs=1e-12)
+    assert reached >= len(tests) // 2
+
+
+@pytest.mark.parametrize("method", ["zero", "transpose", "pinv"])
+def test_lockstep_engine_gives_the_sequential_records_bit_for_bit(learned_model, method):
+    tests = suite_tests(0.1)[::4] + suite_tests(0.3)[::3]
+    tests.append(ReachTest(np.array([30.0, 60.0, 40.0]), arm.hand_positions(np.array([[30.0, 60.0, 40.0]]))[0]
+                           + [0.01, 0.0], index=99))  # reached before the first step
+    for max_steps in (300, 7):  # 7: most tests time out, at different steps from those that reach
+        _, seq = run_suite(learned_model, method, tests, max_steps=max_steps, engine="sequential")
+        s, lock = run_suite(learned_model, method, tests, max_steps=max_steps, engine="lockstep")
+        assert lock == seq
+        assert s["outcomes"]["reached"] >= 1 and lock[-1]["steps"] == 0 and lock[-1]["success"]
+    assert {r["outcome"] for r in lock} >= {"reached", "timeout"}
+
+
+def test_engine_choice_and_errors(learned_model, tests03):
+    from tasks.suite import reach_lockstep
+
+    with pytest.raises(ValueError, match="engine"):
+        run_suite(learned_model, "pinv", tests03[:1], engine="parallel")
+    with pytest.raises(ValueError, match="lockstep"):
+        run_suite(None, "oracle", tests03[:1], engine="lockstep")
+    with pytest.raises(ValueError, match="lockstep"):
+        run_suite(ExactModel(), "pinv", tests03[:1], engine="lockstep")  # no jacobians_batch
+    with pytest.raises(ValueError, match="lockstep"):
+        run_suite(learned_model, "pinv", tests03[:1], plant_mode="dynamic", engine="lockstep")
+    from control import make_controller
+    with pytest.raises(ValueError, match="max_steps"):
+        reach_lockstep(learned_model, tests03[:1], make_controller("pinv"), arm.Plant(), max_steps=-1)
+    with pytest.raises(TypeError, match="ReachTest"):
+        reach_lockstep(learned_model, [object()], make_controller("pinv"), arm.Plant())
+    # a custom controller (its own _raw) runs test after test, with the same records as its parent's
+    from reference_control import ReferencePinv
+    assert not ReferencePinv().batched and make_controller("pinv").batched
+
+
+def test_lockstep_trajectories_longer_than_the_first_buffer(learned_model):
+    """Trajectory rows are kept in a buffer that doubles past 256 steps: a long timeout crosses it."""
+    tests = [suite_tests(0.1)[i] for i in (0, 5, 15)]  # 42, 369 and (timeout) 600 steps with this model
+    _, seq = run_suite(learned_model, "zero", tests, max_steps=600, engine="sequential")
+    _, lock = run_suite(learned_model, "zero", tests, max_steps=600, engine="lockstep")
+    assert lock == seq
+    assert max(r["steps"] for r in lock) > 512

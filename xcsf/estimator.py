@@ -478,12 +478,17 @@ class XCSF(RegressorMixin, BaseEstimator):
         """Rows of the classifiers that match one condition input (closest ones if none or if
         compacting), as the learner would use them."""
         self._check_fitted()
-        if np.ndim(context) == 1:
-            context = np.reshape(context, (1, -1))
-        x = _as_2d("context", context, self.n_context_)
-        if x.shape[0] != 1:
-            raise ValueError(f"match_set takes one condition input, got {x.shape[0]}")
-        cond = ((x - self.condition_low_) / self.condition_scale_)[0]
+        if (type(context) is np.ndarray and context.dtype == np.float64 and context.shape == (self.n_context_,)
+                and all(abs(v) <= MAX_ABS_VALUE for v in context.tolist())):
+            x = context  # one finite sample, as a control loop passes it: skips _as_2d (a third of the call)
+        else:
+            if np.ndim(context) == 1:
+                context = np.reshape(context, (1, -1))
+            x = _as_2d("context", context, self.n_context_)
+            if x.shape[0] != 1:
+                raise ValueError(f"match_set takes one condition input, got {x.shape[0]}")
+            x = x[0]
+        cond = (x - self.condition_low_) / self.condition_scale_
         if self.population_.meta[N_MACRO] == 0:
             return np.zeros(0, np.int64)
         work_i, work_f = self._work()
@@ -495,8 +500,26 @@ class XCSF(RegressorMixin, BaseEstimator):
         column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
         rows = self.match_set(context)
         pop = self.population_
-        return {"weights": pop.weights[rows].copy(), "numerosity": pop.numerosity[rows].copy(),
-                "fitness": pop.fitness[rows].copy(), "error": pop.error[rows].copy()}
+        # indexing with an array copies already
+        return {"weights": pop.weights[rows], "numerosity": pop.numerosity[rows],
+                "fitness": pop.fitness[rows], "error": pop.error[rows]}
+
+    def local_models_batch(self, contexts: ArrayLike) -> dict:
+        """``local_models`` for each row of ``contexts`` (n, k) in one compiled call: the match sets
+        concatenated (``weights`` (S, m, 1 + d), ``numerosity``, ``fitness``, ``error`` (S,)) and
+        ``offsets`` (n + 1,), row r's classifiers being ``offsets[r]:offsets[r + 1]``. For control
+        loops that run many episodes side by side."""
+        self._check_fitted()
+        x = _as_2d("contexts", contexts, self.n_context_)
+        cond = np.ascontiguousarray((x - self.condition_low_) / self.condition_scale_)
+        pop = self.population_
+        if pop.meta[N_MACRO] == 0:
+            rows, offsets = np.zeros(0, np.int64), np.zeros(x.shape[0] + 1, np.int64)
+        else:
+            work_i, work_f = self._work()
+            rows, offsets = learning.match_sets(pop, self.params_, cond, work_i, work_f)
+        return {"weights": pop.weights[rows], "numerosity": pop.numerosity[rows],
+                "fitness": pop.fitness[rows], "error": pop.error[rows], "offsets": offsets}
 
     # ------------------------------------------------------------------ inspection
     @property

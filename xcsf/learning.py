@@ -306,6 +306,28 @@ def match_set(pop, prm, x, work_i, work_f):
 
 
 @njit
+def match_sets(pop, prm, xs, work_i, work_f):
+    """``match_set`` for every row of ``xs`` in one call: (rows, offsets), row r's match set being
+    ``rows[offsets[r]:offsets[r + 1]]``. For control loops that run many episodes side by side."""
+    n_cap = pop.center.shape[0]
+    mset = work_i[:n_cap]
+    offsets = np.zeros(xs.shape[0] + 1, np.int64)
+    rows = np.empty(max(64, 32 * xs.shape[0]), np.int64)
+    for r in range(xs.shape[0]):
+        n_match = match(pop, prm, xs[r], mset, work_f)
+        if pop.meta[COMPACTING] != 0 or n_match == 0:
+            n_match = closest(pop, prm, mset, work_f)
+        start = offsets[r]
+        if start + n_match > rows.shape[0]:
+            grown = np.empty(max(2 * rows.shape[0], start + n_match), np.int64)
+            grown[:start] = rows[:start]
+            rows = grown
+        rows[start:start + n_match] = mset[:n_match]
+        offsets[r + 1] = start + n_match
+    return rows[:offsets[-1]].copy(), offsets
+
+
+@njit
 def distances(pop, prm, x, out):
     for i in range(pop.meta[N_MACRO]):
         out[i] = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)

@@ -1,0 +1,327 @@
+"""Compiled inner loops of the inverse controllers (``control.inverse``).
+
+A reaching step inverts a match set of a few dozen 2x3 maps. Written with numpy, each controller
+call is dozens of small array operations and a LAPACK call, about 80 us of dispatch around well
+under 1 us of arithmetic; here each is one compiled loop over the M classifiers with the 2x2
+algebra written out. ``tests/test_control.py`` checks every kernel against a plain numpy / LAPACK
+statement of the same method (``np.linalg.solve``, ``np.linalg.pinv``, the literal iteration).
+
+Conventions: ``J`` (M, 2, 3) C-contiguous float64, ``w`` (M,) non-negative weights with a positive
+sum, ``d`` (2,) the wanted hand change. Commands come back as new (3,) arrays.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+_njit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")
+
+#: numpy's ``pinv`` drops singular values below ``rcond * sigma_max`` with rcond 1e-15.
+PINV_RCOND = 1e-15
+
+# error codes of ``first_bad_input``
+OK, BAD_J, BAD_NUM, BAD_FIT, BAD_POSTURE, BAD_HAND, BAD_GOAL, NEG_NUM, NEG_FIT = range(9)
+
+
+@_inline
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_inline
+def _all_finite(a):
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@_njit
+def first_bad_input(J, num, fit, posture, hand, goal):
+    """The first problem with a controller's inputs as one of the codes above (``OK``: none);
+    shapes are checked by the caller. One pass instead of a dozen numpy reductions."""
+    if not _all_finite(J):
+        return BAD_J
+    if not _all_finite(num):
+        return BAD_NUM
+    if not _all_finite(fit):
+        return BAD_FIT
+    if not _all_finite(posture):
+        return BAD_POSTURE
+    if not _all_finite(hand):
+        return BAD_HAND
+    if not _all_finite(goal):
+        return BAD_GOAL
+    total = 0.0
+    for v in num:
+        if v < 0.0:
+            return NEG_NUM
+        total += v
+    if not total > 0.0:
+        return NEG_NUM
+    for v in fit:
+        if v < 0.0:
+            return NEG_FIT
+    return OK
+
+
+@_njit
+def rescale(u, step, l1):
+    """``u`` scaled to total movement ``step`` (L1 norm if ``l1``, else L2); zeros if degenerate."""
+    if l1:
+        size = abs(u[0]) + abs(u[1]) + abs(u[2])
+    else:
+        size = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    out = np.zeros(3)
+    if not math.isfinite(size) or size < 1e-12:
+        return out
+    f = step / size
+    for j in range(3):
+        out[j] = u[j] * f
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# zero-joint method
+
+
+@_njit
+def zero_joint(J, num, d, zero, singular_tol):
+    """Per classifier: freeze joint ``zero``, solve the 2x2 system of the other two by Cramer's rule;
+    numerosity-weighted mean over the non-singular ones (radians; zeros if none is usable)."""
+    f0 = 1 if zero == 0 else 0
+    f1 = 1 if zero == 2 else 2
+    total = 0.0
+    for i in range(J.shape[0]):
+        a, b, c, e = J[i, 0, f0], J[i, 0, f1], J[i, 1, f0], J[i, 1, f1]
+        if abs(a * e - b * c) > singular_tol * max(a * a + b * b + c * c + e * e, 1e-300):
+            total += num[i]
+    u = np.zeros(3)
+    if not total > 0.0:
+        return u
+    x0 = 0.0
+    x1 = 0.0
+    for i in range(J.shape[0]):
+        a, b, c, e = J[i, 0, f0], J[i, 0, f1], J[i, 1, f0], J[i, 1, f1]
+        det = a * e - b * c
+        if abs(det) > singular_tol * max(a * a + b * b + c * c + e * e, 1e-300):
+            w = num[i] / total
+            x0 += w * ((e * d[0] - b * d[1]) / det)
+            x1 += w * ((a * d[1] - c * d[0]) / det)
+    u[f0] = x0
+    u[f1] = x1
+    return u
+
+
+# --------------------------------------------------------------------------------------------------
+# transpose (forward-backward) iteration
+
+
+@_inline
+def _iterate_one(J, i, scale, d, rate, bits):
+    """Classifier i's ``n``-step iterate ``u += rate W^T (d - W u)`` from 0 with ``W = scale J[i]``,
+    as the coefficients (v0, v1) of u = W^T v (binary doubling of the geometric series; see
+    ``TransposeInverse.iterate``). ``bits``: n's binary digits after the leading 1."""
+    x0, x1, x2 = scale * J[i, 0, 0], scale * J[i, 0, 1], scale * J[i, 0, 2]
+    y0, y1, y2 = scale * J[i, 1, 0], scale * J[i, 1, 1], scale * J[i, 1, 2]
+    b00 = 1.0 - rate * (x0 * x0 + x1 * x1 + x2 * x2)
+    b01 = -rate * (x0 * y0 + x1 * y1 + x2 * y2)
+    b11 = 1.0 - rate * (y0 * y0 + y1 * y1 + y2 * y2)
+    rd0 = rate * d[0]
+    rd1 = rate * d[1]
+    v0, v1 = rd0, rd1
+    p, q, s = b00, b01, b11
+    for bit in bits:
+        v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
+        p, q, s = p * p + q * q, q * (p + s), q * q + s * s
+        if bit:
+            v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
+            p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
+    return v0, v1, x0, x1, x2, y0, y1, y2
+
+
+@_njit
+def transpose_iterates(J, scale, d, rate, bits):
+    """Every classifier's iterate, (M, 3), in the units of ``scale * J``."""
+    out = np.empty((J.shape[0], 3))
+    for i in range(J.shape[0]):
+        v0, v1, x0, x1, x2, y0, y1, y2 = _iterate_one(J, i, scale, d, rate, bits)
+        out[i, 0] = v0 * x0 + v1 * y0
+        out[i, 1] = v0 * x1 + v1 * y1
+        out[i, 2] = v0 * x2 + v1 * y2
+    return out
+
+
+@_njit
+def transpose(J, num, scale, d, rate, bits):
+    """Numerosity-weighted mean of the classifiers' iterates (units of ``scale * J``)."""
+    total = 0.0
+    for v in num:
+        total += v
+    u = np.zeros(3)
+    for i in range(J.shape[0]):
+        v0, v1, x0, x1, x2, y0, y1, y2 = _iterate_one(J, i, scale, d, rate, bits)
+        w = num[i] / total
+        u[0] += w * (v0 * x0 + v1 * y0)
+        u[1] += w * (v0 * x1 + v1 * y1)
+        u[2] += w * (v0 * x2 + v1 * y2)
+    return u
+
+
+# --------------------------------------------------------------------------------------------------
+# resolved rate (pseudo-inverse) with a null-space term
+
+
+@_njit
+def mean_jacobian(J, w):
+    """sum_i (w_i / sum w) J_i, (2, 3)."""
+    total = 0.0
+    for v in w:
+        total += v
+    out = np.zeros((2, 3))
+    for i in range(J.shape[0]):
+        f = w[i] / total
+        for r in range(2):
+            for c in range(3):
+                out[r, c] += f * J[i, r, c]
+    return out
+
+
+@_inline
+def _rank(r1, r2):
+    """(rank of the 2x3 map with rows r1, r2 as numpy's pinv would see it, the cross product
+    n = r1 x r2 (|n| = product of the singular values), |r1|^2 + |r2|^2 = sum of their squares)."""
+    n = np.array([r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]])
+    frob = _dot3(r1, r1) + _dot3(r2, r2)
+    if frob == 0.0:
+        return 0, n, frob
+    # sigma_2 > rcond * sigma_1  <=>  sigma_1 sigma_2 > rcond sigma_1^2, and sigma_1^2 ~ frob
+    if math.sqrt(_dot3(n, n)) > PINV_RCOND * frob:
+        return 2, n, frob
+    return 1, n, frob
+
+
+@_njit
+def pinv_solve(Jm, d):
+    """``pinv(Jm) @ d`` for a 2x3 map, rank-aware like ``np.linalg.pinv`` (closed form)."""
+    r1, r2 = Jm[0], Jm[1]
+    rank, n, frob = _rank(r1, r2)
+    if rank == 0:
+        return np.zeros(3)
+    if rank == 1:  # J = sigma a b^T: pinv(J) d = J^T d / sigma^2, sigma^2 = frob
+        return (r1 * d[0] + r2 * d[1]) / frob
+    # J^T (J J^T)^-1 d, with det(J J^T) = |r1 x r2|^2
+    g00, g01, g11 = _dot3(r1, r1), _dot3(r1, r2), _dot3(r2, r2)
+    det = _dot3(n, n)
+    y0 = (g11 * d[0] - g01 * d[1]) / det
+    y1 = (g00 * d[1] - g01 * d[0]) / det
+    return r1 * y0 + r2 * y1
+
+
+@_njit
+def null_projection(Jm, z):
+    """``(I - pinv(Jm) Jm) z``: z's part in the null space of the 2x3 map (closed form)."""
+    r1, r2 = Jm[0], Jm[1]
+    rank, n, frob = _rank(r1, r2)
+    if rank == 0:
+        return z.copy()
+    if rank == 2:  # one-dimensional null space spanned by r1 x r2
+        return n * (_dot3(n, z) / _dot3(n, n))
+    r = r1 if _dot3(r1, r1) >= _dot3(r2, r2) else r2  # rank 1: the row space is the larger row's line
+    return z - r * (_dot3(r, z) / _dot3(r, r))
+
+
+@_njit
+def pseudo_inverse(J, w, posture, d, damping, null_gain, lo, hi):
+    """Damped least squares on the weighted mean map plus the scaled null-space limit term
+    (``PseudoInverse``), radians."""
+    Jm = mean_jacobian(J, w)
+    r1, r2 = Jm[0], Jm[1]
+    if damping > 0.0:
+        lam = damping * damping
+        g00, g01, g11 = _dot3(r1, r1) + lam, _dot3(r1, r2), _dot3(r2, r2) + lam
+        det = g00 * g11 - g01 * g01
+        y0 = (g11 * d[0] - g01 * d[1]) / det
+        y1 = (g00 * d[1] - g01 * d[0]) / det
+        u = r1 * y0 + r2 * y1
+    else:
+        u = pinv_solve(Jm, d)
+    size = math.sqrt(_dot3(u, u))
+    if null_gain > 0.0 and size > 0.0:
+        z = np.empty(3)
+        for j in range(3):
+            s = (posture[j] - (lo[j] + hi[j]) / 2) / ((hi[j] - lo[j]) / 2)
+            z[j] = -(s * s * s)
+        u = u + (null_gain * size) * null_projection(Jm, z)
+    return u
+
+
+# --------------------------------------------------------------------------------------------------
+# many episodes at once: one command per episode from its own match set J[offsets[a]:offsets[a + 1]]
+
+# status per episode
+HAS_MODEL, NO_MODEL, BAD_WEIGHTS = 0, 1, 2
+
+_DEGREES = 180.0 / np.pi  # what np.degrees multiplies by
+
+
+@_inline
+def _segment_status(num, o0, o1):
+    if o1 == o0:
+        return NO_MODEL
+    total = 0.0
+    for i in range(o0, o1):
+        total += num[i]
+    return HAS_MODEL if total > 0.0 else BAD_WEIGHTS
+
+
+@_inline
+def _any_positive(w):
+    for v in w:
+        if v > 0.0:
+            return True
+    return False
+
+
+@_njit
+def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, 3))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            out[a] = rescale(zero_joint(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1)
+    return out, status
+
+
+@_njit
+def transpose_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, 3))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            u = transpose(J[o0:o1], num[o0:o1], scale, D[a], rate, bits)
+            out[a] = rescale(u * _DEGREES if radian else u, step, l1)
+    return out, status
+
+
+@_njit
+def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, 3))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            w = fit[o0:o1] if _any_positive(fit[o0:o1]) else num[o0:o1]
+            u = pseudo_inverse(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi)
+            out[a] = rescale(u * _DEGREES, step, l1)
+    return out, status
