@@ -22,7 +22,9 @@ untimed warm-up):
 3. suites: ``tasks.suite.run_suite`` on the 78 tests at test border 0.3 and 0.1 with each method
    (zero, transpose, pinv, oracle) on the model after ``--iterations``, and with the three learned
    methods on the model after ``--early`` (models early in learning take more steps and time out
-   more, so evaluations are dearer);
+   more, so evaluations are dearer); its default engine (lockstep for the learned methods, which
+   the sweep uses), and for the learned methods on the final model also ``engine='sequential'``
+   (the same records, test after test);
 4. the Figure 5/6 sweep (``tasks.arm_experiments.fig56_specs`` defaults: 10 runs x 120k iterations,
    evaluation every 10k on 78 tests x 2 test borders x 3 methods): per run, training =
    1.2 x the measured training time, plus 12 evaluations each costing the measured evaluation at
@@ -173,15 +175,20 @@ def _warm_up():
     return c.wall
 
 
-def _suite(model, method, border):
+def _suite(model, method, border, engine="auto"):
+    import gc
+
     from tasks.reaching import suite_tests
     from tasks.suite import run_suite
 
     tests = suite_tests(border)
+    gc.collect()  # the previous run's garbage is not this one's cost
     with Clock() as c:
-        s, records = run_suite(model, method, tests)
+        s, records = run_suite(model, method, tests, engine=engine)
     steps = sum(r["steps"] for r in records)
-    return {"method": method, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
+    if engine == "auto":
+        engine = "sequential" if method == "oracle" else "lockstep"
+    return {"method": method, "engine": engine, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
             "steps": steps, "us_per_step": 1e6 * c.wall / max(steps, 1),
             "cpu_us_per_step": 1e6 * c.cpu / max(steps, 1), "n_success": s["n_success"],
             "n_tests": s["n_tests"], "outcomes": s["outcomes"], "loadavg": round(c.load, 2)}
@@ -199,14 +206,15 @@ def _render(lines, left=3):
 
 
 def suite_table(rows) -> str:
-    lines = [["model", "method", "border", "wall s", "cpu s", "steps", "us/step", "cpu us/step", "reached",
-              "timeouts", "load"]]
+    lines = [["model", "method", "engine", "border", "wall s", "cpu s", "steps", "us/step", "cpu us/step",
+              "reached", "timeouts", "load"]]
     for r in rows:
-        lines.append([r["model"], r["method"], f"{r['test_border']:g}", f"{r['wall_s']:.2f}", f"{r['cpu_s']:.2f}",
+        lines.append([r["model"], r["method"], r["engine"], f"{r['test_border']:g}", f"{r['wall_s']:.2f}",
+                      f"{r['cpu_s']:.2f}",
                       f"{r['steps']:,}", f"{r['us_per_step']:.0f}", f"{r['cpu_us_per_step']:.0f}",
                       f"{r['n_success']}/{r['n_tests']}", str(r["outcomes"].get("timeout", 0)),
                       f"{r['loadavg']:.2f}"])
-    return _render(lines)
+    return _render(lines, left=4)
 
 
 def sweep_estimate(train_s, eval_late_s, eval_early_s, iterations, jobs=(1, 2)) -> dict:
@@ -271,6 +279,9 @@ def main(argv=None) -> int:
                 suites.append(row)
                 if stop != a.iterations:
                     early_eval += row["wall_s"]
+                elif method in SWEEP_METHODS:  # the same tests test after test, for comparison
+                    suites.append({"model": f"{stop // 1000}k", "iterations": stop,
+                                   **_suite(model, method, border, "sequential")})
         out.update(training=stretches, suites=suites)
         write_json(a.out, out)
     if a.model:
@@ -280,7 +291,8 @@ def main(argv=None) -> int:
 
     train_s = sum(s["wall_s"] for s in stretches)
     train_cpu = sum(s["cpu_s"] for s in stretches)
-    late = [r for r in suites if r["iterations"] == a.iterations and r["method"] in SWEEP_METHODS]
+    late = [r for r in suites if r["iterations"] == a.iterations and r["method"] in SWEEP_METHODS
+            and r["engine"] == "lockstep"]
     eval_late = sum(r["wall_s"] for r in late)
     est = sweep_estimate(train_s, eval_late, early_eval if a.early else eval_late, a.iterations)
     out["sweep_estimate"] = est

@@ -1,28 +1,37 @@
 """Where the reaching suite's per-step time goes: a cProfile of the 78 tests with the pinv and transpose
-controllers on a trained arm model, and a low-overhead breakdown of the same runs.
+controllers on a trained arm model, and a low-overhead breakdown of the same runs, for both engines of
+``tasks.suite.run_suite``.
 
 Run with the project venv (``arm_timings.py`` saves the model it trains; without one this trains it)::
 
     nice -n 0 .venv/bin/python benchmarks/profile_suite.py [--model benchmarks/results/arm_model_100k.npz]
-        [--methods pinv transpose] [--border 0.3] [--top 15] [--out docs/benchmarks/profile_suite.json]
+        [--methods pinv transpose] [--engines lockstep sequential] [--border 0.3] [--top 15]
+        [--out docs/benchmarks/profile_suite.json]
 
-Per method, two runs of ``tasks.suite.run_suite`` on the 78 tests, after an untimed warm-up:
+Engines: ``lockstep`` (the default of ``run_suite``) runs the 78 tests side by side, one call per step
+for all running tests; ``sequential`` runs ``reach`` test after test, one call per test and step.
+
+Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untimed warm-up:
 
 1. under ``cProfile``: the top ``--top`` functions by cumulative and by own time (``pstats``);
    cProfile's cost per Python call inflates Python-heavy code, so its shares lean that way;
 2. without the profiler, with timers around the four parts of a step, which cost about 1 us per call:
 
-   - matching: the numba kernel ``xcsf.learning.match_set`` (N ellipsoids against the posture, or the
-     closest classifiers when compacting);
-   - match-set arrays: the rest of ``ArmForwardModel.jacobians`` (normalising the posture, the
-     estimator's checks, copying the match set's weights, numerosity and fitness, scaling to
+   - matching: the numba kernel (``xcsf.learning.match_sets`` / ``match_set``: N ellipsoids against
+     each posture, or the closest classifiers when compacting), including numba's unboxing of the
+     population's arrays (about 5 us per call);
+   - match-set arrays: the rest of ``ArmForwardModel.jacobians_batch`` / ``jacobians`` (checking and
+     normalising the postures, gathering the match sets' weights, numerosity and fitness, scaling to
      Jacobians per radian);
-   - controller: ``Controller.__call__`` (input checks, the inversion, rescaling to 1.8 degrees);
-   - plant: ``tasks.arm.Plant.step`` (clip, MuJoCo ``mj_kinematics``, reading posture and hand);
-   - loop overhead: everything else in ``reach`` / ``run_suite`` (distance checks, trajectory lists,
-     rounding the trajectories for the record, path efficiency, summaries).
+   - controller: ``Controller.commands`` / ``__call__`` (input checks, the compiled inversion,
+     rescaling to 1.8 degrees);
+   - plant: ``tasks.arm.Plant.step_many`` / ``step`` (clip, MuJoCo ``mj_kinematics``, reading posture
+     and hand);
+   - loop overhead: everything else in ``reach_lockstep`` / ``reach`` / ``run_suite`` (distance checks,
+     trajectories, rounding them for the record, path efficiency, summaries).
 
 The shares of the second run are the numbers to quote; the profile shows which functions are inside.
+Per step means per test and step (the suite's total steps).
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
+import gc  # noqa: E402
 import io  # noqa: E402
 import pstats  # noqa: E402
 import sys  # noqa: E402
@@ -98,20 +108,27 @@ class _Timers:
         return False
 
 
-def breakdown(model, method, tests) -> dict:
+def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
     from tasks import arm
     from tasks.suite import run_suite
     from xcsf import learning
 
     with _Timers() as t:
-        t.wrap(learning, "match_set", "matching")
-        t.wrap(model, "jacobians", "jacobians")  # instance attribute: this model only
-        t.wrap(inverse.Controller, "__call__", "controller")
-        t.wrap(arm.Plant, "step", "plant")
+        if engine == "lockstep":  # one call per step for all running tests
+            t.wrap(learning, "match_sets", "matching")
+            t.wrap(model, "jacobians_batch", "jacobians")  # instance attribute: this model only
+            t.wrap(inverse.Controller, "commands", "controller")
+            t.wrap(arm.Plant, "step_many", "plant")
+        else:  # one call per test and step
+            t.wrap(learning, "match_set", "matching")
+            t.wrap(model, "jacobians", "jacobians")
+            t.wrap(inverse.Controller, "__call__", "controller")
+            t.wrap(arm.Plant, "step", "plant")
         load = os.getloadavg()[0]
+        gc.collect()  # a full collection of the previous run's garbage would otherwise land in this one
         w0, c0 = time.perf_counter(), time.process_time()
-        s, records = run_suite(model, method, tests)
+        s, records = run_suite(model, method, tests, engine=engine)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         tot = dict(t.total)
         calls = dict(t.calls)
@@ -119,21 +136,21 @@ def breakdown(model, method, tests) -> dict:
     parts = {"matching": tot["matching"], "match-set arrays": tot["jacobians"] - tot["matching"],
              "controller": tot["controller"], "plant": tot["plant"]}
     parts["loop overhead"] = wall - sum(parts.values())
-    return {"method": method, "wall_s": wall, "cpu_s": cpu, "steps": steps, "calls": calls,
+    return {"method": method, "engine": engine, "wall_s": wall, "cpu_s": cpu, "steps": steps, "calls": calls,
             "us_per_step": 1e6 * wall / max(steps, 1), "loadavg": round(load, 2),
             "n_success": s["n_success"], "n_tests": s["n_tests"],
             "seconds": parts, "us_per_step_by_part": {k: 1e6 * v / max(steps, 1) for k, v in parts.items()},
             "share": {k: v / wall for k, v in parts.items()}}
 
 
-def profile(model, method, tests, top) -> dict:
+def profile(model, method, tests, top, engine) -> dict:
     from tasks.suite import run_suite
 
     prof = cProfile.Profile()
     load = os.getloadavg()[0]
     w0 = time.perf_counter()
     prof.enable()
-    _, records = run_suite(model, method, tests)
+    _, records = run_suite(model, method, tests, engine=engine)
     prof.disable()
     wall = time.perf_counter() - w0
     texts = {}
@@ -141,7 +158,7 @@ def profile(model, method, tests, top) -> dict:
         buf = io.StringIO()
         pstats.Stats(prof, stream=buf).strip_dirs().sort_stats(key).print_stats(top)
         texts[key] = _trim(buf.getvalue())
-    return {"method": method, "wall_s": wall, "steps": sum(r["steps"] for r in records),
+    return {"method": method, "engine": engine, "wall_s": wall, "steps": sum(r["steps"] for r in records),
             "loadavg": round(load, 2), "text": texts}
 
 
@@ -154,16 +171,16 @@ def _trim(text):
 
 
 def share_table(rows) -> str:
-    head = ["method", "steps", "us/step", *[f"{p} us (%)" for p in PARTS], "load"]
+    head = ["method", "engine", "steps", "us/step", *[f"{p} us (%)" for p in PARTS], "load"]
     lines = [head]
     for r in rows:
-        lines.append([r["method"], f"{r['steps']:,}", f"{r['us_per_step']:.0f}",
+        lines.append([r["method"], r["engine"], f"{r['steps']:,}", f"{r['us_per_step']:.0f}",
                       *[f"{r['us_per_step_by_part'][p]:.0f} ({100 * r['share'][p]:.0f}%)" for p in PARTS],
                       f"{r['loadavg']:.2f}"])
     widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
     out = []
     for j, l in enumerate(lines):
-        out.append("  ".join(c.ljust(w) if i < 1 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths))))
+        out.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths))))
         if j == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)
@@ -175,6 +192,7 @@ def main(argv=None) -> int:
     ap.add_argument("--iterations", type=int, default=100_000, help="training, if there is no model file")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--methods", nargs="+", default=["pinv", "transpose"])
+    ap.add_argument("--engines", nargs="+", default=["lockstep", "sequential"], choices=["lockstep", "sequential"])
     ap.add_argument("--border", type=float, default=0.3)
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--out", default=DEFAULT_OUT)
@@ -189,14 +207,16 @@ def main(argv=None) -> int:
                 model_macro=model.n_macro, test_border=a.border)
     tests = suite_tests(a.border)
     for method in a.methods:  # warm-up: numba, MuJoCo, numpy paths
-        run_suite(model, method, tests[:3], max_steps=50)
+        for engine in a.engines:
+            run_suite(model, method, tests[:3], max_steps=50, engine=engine)
 
     profiles, shares = [], []
-    for method in a.methods:
-        print(f"{method}: profile ...", file=sys.stderr, flush=True)
-        profiles.append(profile(model, method, tests, a.top))
-        print(f"{method}: breakdown ...", file=sys.stderr, flush=True)
-        shares.append(breakdown(model, method, tests))
+    for engine in a.engines:
+        for method in a.methods:
+            print(f"{method}, {engine}: profile ...", file=sys.stderr, flush=True)
+            profiles.append(profile(model, method, tests, a.top, engine))
+            print(f"{method}, {engine}: breakdown ...", file=sys.stderr, flush=True)
+            shares.append(breakdown(model, method, tests, engine))
     meta["loadavg_end"] = loadavg()
     write_json(a.out, {"meta": meta, "breakdown": shares, "profiles": profiles})
 
@@ -204,7 +224,7 @@ def main(argv=None) -> int:
           f"78 tests at test border {a.border:g}")
     for p in profiles:
         for key in ("cumulative", "tottime"):
-            print(f"\n=== {p['method']}: cProfile, top {a.top} by {key} (profiled run {p['wall_s']:.2f} s, "
+            print(f"\n=== {p['method']} ({p['engine']}): cProfile, top {a.top} by {key} (profiled run {p['wall_s']:.2f} s, "
                   f"{p['steps']:,} steps, load {p['loadavg']:.2f}) ===")
             print(p["text"][key])
     print("\n=== per-step breakdown without the profiler (wall time) ===")

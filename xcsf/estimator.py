@@ -49,6 +49,12 @@ class NonNumericInputError(ValueError, TypeError):
     """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
 
 
+def _gather(pop, rows) -> dict:
+    """Copies of the classifiers ``rows``' linear models (``np.take``: 3x faster than indexing)."""
+    return {"weights": np.take(pop.weights, rows, axis=0), "numerosity": np.take(pop.numerosity, rows),
+            "fitness": np.take(pop.fitness, rows), "error": np.take(pop.error, rows)}
+
+
 def _as_2d(name: str, a, n_cols: Optional[int] = None, allow_1d: bool = False) -> np.ndarray:
     """A finite float64 2-D array, or a ValueError that names ``name`` and the problem.
 
@@ -500,9 +506,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
         rows = self.match_set(context)
         pop = self.population_
-        # indexing with an array copies already
-        return {"weights": pop.weights[rows], "numerosity": pop.numerosity[rows],
-                "fitness": pop.fitness[rows], "error": pop.error[rows]}
+        return _gather(pop, rows)
 
     def local_models_batch(self, contexts: ArrayLike) -> dict:
         """``local_models`` for each row of ``contexts`` (n, k) in one compiled call: the match sets
@@ -518,8 +522,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         else:
             work_i, work_f = self._work()
             rows, offsets = learning.match_sets(pop, self.params_, cond, work_i, work_f)
-        return {"weights": pop.weights[rows], "numerosity": pop.numerosity[rows],
-                "fitness": pop.fitness[rows], "error": pop.error[rows], "offsets": offsets}
+        return {**_gather(pop, rows), "offsets": offsets}
 
     # ------------------------------------------------------------------ inspection
     @property
