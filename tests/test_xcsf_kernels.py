@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 from xcsf import XCSF, _unrolled_gen, learning
-from xcsf._unrolled import match_ellipsoid, update_members
+from xcsf._unrolled import lane_size, match_ellipsoid, update_members
 from xcsf.conditions import ELLIPSOID, distance2, write_transform
 from xcsf.evolution import draw_below
+from xcsf.population import find_same_condition
 from xcsf.rls import reset_gain, rls_update
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,7 +76,7 @@ def test_written_out_matching_equals_the_generic_distance(k):
 
 @numba.njit
 def _reference_members(weights, gain, center, error, set_size, experience, mset, n_match, x, inp,
-                       target, classic, x0, beta, lam, delta, micro_total):
+                       target, classic, x0, beta, lam, delta, micro_total, pv):
     """The member loop of ``learning.update_kernel`` written with ``rls.rls_update``."""
     m, p = weights.shape[1], weights.shape[2]
     scratch = np.empty(4 * p + p * p)
@@ -87,6 +88,11 @@ def _reference_members(weights, gain, center, error, set_size, experience, mset,
             inp[0] = x0
             for j in range(x.shape[0]):
                 inp[j + 1] = x[j] - center[i, j]
+        for o in range(m):
+            v = 0.0
+            for j in range(p):
+                v += weights[i, o, j] * inp[j]
+            pv[a * m + o] = v
         rls_update(weights, gain, i, inp, target, lam, delta, scratch)
         err = 0.0
         for o in range(m):
@@ -104,19 +110,21 @@ def _reference_members(weights, gain, center, error, set_size, experience, mset,
 @pytest.mark.parametrize("classic", [True, False])
 def test_written_out_update_equals_rls_update(p, m, classic):
     rng = np.random.default_rng(100 * p + m)
-    n = 60
+    n = 100
+    n_match = 75   # more than two blocks of _unrolled_gen.LANE members, the last one partial
     k = p - 1 if classic else 3
     weights = rng.normal(size=(n, m, p))
     gain = np.empty((n, p, p))
     for i in range(n):
         a = rng.normal(size=(p, p))
-        gain[i] = a @ a.T + np.eye(p) * rng.uniform(0.1, 100)
+        g = a @ a.T + np.eye(p) * rng.uniform(0.1, 100)
+        gain[i] = 0.5 * (g + g.T)   # exactly symmetric, as every gain matrix in a population is
     gain[7, 0, 0] = np.nan   # a degenerate gain matrix gets reset
     center = rng.random((n, k))
     error, set_size = rng.random(n), rng.random(n) * 30
     experience = rng.integers(0, 50, n)
     perm = rng.permutation(n)
-    mset = np.concatenate([[7], perm[perm != 7][:39]])
+    mset = np.concatenate([[7], perm[perm != 7][:n_match - 1]])
     x = rng.random(k)
     inp0 = np.concatenate([[1.0], rng.random(p - 1)])
     target = rng.normal(size=m)
@@ -124,15 +132,60 @@ def test_written_out_update_equals_rls_update(p, m, classic):
         ref = [a.copy() for a in (weights, gain, error, set_size, experience)]
         new = [a.copy() for a in (weights, gain, error, set_size, experience)]
         inp_r, inp_n = inp0.copy(), inp0.copy()
-        _reference_members(ref[0], ref[1], center, ref[2], ref[3], ref[4], mset, 40, x, inp_r,
-                           target, classic, 1.0, 0.1, lam, 1000.0, 55)
-        done = update_members(new[0], new[1], center, new[2], new[3], new[4], mset, 40, x, inp_n,
-                              target, classic, 1.0, 0.1, lam, 1000.0, 55)
-        assert done == (p <= _unrolled_gen.MAX_P)
+        pv_r, pv_n = np.zeros(n_match * m), np.zeros(n_match * m)
+        _reference_members(ref[0], ref[1], center, ref[2], ref[3], ref[4], mset, n_match, x, inp_r,
+                           target, classic, 1.0, 0.1, lam, 1000.0, 55, pv_r)
+        lane = np.full(lane_size(p), np.nan)
+        done = update_members(new[0], new[1], center, new[2], new[3], new[4], mset, n_match, x,
+                              inp_n, target, classic, 1.0, 0.1, lam, 1000.0, 55, lane, pv_n)
+        assert done == (p <= _unrolled_gen.MAX_P and lam == 1.0)
         if done:
             for r, a in zip(ref, new):
                 np.testing.assert_array_equal(r, a)
+            np.testing.assert_array_equal(pv_r, pv_n)
             assert np.array_equal(ref[1][7], np.eye(p) * 1000.0)
+
+
+def test_gain_matrices_stay_exactly_symmetric():
+    """The written-out update reads only the upper triangle of each gain matrix: every writer must
+    keep them symmetric bit for bit (RLS steps, resets, offspring, compaction)."""
+    rng = np.random.default_rng(5)
+    x = rng.random((3000, 3))
+    y = np.stack([np.sin(2 * np.pi * x.sum(1)), x[:, 0] * x[:, 1]], axis=1)
+    model = XCSF(n_max=300, compaction_iteration=2500, random_state=5).fit(x, y)
+    gain = model.population_.gain[:model.n_macro_]
+    assert np.array_equal(gain, np.swapaxes(gain, 1, 2))
+
+
+@numba.njit
+def _first_same_condition(center, stretch, angle, new):
+    for j in range(new):
+        if (np.array_equal(center[j], center[new]) and np.array_equal(stretch[j], stretch[new])
+                and np.array_equal(angle[j], angle[new])):
+            return j
+    return -1
+
+
+@pytest.mark.parametrize("k", [1, 2, 5])
+def test_find_same_condition_finds_the_first_identical_row(k):
+    """The blocked scan against a plain one. The rows are drawn from 60 conditions, half of them
+    with one allele changed, so that rows share centre coordinates, whole centres and whole
+    conditions."""
+    rng = np.random.default_rng(k)
+    n, n_ang = 1300, k * (k - 1) // 2
+    pool = rng.integers(0, 3, (60, 2 * k + n_ang)) / 2.0
+    rows = pool[rng.integers(0, 60, n)]
+    for r in np.flatnonzero(rng.random(n) < 0.5):
+        rows[r, rng.integers(0, rows.shape[1])] = rng.integers(0, 3) / 2.0
+    center = np.asfortranarray(rows[:, :k])
+    stretch = np.ascontiguousarray(rows[:, k:2 * k])
+    angle = np.ascontiguousarray(rows[:, 2 * k:])
+    found = 0
+    for new in rng.integers(1, n, 300):
+        expected = _first_same_condition(center, stretch, angle, new)
+        assert find_same_condition(center, stretch, angle, new) == expected
+        found += expected >= 0
+    assert 0 < found < 300
 
 
 @numba.njit

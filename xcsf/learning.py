@@ -11,7 +11,7 @@ input ``[x0, y]``. In classic XCSF (``prm.classic``) each classifier predicts fr
 import numpy as np
 
 from ._jit import njit
-from ._unrolled import match_ellipsoid, update_members
+from ._unrolled import lane_size, match_ellipsoid, update_members
 from .conditions import ELLIPSOID, distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
@@ -66,72 +66,79 @@ def closest(pop, prm, mset, d2buf):
 
 
 @njit
-def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
+def system_prediction(pop, prm, mset, n_match, x, phi, out, inp, pv):
     """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,); the plain
-    mean if every fitness is zero."""
-    prediction_kernel(pop.weights, pop.center, pop.fitness, mset, n_match, x, phi, out, inp,
-                      prm.classic, prm.x0)
+    mean if every fitness is zero. ``pv``: work array of at least ``n_match * m`` floats."""
+    member_predictions(pop.weights, pop.center, mset, n_match, x, phi, inp, pv, prm.classic,
+                       prm.x0)
+    combine_predictions(pop.fitness, mset, n_match, pv, out)
 
 
 @njit
-def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0):
-    """``system_prediction`` on single arrays. The per-member loops are written out here: an
-    inlined helper that takes arrays costs reference counting per call, far more than the
-    arithmetic (tens of ns per member)."""
+def member_predictions(weights, center, mset, n_match, x, phi, inp, pv, classic, x0):
+    """Each match-set member's prediction: output ``o`` of member ``a`` into ``pv[a * m + o]``.
+    The per-member loops are written out here (and below): an inlined helper that takes arrays
+    costs reference counting per call, far more than the arithmetic (tens of ns per member)."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
-    for o in range(m):
-        out[o] = 0.0
     if not classic:
         for j in range(p):
             inp[j] = phi[j]
-    total = 0.0
     for a in range(n_match):
         i = mset[a]
         if classic:
             inp[0] = x0
             for j in range(k):
                 inp[j + 1] = x[j] - center[i, j]
-        f = fitness[i]
-        total += f
         for o in range(m):
             v = 0.0
             for j in range(p):
                 v += weights[i, o, j] * inp[j]
-            out[o] += f * v
+            pv[a * m + o] = v
+
+
+@njit
+def combine_predictions(fitness, mset, n_match, pv, out):
+    """The system prediction from the members' predictions ``pv`` (see ``member_predictions``):
+    their fitness-weighted mean, or the plain mean if every fitness is zero."""
+    m = out.shape[0]
+    for o in range(m):
+        out[o] = 0.0
+    total = 0.0
+    for a in range(n_match):
+        f = fitness[mset[a]]
+        total += f
+        for o in range(m):
+            out[o] += f * pv[a * m + o]
     if total > 0.0:
         for o in range(m):
             out[o] /= total
         return
     for a in range(n_match):
-        i = mset[a]
-        if classic:
-            inp[0] = x0
-            for j in range(k):
-                inp[j + 1] = x[j] - center[i, j]
         for o in range(m):
-            v = 0.0
-            for j in range(p):
-                v += weights[i, o, j] * inp[j]
-            out[o] += v / n_match
+            out[o] += pv[a * m + o] / n_match
 
 
 @njit
-def update_set(pop, prm, mset, n_match, x, phi, target, inp, scratch, kappa):
-    """Experience, RLS weights, error, set-size estimate, then fitness, for the match set."""
+def update_set(pop, prm, mset, n_match, x, phi, target, out, inp, scratch, kappa, lane, pv):
+    """The system prediction for the match set (into ``out``, from the classifiers as they are
+    before this update), then experience, RLS weights, error, set-size estimate and fitness of
+    every member. Work arrays: ``lane`` of ``_unrolled.lane_size(p)`` floats, ``pv`` of at least
+    ``n_match * m``."""
     update_kernel(pop.weights, pop.gain, pop.center, pop.error, pop.set_size, pop.fitness,
-                  pop.experience, pop.numerosity, mset, n_match, x, phi, target, inp,
-                  scratch, kappa, prm.classic, prm.x0, prm.beta,
+                  pop.experience, pop.numerosity, mset, n_match, x, phi, target, out, inp,
+                  scratch, kappa, lane, pv, prm.classic, prm.x0, prm.beta,
                   prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu)
 
 
 @njit
 def update_kernel(weights, gain, center, error, set_size, fitness, experience, numerosity,
-                  mset, n_match, x, phi, target, inp, scratch, kappa,
+                  mset, n_match, x, phi, target, out, inp, scratch, kappa, lane, pv,
                   classic, x0, beta, lam, delta, eps0, alpha, nu):
-    """``update_set`` on single arrays (see ``prediction_kernel``). The member loop runs in
-    ``_unrolled.update_members`` where ``p`` has a written-out version, else here with
-    ``rls.rls_update``: the same operations in the same order."""
+    """``update_set`` on single arrays. The member loop runs in ``_unrolled.update_members``
+    where ``p`` has a written-out version (and ``lam`` is 1), else here with ``rls.rls_update``:
+    the same operations in the same order. Each member's prediction is taken on the way (``pv``), before its update;
+    the fitness values it is weighted with are the ones from before this update too."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
     if not classic:
@@ -141,7 +148,7 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
     for a in range(n_match):
         micro_total += numerosity[mset[a]]
     if not update_members(weights, gain, center, error, set_size, experience, mset, n_match, x,
-                          inp, target, classic, x0, beta, lam, delta, micro_total):
+                          inp, target, classic, x0, beta, lam, delta, micro_total, lane, pv):
         for a in range(n_match):
             i = mset[a]
             experience[i] += 1
@@ -150,6 +157,11 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
                 inp[0] = x0
                 for j in range(k):
                     inp[j + 1] = x[j] - center[i, j]
+            for o in range(m):
+                v = 0.0
+                for j in range(p):
+                    v += weights[i, o, j] * inp[j]
+                pv[a * m + o] = v
             rls_update(weights, gain, i, inp, target, lam, delta, scratch)
             # ---- error and set-size estimates
             err = 0.0
@@ -161,6 +173,7 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
             err /= m
             error[i] += rate * (err - error[i])
             set_size[i] += rate * (micro_total - set_size[i])
+    combine_predictions(fitness, mset, n_match, pv, out)
     # fitness from the relative accuracy within the match set
     acc_sum = 0.0
     for a in range(n_match):
@@ -244,6 +257,8 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     phi = np.empty(p)
     scratch = np.empty(4 * p + p * p)
     kappa = np.empty(n_cap)
+    lane = np.empty(lane_size(p))
+    pv = np.empty(n_cap * m)
     for s in range(order.shape[0]):
         if 0 <= prm.compaction_at <= t and pop.meta[COMPACTING] == 0:
             start_compaction(pop, prm)
@@ -263,12 +278,11 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
             if n_match == 0:   # deletion took the new classifier: cover again without deleting
                 mset[0] = cover(pop, prm, x, t, rng)
                 n_match = 1
-        system_prediction(pop, prm, mset, n_match, x, phi, pred, inp)
+        update_set(pop, prm, mset, n_match, x, phi, y, pred, inp, scratch, kappa, lane, pv)
         e = 0.0
         for o in range(m):
             e += abs(y[o] - pred[o])
         err_out[s] = e / m
-        update_set(pop, prm, mset, n_match, x, phi, y, inp, scratch, kappa)
         if ga_due(pop, prm, mset, n_match, t):
             run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
         t += 1
@@ -283,6 +297,7 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
     p = pop.weights.shape[2]
     inp = np.empty(p)
     phi = np.empty(p)
+    pv = np.empty(n_cap * pop.weights.shape[1])
     for r in range(cond.shape[0]):
         x = cond[r]
         phi[0] = prm.x0
@@ -291,7 +306,7 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
         n_match = match(pop, prm, x, mset, work_f)
         if pop.meta[COMPACTING] != 0 or n_match == 0:
             n_match = closest(pop, prm, mset, work_f)
-        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp)
+        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp, pv)
 
 
 @njit

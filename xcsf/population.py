@@ -167,26 +167,30 @@ def commit_new_row(pop):
 def find_same_condition(center, stretch, angle, new):
     """The first row below ``new`` whose condition equals row ``new``'s (``same_condition``), or
     -1. Written out over single arrays: a call per row with the population tuple costs more than
-    the comparison, which usually fails on the first allele."""
+    the comparison.
+
+    The rows are scanned in blocks: first a count of the rows that share three centre coordinates
+    (the first, middle and last) with the new row, which vectorises (the centres are
+    classifier-fastest, and the unsigned index needs no negative-index check); only a block with
+    such a row is examined row by row. Offspring often share a parent's centre, so a single
+    coordinate would leave many candidates."""
     k = center.shape[1]
     n_ang = angle.shape[1]
-    c0 = center[new, 0] if k > 0 else 0.0
-    c1 = center[new, k - 1] if k > 0 else 0.0
-    block = 64
+    if k == 0:
+        return 0 if new > 0 else -1
+    col_a, col_b, col_c = center[:, 0], center[:, k // 2], center[:, k - 1]
+    ca, cb, cc = center[new, 0], center[new, k // 2], center[new, k - 1]
+    block = 256
     for start in range(0, new, block):
         stop = min(new, start + block)
-        # a branch-free count first (it vectorises over the first and last centre coordinates,
-        # contiguous in the Fortran-ordered centres; offspring share their parents' alleles, so
-        # one coordinate alone often hits); only a block with a candidate is examined row by row
         hits = 0
-        if k > 0:
-            for j in range(start, stop):
-                hits += (center[j, 0] == c0) & (center[j, k - 1] == c1)
-        else:
-            hits = 1
+        for j in range(np.uint64(start), np.uint64(stop)):
+            hits += (col_a[j] == ca) & (col_b[j] == cb) & (col_c[j] == cc)
         if hits == 0:
             continue
-        for j in range(start, stop):
+        for j in range(np.uint64(start), np.uint64(stop)):
+            if col_a[j] != ca or col_b[j] != cb or col_c[j] != cc:
+                continue
             same = True
             for d in range(k):
                 if center[j, d] != center[new, d] or stretch[j, d] != stretch[new, d]:
@@ -198,7 +202,7 @@ def find_same_condition(center, stretch, angle, new):
                         same = False
                         break
             if same:
-                return j
+                return np.int64(j)
     return -1
 
 
@@ -229,12 +233,19 @@ def delete_excess(pop, prm, rng, votes):
     while pop.meta[N_MICRO] > prm.n_max:
         n = pop.meta[N_MACRO]
         mean_f = total_f / pop.meta[N_MICRO]
-        # deletion_vote, written out over single arrays
+        # deletion_vote, written out over single arrays; a numerosity of 1 (most classifiers)
+        # skips the division and the multiplication, whose results would be the same
         acc = 0.0
+        weak = delta * mean_f
         for i in range(n):
-            micro_fitness = fitness[i] / numerosity[i]
-            vote = set_size[i] * numerosity[i]
-            if experience[i] > theta_del and micro_fitness < delta * mean_f:
+            num = numerosity[i]
+            if num == 1:
+                micro_fitness = fitness[i]
+                vote = set_size[i]
+            else:
+                micro_fitness = fitness[i] / num
+                vote = set_size[i] * num
+            if experience[i] > theta_del and micro_fitness < weak:
                 vote *= mean_f / micro_fitness
             acc += vote
             votes[i] = acc
