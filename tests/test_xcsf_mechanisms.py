@@ -10,7 +10,7 @@ import pytest
 from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2,
                              rotation_matrix, write_transform)
 from xcsf.evolution import tournament
-from xcsf.population import Params, allocate, delete_excess
+from xcsf.population import Params, allocate, delete_excess, remove_row
 from xcsf.rls import reset_gain, rls_update
 
 
@@ -277,6 +277,58 @@ def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
     pop = population([1.0], [4])
     delete_excess(pop, params(n_max=2), np.random.default_rng(0), np.zeros(64))
     assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2
+
+
+@numba.njit
+def _delete_excess_reference(pop, prm, rng, votes):
+    """Deletion as ``deletion_vote`` states it, with every division and multiplication done."""
+    n = pop.meta[0]
+    total_f = 0.0
+    for i in range(n):
+        total_f += pop.fitness[i]
+    while pop.meta[1] > prm.n_max:
+        n = pop.meta[0]
+        mean_f = total_f / pop.meta[1]
+        acc = 0.0
+        for i in range(n):
+            micro_fitness = pop.fitness[i] / pop.numerosity[i]
+            vote = pop.set_size[i] * pop.numerosity[i]
+            if pop.experience[i] > prm.theta_del and micro_fitness < prm.delta * mean_f:
+                vote *= mean_f / micro_fitness
+            acc += vote
+            votes[i] = acc
+        point = rng.random() * acc
+        victim = min(np.searchsorted(votes[:n], point, side="right"), n - 1)
+        if pop.numerosity[victim] > 1:
+            pop.numerosity[victim] -= 1
+            pop.meta[1] -= 1
+        else:
+            total_f -= pop.fitness[victim]
+            remove_row(pop, victim)
+
+
+@pytest.mark.parametrize("weak", [0.0, 0.01, 0.3])
+def test_deletion_equals_the_plain_vote_formula(weak):
+    """The same victims (population and generator state afterwards) as the plain formula, with no,
+    few and many weak classifiers, several deletions per call, and classifiers that are removed or
+    only lose a micro-classifier."""
+    g = np.random.default_rng(int(weak * 100))
+    for trial in range(30):
+        n = int(g.integers(5, 400))
+        numerosity = g.integers(1, 4, n) * (g.random(n) < 0.3) + 1
+        fitness = (0.5 + 0.5 * g.random(n)) * numerosity   # none weak ...
+        fitness[g.random(n) < weak] *= 1e-4                  # ... but these, if experienced
+        experience = g.integers(0, 60, n)
+        set_size = g.random(n) * 30
+        n_max = int(numerosity.sum() - g.integers(1, 6))
+        pops = [population(fitness, numerosity, experience, set_size) for _ in range(2)]
+        rngs = [np.random.default_rng(trial) for _ in range(2)]
+        prm = params(n_max=n_max)
+        _delete_excess_reference(pops[0], prm, rngs[0], np.zeros(n + 8))
+        delete_excess(pops[1], prm, rngs[1], np.zeros(n + 8))
+        for field in pops[0]._fields:
+            np.testing.assert_array_equal(getattr(pops[0], field), getattr(pops[1], field))
+        assert rngs[0].random() == rngs[1].random()
 
 
 def test_classic_offspring_inherit_the_parents_functions_around_their_own_centre():
