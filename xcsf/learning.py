@@ -9,6 +9,10 @@ Inputs: ``cond`` is the condition input, already normalised to [0, 1]; ``phi`` i
 input ``[x0, y]``. In classic XCSF (``prm.classic``) each classifier predicts from ``[x0, x - c]``.
 """
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.core.extending import intrinsic, overload
 
 from ._jit import njit
 from ._unrolled import lane_size, match_ellipsoid, update_members
@@ -16,6 +20,42 @@ from .conditions import ELLIPSOID, distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
 from .rls import rls_update
+
+
+def prefetch_row(arr, i):
+    """Asks the CPU to start loading row ``arr[i]`` into its caches: a hint, no value changes.
+    Compiled, it issues one prefetch per cache line of the row (``llvm.prefetch``); plain Python
+    (``NUMBA_DISABLE_JIT``) runs this no-op."""
+
+
+@intrinsic
+def _prefetch(typingctx, arr, i, offset):
+    """``llvm.prefetch`` (read, keep in all cache levels) of the byte ``offset`` bytes into row
+    ``i`` of the array ``arr``."""
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(types.intp, 0)
+        row = cgutils.get_item_pointer(context, builder, aryty, ary,
+                                       [args[1]] + [zero] * (aryty.ndim - 1))
+        byte = ir.IntType(8).as_pointer()
+        ptr = builder.gep(builder.bitcast(row, byte), [args[2]])
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [byte, i32, i32, i32]), "llvm.prefetch.p0")
+        builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return types.none(arr, types.intp, types.intp), codegen
+
+
+@overload(prefetch_row, jit_options={"cache": True, "nogil": True})
+def _prefetch_row_compiled(arr, i):
+    def impl(arr, i):
+        size = arr.strides[0]   # a row's bytes (C order)
+        for offset in range(0, size, 64):
+            _prefetch(arr, i, offset)
+        _prefetch(arr, i, size - 1)   # a row need not start on a cache line
+    return impl
 
 
 @njit
@@ -141,6 +181,11 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
     the fitness values it is weighted with are the ones from before this update too."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
+    # the members' rows lie all over the population: ask for their gain matrices and weights
+    # first, so that the loads overlap instead of waiting for one another
+    for a in range(n_match):
+        prefetch_row(gain, mset[a])
+        prefetch_row(weights, mset[a])
     if not classic:
         for j in range(p):
             inp[j] = phi[j]
