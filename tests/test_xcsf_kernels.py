@@ -236,6 +236,35 @@ def test_array_kernels_equal_the_population_kernels_on_a_trained_model():
         np.testing.assert_allclose(pred[r], (f * v).sum() / f.sum(), rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("separated", [False, True])
+def test_the_update_gives_the_system_prediction_of_prediction_kernel(separated):
+    """Learning takes the system prediction from the update (members' predictions on the way,
+    then combine_predictions); predict() uses prediction_kernel. The same numbers, bit for bit,
+    also where every fitness is zero (the plain mean)."""
+    rng = np.random.default_rng(6)
+    x = rng.random((4000, 3))
+    y = np.stack([np.sin(2 * np.pi * x.sum(1)), x[:, 0] - x[:, 2]], axis=1)
+    ctx = rng.random((4000, 2)) if separated else None
+    model = XCSF(n_max=400, random_state=6).fit(x, y, context=ctx)
+    prm = model.params_
+    p, m = model.population_.weights.shape[2], 2
+    cap = model.population_.center.shape[0]
+    for r in range(60):
+        c = ctx[r] if separated else x[r]
+        mset = model.match_set(c)
+        cond = (c - model.condition_low_) / model.condition_scale_
+        phi = np.concatenate([[prm.x0], x[r]]) if separated else np.zeros(p)
+        pop = type(model.population_)(*[a.copy(order="K") for a in model.population_])
+        if r % 10 == 0:
+            pop.fitness[:] = 0.0
+        expected, got = np.empty(m), np.empty(m)
+        learning.system_prediction(pop, prm, mset, len(mset), cond, phi, expected, np.empty(p))
+        learning.update_set(pop, prm, mset, len(mset), cond, phi, y[r], got, np.empty(p),
+                            np.empty(4 * p + p * p), np.empty(cap), np.empty(lane_size(p)),
+                            np.empty(cap * m))
+        np.testing.assert_array_equal(expected, got)
+
+
 @pytest.mark.parametrize("problem", ["sin3", "lin5"])
 def test_compiled_equals_plain_python_in_classic_mode(problem):
     """A fixed-seed classic run (k = 3 or 5, p = 4 or 6, m = 1 or 3), compiled and as plain

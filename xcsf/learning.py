@@ -106,24 +106,44 @@ def closest(pop, prm, mset, d2buf):
 
 
 @njit
-def system_prediction(pop, prm, mset, n_match, x, phi, out, inp, pv):
+def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
     """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,); the plain
-    mean if every fitness is zero. ``pv``: work array of at least ``n_match * m`` floats."""
-    member_predictions(pop.weights, pop.center, mset, n_match, x, phi, inp, pv, prm.classic,
-                       prm.x0)
-    combine_predictions(pop.fitness, mset, n_match, pv, out)
+    mean if every fitness is zero."""
+    prediction_kernel(pop.weights, pop.center, pop.fitness, mset, n_match, x, phi, out, inp,
+                      prm.classic, prm.x0)
 
 
 @njit
-def member_predictions(weights, center, mset, n_match, x, phi, inp, pv, classic, x0):
-    """Each match-set member's prediction: output ``o`` of member ``a`` into ``pv[a * m + o]``.
-    The per-member loops are written out here (and below): an inlined helper that takes arrays
-    costs reference counting per call, far more than the arithmetic (tens of ns per member)."""
+def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0):
+    """``system_prediction`` on single arrays. The per-member loops are written out here: an
+    inlined helper that takes arrays costs reference counting per call, far more than the
+    arithmetic (tens of ns per member). Learning takes the same numbers from the update
+    (``update_kernel``, ``combine_predictions``)."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
+    for o in range(m):
+        out[o] = 0.0
     if not classic:
         for j in range(p):
             inp[j] = phi[j]
+    total = 0.0
+    for a in range(n_match):
+        i = mset[a]
+        if classic:
+            inp[0] = x0
+            for j in range(k):
+                inp[j + 1] = x[j] - center[i, j]
+        f = fitness[i]
+        total += f
+        for o in range(m):
+            v = 0.0
+            for j in range(p):
+                v += weights[i, o, j] * inp[j]
+            out[o] += f * v
+    if total > 0.0:
+        for o in range(m):
+            out[o] /= total
+        return
     for a in range(n_match):
         i = mset[a]
         if classic:
@@ -134,13 +154,13 @@ def member_predictions(weights, center, mset, n_match, x, phi, inp, pv, classic,
             v = 0.0
             for j in range(p):
                 v += weights[i, o, j] * inp[j]
-            pv[a * m + o] = v
+            out[o] += v / n_match
 
 
 @njit
 def combine_predictions(fitness, mset, n_match, pv, out):
-    """The system prediction from the members' predictions ``pv`` (see ``member_predictions``):
-    their fitness-weighted mean, or the plain mean if every fitness is zero."""
+    """The system prediction from the members' predictions ``pv`` (output ``o`` of member ``a`` at
+    ``pv[a * m + o]``): the arithmetic of ``prediction_kernel``, in the same order."""
     m = out.shape[0]
     for o in range(m):
         out[o] = 0.0
@@ -177,8 +197,9 @@ def update_kernel(weights, gain, center, error, set_size, fitness, experience, n
                   classic, x0, beta, lam, delta, eps0, alpha, nu):
     """``update_set`` on single arrays. The member loop runs in ``_unrolled.update_members``
     where ``p`` has a written-out version (and ``lam`` is 1), else here with ``rls.rls_update``:
-    the same operations in the same order. Each member's prediction is taken on the way (``pv``), before its update;
-    the fitness values it is weighted with are the ones from before this update too."""
+    the same operations in the same order. Each member's prediction is taken on the way (``pv``),
+    before its update; the fitness values it is weighted with are the ones from before this
+    update too."""
     m, p = weights.shape[1], weights.shape[2]
     k = x.shape[0]
     # the members' rows lie all over the population: ask for their gain matrices and weights
@@ -342,7 +363,6 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
     p = pop.weights.shape[2]
     inp = np.empty(p)
     phi = np.empty(p)
-    pv = np.empty(n_cap * pop.weights.shape[1])
     for r in range(cond.shape[0]):
         x = cond[r]
         phi[0] = prm.x0
@@ -351,7 +371,7 @@ def predict(pop, prm, cond, phis, out, work_i, work_f):
         n_match = match(pop, prm, x, mset, work_f)
         if pop.meta[COMPACTING] != 0 or n_match == 0:
             n_match = closest(pop, prm, mset, work_f)
-        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp, pv)
+        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp)
 
 
 @njit
