@@ -223,11 +223,11 @@ _RUNNERS = {"fig4": run_fig4, "fig56": run_fig56}
 
 def _execute(spec: dict, out_dir: str) -> str:
     """Worker: run one spec, write its file atomically, return the file name."""
-    from tasks.suite import write_json_atomic
+    from xcsf._files import write_json
 
     logging.getLogger("tasks").setLevel(logging.WARNING)
     result = _RUNNERS[spec["kind"]](spec)
-    write_json_atomic(Path(out_dir) / spec["name"], {"format": RUN_FORMAT, "version": VERSION, **spec, **result})
+    write_json(Path(out_dir) / spec["name"], {"format": RUN_FORMAT, "version": VERSION, **spec, **result})
     return spec["name"]
 
 
@@ -487,9 +487,9 @@ def figure4(out_dir, runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TR
     results, stats = run_specs(specs, out_dir, jobs, progress)
     agg = aggregate_fig4(results)
     out = Path(out_dir)
-    from tasks.suite import write_json_atomic
+    from xcsf._files import write_json
 
-    write_json_atomic(out / "fig4.json", agg)
+    write_json(out / "fig4.json", agg)
     plot_fig4(agg, out / "fig4.png")
     return agg, stats
 
@@ -508,8 +508,8 @@ def figure56(out_dir, runs: int = 10, iterations: int = 120_000, compaction: int
     results, stats = run_specs(specs, out_dir, jobs, progress)
     agg = aggregate_fig56(results)
     out = Path(out_dir)
-    from tasks.suite import write_json_atomic
+    from xcsf._files import write_json
 
-    write_json_atomic(out / "fig56.json", agg)
+    write_json(out / "fig56.json", agg)
     plot_fig56(agg, out / "fig56.png")
     return agg, stats

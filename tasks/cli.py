@@ -262,7 +262,8 @@ def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
 def cmd_demo(a) -> int:
     from tasks import reaching
     from tasks.forward_model import prediction_error, train_arm_model
-    from tasks.suite import format_table, run_suite, save_results, write_json_atomic
+    from tasks.suite import format_table, run_suite, save_results
+    from xcsf._files import write_json
 
     out_dir = Path(a.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -287,7 +288,7 @@ def cmd_demo(a) -> int:
     print()
     print(format_table(summaries, title=f"the {len(tests)} tests at test border {a.test_border:g} "
                                         f"(model: {model.n_iter} iterations)"))
-    write_json_atomic(out_dir / "summary.json",
+    write_json(out_dir / "summary.json",
                       {"iterations": model.n_iter, "seed": a.seed, "test_border": a.test_border,
                        "prediction_error": err, "macro": model.n_macro, "micro": model.n_micro,
                        "summaries": summaries, "results": {m: str(p) for m, p in paths.items()}}, indent=1)

@@ -39,7 +39,7 @@ from typing import Iterable, Optional
 
 import numpy as np
 
-from xcsf.io import atomic_write
+from xcsf._files import write_json
 
 from .functions import FUNCTIONS, get_function, sample
 
@@ -251,14 +251,6 @@ def spec_path(spec: RunSpec, out_dir) -> Path:
     return Path(out_dir) / f"{spec.name()}.json"
 
 
-def _write_json_atomic(path: Path, obj):
-    """Write ``obj`` to ``path`` (its folder created) atomically: ``xcsf.io.atomic_write``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(obj, separators=(",", ":"))
-    atomic_write(path, lambda fh: fh.write(text.encode()))
-
-
 def _load_existing(spec: RunSpec, path: Path) -> Optional[dict]:
     """The saved record for ``spec``, or None if missing, unreadable or for another spec."""
     if not path.exists():
@@ -422,7 +414,7 @@ def run_sweep(specs: Iterable[RunSpec], out_dir, engine: str = "process", addres
         except Exception as exc:   # noqa: BLE001 - reported after the sweep
             failures[spec.name()] = f"{type(exc).__name__}: {exc}"
         else:
-            _write_json_atomic(spec_path(spec, out_dir), rec)
+            write_json(spec_path(spec, out_dir), rec, compact=True, make_folder=True)
             records[spec.name()] = rec
             if bar is not None:
                 bar.set_postfix(err=f"{rec['final']['test_error']:.2e}", macro=rec["final"]["macro"],

@@ -22,7 +22,9 @@ import math
 import sys
 from pathlib import Path
 
-from .experiments import ENGINES, RunSpec, _write_json_atomic, aggregate, run_sweep
+from xcsf._files import write_json
+
+from .experiments import ENGINES, RunSpec, aggregate, run_sweep
 
 FIG2_FUNCTIONS = ("f1", "f2", "f3")
 FIG2_M = (1, 2, 3)
@@ -172,7 +174,7 @@ def cmd_figure2(args) -> int:
     agg["settings"] = {"runs": args.runs, "iterations": args.iterations, "compaction": compaction,
                        "n_max": args.n_max, "eval_every": args.eval_every, "n_test": args.n_test,
                        "k": 3, "b": 1.0, "seeds": list(range(args.seed0, args.seed0 + args.runs))}
-    _write_json_atomic(out / "figure2.json", agg)
+    write_json(out / "figure2.json", agg, compact=True, make_folder=True)
     plot_figure2(agg, out / "figure2.png", args.n_max, compaction)
     print(figure2_table(agg))
     print(f"wrote {out / 'figure2.json'} and {out / 'figure2.png'} ({len(records)} runs in {out / 'runs'})")
@@ -288,7 +290,7 @@ def cmd_figure13(args) -> int:
             "b": rec["spec"]["b"], "final_error": rec["final"]["test_error"],
             "macro_snapshot": len(rec["populations"][snap]["center"]),
             "macro_final": rec["final"]["macro"], "compaction": rec["compaction"]})
-    _write_json_atomic(out / "figure13.json", summary)
+    write_json(out / "figure13.json", summary, compact=True, make_folder=True)
     for r in summary["runs"]:
         print(f"{r['function']} m={r['m']} b={r['b']:.4g}: final error {r['final_error']:.5f}, "
               f"macro {r['macro_snapshot']} at the snapshot -> {r['macro_final']} at the end")

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 
 from tasks import arm
 from xcsf import XCSF, ModelFileError
-from xcsf.io import atomic_write
+from xcsf._files import jsonable, write_json
 
 __all__ = [
     "JOINT_SCALE_DEG",
@@ -80,10 +80,6 @@ def sidecar_path(path: str | os.PathLike) -> Path:
     """Where the JSON sidecar of the model file ``path`` lives: ``<path>.arm.json``."""
     path = Path(path)
     return path.with_name(path.name + ".arm.json")
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    atomic_write(path, lambda fh: fh.write(text.encode()))
 
 
 class ArmForwardModel:
@@ -208,8 +204,8 @@ class ArmForwardModel:
         self.xcsf.save(path)
         meta = {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
                 "joint_scale_deg": self.joint_scale_deg, "n_iter": self.n_iter,
-                "info": _jsonable(self.info)}
-        _atomic_write_text(sidecar_path(path), json.dumps(meta, indent=1) + "\n")
+                "info": jsonable(self.info)}
+        write_json(sidecar_path(path), meta, indent=1)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ArmForwardModel":
@@ -254,20 +250,6 @@ class ArmForwardModel:
                                  "prediction input 3, outputs 2)")
         info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
         return cls(model, float(scale), info)
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if obj is None or isinstance(obj, (bool, int, float, str)):
-        return obj
-    return repr(obj)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -374,7 +356,7 @@ def _write_checkpoint(path, model: ArmForwardModel, rng, run, pending) -> None:
     from xcsf.checkpoint import rng_state, save_checkpoint
 
     state = {**run, "position": model.n_iter, "sample_rng": rng_state(rng),
-             "joint_scale_deg": model.joint_scale_deg, "info": _jsonable(model.info)}
+             "joint_scale_deg": model.joint_scale_deg, "info": jsonable(model.info)}
     save_checkpoint(path, model.xcsf, state,
                     {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)})
     log.info("checkpoint: iteration %d written to %s", model.n_iter, path)
@@ -441,7 +423,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
     model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, **xcsf_kwargs)
     rng = sample_rng(seed)
     run = {"kind": CHECKPOINT_KIND,
-           "config": _jsonable({"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
+           "config": jsonable({"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
                                 "eps0": eps0, "compaction_iteration": compaction_iteration,
                                 "plant_mode": plant_mode, "chunk": max(1, int(chunk)),
                                 "callback_every": int(callback_every) if callback is not None else None,

@@ -37,7 +37,7 @@ from typing import IO, Any, Protocol, Sequence
 
 import numpy as np
 
-from xcsf.io import atomic_write
+from xcsf._files import write_json
 from control.inverse import Controller, NoLocalModel, make_controller
 from tasks import arm, metrics
 from tasks.reaching import DEFAULT_MAX_STEPS, SUCCESS_RADIUS, ReachTest
@@ -54,7 +54,6 @@ __all__ = [
     "format_table",
     "save_results",
     "load_results",
-    "write_json_atomic",
 ]
 
 log = logging.getLogger(__name__)
@@ -367,31 +366,9 @@ def format_table(summaries: Sequence[dict], records: Sequence[dict] | None = Non
     return "\n".join(lines)
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None  # strict JSON has no NaN/infinity
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def write_json_atomic(path: str | os.PathLike, data: Any, indent: int | None = None) -> None:
-    """Writes ``data`` as strict JSON to ``path`` via a temporary file beside it and ``os.replace``."""
-    text = json.dumps(_jsonable(data), indent=indent, allow_nan=False) + "\n"
-    atomic_write(path, lambda fh: fh.write(text.encode()))
-
-
 def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict], meta: dict | None = None) -> None:
     """Writes one suite run as JSON: {"format", "version", "meta", "summary", "tests": records}."""
-    write_json_atomic(path, {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "meta": meta or {},
+    write_json(path, {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "meta": meta or {},
                              "summary": summary, "tests": list(records)})
 
 

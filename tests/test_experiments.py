@@ -351,11 +351,11 @@ def test_f2_full_run_reaches_target_error():
 
 
 def test_result_files_are_readable_by_others(tmp_path):
-    from tasks.experiments import _write_json_atomic
+    from xcsf._files import write_json
 
     old = os.umask(0o022)
     try:
-        _write_json_atomic(tmp_path / "r.json", {"a": 1})
+        write_json(tmp_path / "r.json", {"a": 1})
     finally:
         os.umask(old)
     assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o644

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Optional, Tuple, Union
 
 import numpy as np
 
+from ._files import atomic_write
 from .population import Population, in_layout
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -83,30 +83,6 @@ def save_model(model: "XCSF", path: Union[str, os.PathLike], *, extra_header: Op
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot save model: folder {directory} does not exist")
     atomic_write(path, lambda fh: np.savez(fh, **arrays))
-
-
-def atomic_write(path: Union[str, os.PathLike], write) -> None:
-    """Calls ``write(fh)`` on a binary file beside ``path``, syncs it, gives it the usual
-    permissions (mkstemp makes it 0600) and renames it over ``path``: a crash at any moment leaves
-    the old file or the new one, never half of one. Every file this project writes goes this way."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise FileNotFoundError(f"cannot write {path}: folder {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def load_model(path: Union[str, os.PathLike]) -> "XCSF":
