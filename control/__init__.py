@@ -1,8 +1,7 @@
-"""Inverse control of the arm from a learned (or true) local linear forward model (numpy, with the
-inner loops compiled by numba)."""
+"""Inverse control of an arm from a learned (or true) local linear forward model (numpy, with the
+inner loops compiled by numba): the controllers (``inverse``) and the method registry (``methods``)."""
 
 from .inverse import (
-    CONTROLLERS,
     DEFAULT_JOINT_RANGES_DEG,
     Controller,
     NoLocalModel,
@@ -10,13 +9,12 @@ from .inverse import (
     PseudoInverse,
     TransposeInverse,
     ZeroJointInverse,
-    make_controller,
     rescale,
     step_direction,
 )
+from .methods import LEARNED, METHODS, TRUE, Method, get_method, make_controller
 
 __all__ = [
-    "CONTROLLERS",
     "DEFAULT_JOINT_RANGES_DEG",
     "Controller",
     "NoLocalModel",
@@ -24,7 +22,12 @@ __all__ = [
     "PseudoInverse",
     "TransposeInverse",
     "ZeroJointInverse",
-    "make_controller",
     "rescale",
     "step_direction",
+    "LEARNED",
+    "METHODS",
+    "TRUE",
+    "Method",
+    "get_method",
+    "make_controller",
 ]

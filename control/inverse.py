@@ -30,8 +30,6 @@ __all__ = [
     "TransposeInverse",
     "PseudoInverse",
     "OracleInverse",
-    "CONTROLLERS",
-    "make_controller",
 ]
 
 #: Shoulder, elbow, wrist ranges in degrees (paper footnote 3, SPEC section 3).
@@ -364,20 +362,3 @@ class OracleInverse(PseudoInverse):
     def __init__(self, step_deg=1.8, norm="l2", damping=0.01, null_gain=2.0,
                  joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG):
         super().__init__(step_deg, norm, damping, null_gain, joint_ranges_deg)
-
-
-CONTROLLERS = {
-    "zero": ZeroJointInverse,
-    "transpose": TransposeInverse,
-    "pinv": PseudoInverse,
-    "oracle": OracleInverse,
-}
-
-
-def make_controller(name: str, **kw) -> Controller:
-    """Build a controller by registry name; keyword arguments go to its constructor."""
-    try:
-        cls = CONTROLLERS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown inverse method {name!r}; valid: {', '.join(sorted(CONTROLLERS))}") from None
-    return cls(**kw)

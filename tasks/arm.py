@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+from importlib import resources
 from pathlib import Path
 
 import mujoco
@@ -37,6 +39,8 @@ __all__ = [
     "load_physics",
     "forward_kinematics",
     "analytic_jacobian",
+    "joint_positions",
+    "model_path",
     "hand_positions",
     "closest_posture",
     "normalise_posture",
@@ -44,7 +48,7 @@ __all__ = [
     "shrink_ranges",
     "validate_posture",
     "finite_vector",
-    "MODES",
+    "PLANT_MODES",
     "Plant",
     "sample_training_data",
 ]
@@ -66,11 +70,29 @@ JOINT_RANGES_DEG = _frozen([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
 #: Training samples move one joint by U(-0.18, 0.18) degrees (paper footnote 3).
 MAX_TRAINING_CHANGE_DEG = 0.18
 
-MODEL_PATH = Path(__file__).resolve().parent.parent / "models" / "planar_arm.xml"
+
+
+def model_path(name: str = "planar_arm.xml") -> Path:
+    """Where a shipped MJCF model is: ``models/<name>`` of the checkout, installed as the package
+    data ``tasks.models`` (so it is found the same way in a wheel, an editable install or a checkout)."""
+    return Path(os.fspath(resources.files("tasks.models").joinpath(name)))
+
+
+#: The paper's arm.
+MODEL_PATH = model_path()
 
 HAND_SITE = "hand"
 TARGET_SITE = "target"
 TARGET_BODY = "target"
+
+#: The two meanings of a control step (``ArmPhysics.move``).
+PLANT_MODES = ("kinematic", "dynamic")
+#: Dynamic mode: the servos have settled within this many degrees of the command (and move less than
+#: that per check interval), checked every SETTLE_CHECK_EVERY physics steps (2 ms each), for at most
+#: MAX_SETTLE_STEPS steps (4 s) per control step.
+SETTLE_TOL_DEG = 1e-3
+SETTLE_CHECK_EVERY = 10
+MAX_SETTLE_STEPS = 2000
 
 #: Positions may sit this far outside a joint range (floating-point round trips) and still count as inside.
 _RANGE_SLACK_DEG = 1e-9
@@ -159,6 +181,16 @@ def analytic_jacobian(posture_deg) -> np.ndarray:
     return np.stack([jx, jy], axis=-2)
 
 
+def joint_positions(posture_deg) -> np.ndarray:
+    """(..., 3) postures in degrees -> (..., 4, 2): base, elbow, wrist, hand (the same numbers as
+    MuJoCo's bodies, tested), for drawing the arm."""
+    phi = np.cumsum(np.radians(np.asarray(posture_deg, dtype=float)), axis=-1)
+    seg = np.stack([np.cos(phi), np.sin(phi)], axis=-1) * LIMB_LENGTHS[:, None]
+    pts = np.cumsum(seg, axis=-2)
+    zero = np.zeros(pts.shape[:-2] + (1, 2))
+    return np.concatenate([zero, pts], axis=-2)
+
+
 # --------------------------------------------------------------------------------------------------
 # the MuJoCo model
 
@@ -166,12 +198,21 @@ def analytic_jacobian(posture_deg) -> np.ndarray:
 class ArmPhysics(dm_mujoco.Physics):
     """dm_control Physics of the arm, with accessors in the paper's units (degrees, arm units).
 
-    ``kinematic``: when True, ``step`` does not simulate; the posture is set directly (by the reaching
-    task) and stepping only advances the clock and updates positions. When False (default), ``step``
-    simulates the position servos as usual.
+    ``move`` is the one definition of a control step in both plant modes (``PLANT_MODES``):
+
+    - ``'kinematic'``: the wanted posture (current + change, clipped to the joint ranges) is set
+      directly, as in the paper's simulation, and only kinematics is computed;
+    - ``'dynamic'``: the wanted posture goes to the position servos and the arm is simulated until it
+      has settled (within ``SETTLE_TOL_DEG`` of the command and moving less than that per check
+      interval of ``SETTLE_CHECK_EVERY`` physics steps) or for at most ``MAX_SETTLE_STEPS`` steps.
+
+    ``moved_by_task``: when True (the reaching task sets it: its ``before_step`` calls ``move``),
+    ``step`` does not simulate; it only advances the clock and updates positions. When False
+    (default), ``step`` simulates the position servos as usual.
     """
 
-    kinematic = False
+    moved_by_task = False
+    _views = None  # (MjData, qpos view, hand view, low, high) for the kinematic step
 
     def _reload_from_data(self, data):
         super()._reload_from_data(data)
@@ -261,12 +302,76 @@ class ArmPhysics(dm_mujoco.Physics):
         return self.data.ptr.qpos[q0:q0 + 3], self.data.ptr.site_xpos[self._hand_id, :2]
 
     def step(self, nstep: int = 1) -> None:
-        if not self.kinematic:
+        if not self.moved_by_task:
             super().step(nstep)
             return
-        self.data.qvel[:] = 0.0
         self.data.time += nstep * self.model.opt.timestep
         mujoco.mj_kinematics(self.model.ptr, self.data.ptr)
+
+    # -- the control step
+    def move(self, joint_change_deg, plant_mode: str) -> int:
+        """One control step by ``joint_change_deg`` (3,) in ``plant_mode`` (see the class docstring);
+        returns the physics steps it simulated (0 when kinematic)."""
+        if plant_mode == "kinematic":
+            self._place(joint_change_deg)
+            return 0
+        if plant_mode != "dynamic":
+            raise ValueError(f"plant mode must be one of {PLANT_MODES}, got {plant_mode!r}")
+        ranges = self.joint_ranges_deg()
+        self.command_posture(np.clip(self.posture() + joint_change_deg, ranges[:, 0], ranges[:, 1]))
+        return self._settle()
+
+    def _place(self, change_deg) -> None:
+        """Kinematic step: what ``set_posture`` does for the clipped posture, minus its checks (the
+        clip keeps it inside the ranges) and with ``mj_kinematics`` instead of a full ``mj_forward``
+        (positions are all the hand needs), through views into MjData that are set up once per
+        MjData: a reaching step costs a few microseconds instead of 30."""
+        d = self.data.ptr
+        if self._views is None or self._views[0] is not d:
+            ranges = self.joint_ranges_deg()
+            qpos, hand = self._fast_views()
+            self._views = (d, qpos, hand, ranges[:, 0].copy(), ranges[:, 1].copy())
+        _, qpos, hand, lo, hi = self._views
+        q = np.radians(np.minimum(np.maximum(np.degrees(qpos) + change_deg, lo), hi))
+        qpos[:] = q
+        d.qvel[self._dofadr] = 0.0
+        d.ctrl[self._actuator_ids] = q
+        mujoco.mj_kinematics(self.model.ptr, d)
+
+    def place_many(self, postures_deg, joint_changes_deg):
+        """The kinematic step from each of n postures (n, 3) by its change (n, 3), one after the other;
+        returns (postures (n, 3), hands (n, 2)). Each row is what ``move(change, 'kinematic')`` gives
+        from that posture, to the last bit (the physics is left at the last one). For episodes run
+        side by side (``tasks.closed_loop``)."""
+        m, d = self.model.ptr, self.data.ptr
+        qpos, hand = self._fast_views()
+        ranges = self.joint_ranges_deg()
+        Q = np.radians(np.minimum(np.maximum(postures_deg + joint_changes_deg, ranges[:, 0]), ranges[:, 1]))
+        hands = np.empty((len(Q), 2))
+        for a, q in enumerate(Q):
+            qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            hands[a] = hand
+        if len(Q):
+            d.qvel[self._dofadr] = 0.0
+            d.ctrl[self._actuator_ids] = Q[-1]
+        return np.degrees(Q), hands
+
+    def _settle(self) -> int:
+        m, d = self.model.ptr, self.data.ptr
+        qadr, dofadr, act = self._qadr, self._dofadr, self._actuator_ids
+        tol = np.radians(SETTLE_TOL_DEG)
+        max_speed = tol / (SETTLE_CHECK_EVERY * m.opt.timestep)
+        steps = 0
+        while steps < MAX_SETTLE_STEPS:
+            n = min(SETTLE_CHECK_EVERY, MAX_SETTLE_STEPS - steps)
+            mujoco.mj_step(m, d, n)
+            steps += n
+            if (np.max(np.abs(d.qpos[qadr] - d.ctrl[act])) < tol
+                    and np.max(np.abs(d.qvel[dofadr])) < max_speed):
+                break
+        mujoco.mj_forward(m, d)  # site positions for the qpos mj_step ended on
+        return steps
 
 
 def load_physics(path=MODEL_PATH) -> ArmPhysics:
@@ -367,33 +472,22 @@ def closest_posture(goal_xy, n_candidates: int = 16, iterations: int = 60):
 # the plant
 
 
-MODES = ("kinematic", "dynamic")
-
-
 class Plant:
-    """What the learner and the controllers act on: joint changes in (degrees), posture and hand out.
+    """What the learner and the controllers act on: joint changes (degrees) in, posture and hand out.
 
-    ``mode='kinematic'``: the new posture (current + change, clipped to the joint ranges) is set
-    directly, as in the paper's simulation. ``mode='dynamic'``: the clipped posture is given to the
-    position servos and the arm is simulated until it has settled (within ``settle_tol_deg`` of the
-    command and moving less than that per check interval of ``_CHECK_EVERY`` steps) or for at most
-    ``max_settle_steps`` steps; the posture actually reached is returned. Hand positions are always
-    MuJoCo's ``hand`` site. The plant starts wherever ``physics`` is (a fresh model: all joints at 0).
+    A control step is ``ArmPhysics.move`` in ``mode`` ('kinematic' or 'dynamic'), so the plant and
+    the reaching task (``tasks.reaching.ReachTask``) mean the same thing by it. Hand positions are
+    always MuJoCo's ``hand`` site. The plant starts wherever ``physics`` is (a fresh model: all
+    joints at 0).
     """
 
-    _CHECK_EVERY = 10  # physics steps between settle checks (20 ms)
-
-    def __init__(self, mode: str = "kinematic", physics: ArmPhysics | None = None,
-                 settle_tol_deg: float = 1e-3, max_settle_steps: int = 2000):
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    def __init__(self, mode: str = "kinematic", physics: ArmPhysics | None = None):
+        if mode not in PLANT_MODES:
+            raise ValueError(f"plant mode must be one of {PLANT_MODES}, got {mode!r}")
         self.mode = mode
         self.physics = physics if physics is not None else load_physics()
-        self.settle_tol_deg = float(settle_tol_deg)
-        self.max_settle_steps = int(max_settle_steps)
         self.last_settle_steps = 0  # physics steps the last dynamic step took
         self.ranges_deg = self.physics.joint_ranges_deg()
-        self._views = None  # (MjData, qpos view, hand view, low, high) for the kinematic step
 
     def posture(self) -> np.ndarray:
         return self.physics.posture()
@@ -409,36 +503,12 @@ class Plant:
     def step(self, joint_change_deg):
         """Moves by ``joint_change_deg`` (3,), clipped to the ranges; returns (posture_deg, hand_xy) reached."""
         change = finite_vector(joint_change_deg, 3, "joint_change_deg")
-        if self.mode == "kinematic":
-            return self._place(change)
-        wanted = np.clip(self.posture() + change, self.ranges_deg[:, 0], self.ranges_deg[:, 1])
-        self.physics.command_posture(wanted)
-        self._settle()
+        self.last_settle_steps = self.physics.move(change, self.mode)
         return self.posture(), self.hand_position()
 
-    def _place(self, change_deg):
-        """Kinematic step: what ``set_posture`` does for the clipped posture, minus its checks (the
-        clip keeps it inside the ranges) and with ``mj_kinematics`` instead of a full ``mj_forward``
-        (positions are all the hand needs), through views into MjData that are set up once per
-        MjData: a reaching step costs a few microseconds instead of 30."""
-        physics = self.physics
-        d = physics.data.ptr
-        if self._views is None or self._views[0] is not d:
-            qpos, hand = physics._fast_views()
-            self._views = (d, qpos, hand, self.ranges_deg[:, 0].copy(), self.ranges_deg[:, 1].copy())
-        _, qpos, hand, lo, hi = self._views
-        q = np.radians(np.minimum(np.maximum(np.degrees(qpos) + change_deg, lo), hi))
-        qpos[:] = q
-        d.qvel[physics._dofadr] = 0.0
-        d.ctrl[physics._actuator_ids] = q
-        mujoco.mj_kinematics(physics.model.ptr, d)
-        return np.degrees(qpos), hand.copy()
-
     def step_many(self, postures_deg, joint_changes_deg):
-        """Kinematic mode only: the step from each of n postures (n, 3) by its change (n, 3), one
-        after the other on this plant's MuJoCo model; returns (postures (n, 3), hands (n, 2)). Each
-        row is what ``step`` gives from that posture (the plant is left at the last one). For
-        episodes run side by side (``tasks.suite``)."""
+        """Kinematic mode only: ``ArmPhysics.place_many`` (each row what ``step`` gives from that
+        posture) after checking the shapes and values."""
         if self.mode != "kinematic":
             raise ValueError("step_many needs a kinematic plant (a dynamic arm has a state beyond its posture)")
         P = np.asarray(postures_deg, dtype=float)
@@ -447,36 +517,7 @@ class Plant:
             raise ValueError(f"postures_deg and joint_changes_deg must both have shape (n, 3), got {P.shape} and {U.shape}")
         if not (np.isfinite(P).all() and np.isfinite(U).all()):
             raise ValueError("postures_deg and joint_changes_deg must be finite")
-        physics = self.physics
-        m, d = physics.model.ptr, physics.data.ptr
-        qpos, hand = physics._fast_views()
-        lo, hi = self.ranges_deg[:, 0], self.ranges_deg[:, 1]
-        Q = np.radians(np.minimum(np.maximum(P + U, lo), hi))  # as in _place, row by row
-        hands = np.empty((len(Q), 2))
-        for a, q in enumerate(Q):
-            qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            hands[a] = hand
-        if len(Q):
-            d.qvel[physics._dofadr] = 0.0
-            d.ctrl[physics._actuator_ids] = Q[-1]
-        return np.degrees(Q), hands
-
-    def _settle(self) -> None:
-        m, d = self.physics.model.ptr, self.physics.data.ptr
-        qadr, dofadr, act = self.physics._qadr, self.physics._dofadr, self.physics._actuator_ids
-        tol = np.radians(self.settle_tol_deg)
-        max_speed = tol / (self._CHECK_EVERY * m.opt.timestep)
-        steps = 0
-        while steps < self.max_settle_steps:
-            n = min(self._CHECK_EVERY, self.max_settle_steps - steps)
-            mujoco.mj_step(m, d, n)
-            steps += n
-            if (np.max(np.abs(d.qpos[qadr] - d.ctrl[act])) < tol
-                    and np.max(np.abs(d.qvel[dofadr])) < max_speed):
-                break
-        self.last_settle_steps = steps
-        mujoco.mj_forward(m, d)  # site positions for the qpos mj_step ended on
+        return self.physics.place_many(P, U)
 
 
 def sample_training_data(n: int, train_border: float, rng: np.random.Generator,

@@ -268,7 +268,7 @@ def _plant(plant_mode):
         return None  # sample_training_data's cached kinematic plant (fast path)
     if plant_mode == "dynamic":
         return arm.Plant("dynamic")
-    raise ValueError(f"plant_mode must be one of {arm.MODES}, got {plant_mode!r}")
+    raise ValueError(f"plant_mode must be one of {arm.PLANT_MODES}, got {plant_mode!r}")
 
 
 def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
@@ -475,3 +475,24 @@ def prediction_error(model: ArmForwardModel, n_test: int, rng: np.random.Generat
                                                  plant=_plant(plant_mode))
     pred = model.xcsf.predict(change / model.joint_scale_deg, context=ctx)
     return float(np.mean(np.abs(pred - hand)))
+
+
+def jacobian_field(model: ArmForwardModel, n: int = 7, wrist_deg: float | None = None, border: float = 0.1):
+    """The learned and the true local Jacobians over an n x n grid of shoulder x elbow postures inside
+    the ranges shrunk by ``border``, the wrist at ``wrist_deg`` (default: the centre of its range), for
+    ``tasks.plots.arm.plot_jacobian_field``: (hands (n*n, 2), learned (n*n, 2, 3), true (n*n, 2, 3),
+    wrist_deg). Learned: the match set's fitness-weighted mean (what XCSF's system prediction uses),
+    NaN where no classifier matches; true: the analytic Jacobian. Both per radian."""
+    lo, hi = arm.shrink_ranges(_check_border("border", border)).T
+    wrist = float(np.mean(arm.JOINT_RANGES_DEG[2])) if wrist_deg is None else float(wrist_deg)
+    sh, el = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n), indexing="ij")
+    postures = np.stack([sh.ravel(), el.ravel(), np.full(sh.size, wrist)], axis=1)
+    learned = np.empty((len(postures), 2, 3))
+    for i, p in enumerate(postures):
+        J, _num, fit = (np.asarray(x, dtype=float) for x in model.jacobians(p))
+        if len(J) == 0:
+            learned[i] = np.nan
+            continue
+        w = fit if np.sum(fit) > 0 else np.ones(len(J))
+        learned[i] = np.einsum("m,mij->ij", w / w.sum(), J)
+    return arm.joint_positions(postures)[:, 3], learned, arm.analytic_jacobian(postures), wrist

@@ -3,16 +3,28 @@
 - ``ReachTest``: one start posture (degrees) and one goal (hand xy).
 - ``suite_tests(test_border)``: the paper's 78 tests; ``load_tests(path)`` / ``save_tests``: tests
   from / to JSON; ``random_tests(n, test_border, rng)``: random reachable ones.
-- ``ReachTask``: a ``dm_control.suite.base.Task`` in the style of the suite's ``reacher.py``: the action
-  is a joint change in degrees, the reward 1 within the success radius (0.05) of the goal, and the
-  episode ends there (discount 0) or when the step budget is spent (discount 1).
-- ``SUITE`` / ``load``: a tagged registry, so ``load('reach', test=..., mode='kinematic')`` gives a
-  ``control.Environment`` that runs in any dm_env loop.
+- ``ReachTask``: a ``dm_control.suite.base.Task`` in the style of the suite's ``reacher.py``, and the
+  one definition of an episode (the batched engine of ``tasks.closed_loop`` implements exactly this,
+  tested): the start posture and the goal of a test; the action, a joint change in degrees, each
+  joint clipped to +-``MAX_ACTION_DEG``; a control step as ``ArmPhysics.move`` means it in the plant
+  mode ('kinematic' or 'dynamic'); reward 1 within the success radius (0.05) of the goal; and the
+  outcomes (``OUTCOMES``, decided by ``decide_outcomes`` after every step):
 
-Choices where the paper is silent (parameters of ``reach``): the step budget (1000 steps; with 1.8
-degree steps even the longest straight joint-space path between two postures takes under 200), and
-in dynamic mode 250 physics steps (0.5 s) per control step, enough for the servos to settle on a
-1.8 degree command.
+  - ``'reached'``: the hand came within the success radius of the goal (discount 0);
+  - ``'stalled'``: the action was all zeros (the controller found no usable direction; no step is
+    taken), or the arm did not move for ``STALL_STEPS`` steps in a row (pushing against a joint
+    limit: a deterministic loop would repeat the same step for ever; three steps so that the
+    zero-joint method's turns get their chance) (discount 0);
+  - ``'timeout'``: ``max_steps`` steps were spent (discount 1: the episode was cut, not ended);
+  - ``'no_model'``: the agent had no model for the current posture (an empty population); the agent
+    reports it (``tasks.closed_loop``), the task never decides it.
+
+  The task keeps the episode's trajectory (``postures``, ``hands``) for the records.
+- ``SUITE`` / ``load``: a tagged registry, so ``load('reach', test=..., plant_mode='kinematic')`` gives
+  a ``control.Environment`` that runs in any dm_env loop.
+
+Choice where the paper is silent: the step budget (1000 steps; with 1.8 degree steps even the longest
+straight joint-space path between two postures takes under 200).
 """
 
 from __future__ import annotations
@@ -39,7 +51,11 @@ __all__ = [
     "MAX_ACTION_DEG",
     "DEFAULT_MAX_STEPS",
     "DEFAULT_TEST_BORDER",
-    "DYNAMIC_SUB_STEPS",
+    "STALL_STEPS",
+    "OUTCOMES",
+    "PLANT_MODES",
+    "hand_distances",
+    "decide_outcomes",
     "ReachTest",
     "suite_tests",
     "load_tests",
@@ -58,10 +74,32 @@ MAX_ACTION_DEG = 1.8
 DEFAULT_MAX_STEPS = 1000
 #: The paper's trajectories (Figure 7) use test border 0.3.
 DEFAULT_TEST_BORDER = 0.3
-#: Physics steps (2 ms each) per control step in dynamic mode.
-DYNAMIC_SUB_STEPS = 250
+#: The arm has not moved for this many steps in a row: 'stalled'.
+STALL_STEPS = 3
+#: Joint change (degrees) below which a step counts as no movement.
+STILL_DEG = 1e-9
+OUTCOMES = ("reached", "timeout", "stalled", "no_model")
+PLANT_MODES = arm.PLANT_MODES
 
-MODES = arm.MODES
+
+# --------------------------------------------------------------------------------------------------
+# the rules of an episode, on arrays (one row per episode), for the task and the batched engine
+
+
+def hand_distances(hands: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """|hand - goal| per row of (n, 2) arrays, written out so that every engine gets the same bits."""
+    d = hands - goals
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+
+def decide_outcomes(distance, still, steps, success_radius: float, max_steps: int) -> np.ndarray:
+    """The outcome of each episode after a step (or at the start), '' while it runs: 'reached' within
+    the radius, else 'stalled' after ``STALL_STEPS`` still steps, else 'timeout' once ``max_steps``
+    steps are spent. ``distance``, ``still`` (steps in a row without movement) and ``steps``: (n,)."""
+    distance, still, steps = np.asarray(distance), np.asarray(still), np.asarray(steps)
+    return np.where(distance <= success_radius, "reached",
+                    np.where(still >= STALL_STEPS, "stalled",
+                             np.where(steps >= max_steps, "timeout", ""))).astype(object)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -202,35 +240,54 @@ def random_tests(n: int, test_border: float, rng: np.random.Generator,
 
 
 class ReachTask(base.Task):
-    """Move the hand from the test's start posture to within ``success_radius`` of its goal.
-
-    Action: joint change (shoulder, elbow, wrist) in degrees, each clipped to +-``max_action_deg``;
-    the wanted posture (current + change) is clipped to the joint ranges. Kinematic mode sets it
-    directly; dynamic mode gives it to the position servos, which the environment then simulates.
-    Reward 1 inside the success radius, else 0; the episode ends with discount 0 on success, or
-    discount 1 after ``max_steps`` steps.
+    """Move the hand from the test's start posture to within ``success_radius`` of its goal (see the
+    module docstring for the rules). After an episode: ``outcome``, ``steps``, ``postures`` and
+    ``hands`` (the trajectory, row 0 the start), ``min_distance``.
     """
 
-    def __init__(self, test: ReachTest, mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
+    def __init__(self, test: ReachTest, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
                  success_radius: float = SUCCESS_RADIUS, max_action_deg: float = MAX_ACTION_DEG,
                  random=None):
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if plant_mode not in PLANT_MODES:
+            raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
         if not isinstance(test, ReachTest):
             raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
+        max_steps = int(max_steps)
+        if max_steps < 0:
+            raise ValueError(f"max_steps must be >= 0, got {max_steps}")
+        if not (math.isfinite(success_radius) and success_radius >= 0):
+            raise ValueError(f"success_radius must be a non-negative number, got {success_radius!r}")
         self.test = test
-        self.mode = mode
-        self.max_steps = int(max_steps)
+        self.plant_mode = plant_mode
+        self.max_steps = max_steps
         self.success_radius = float(success_radius)
         self.max_action_deg = float(max_action_deg)
-        self.steps = 0
+        self._goal = np.asarray(test.goal, dtype=float)[None]
+        self._new_episode()
         super().__init__(random=random)
 
+    def _new_episode(self):
+        self.steps = 0
+        self.still = 0
+        self.outcome = ""
+        self.postures, self.hands = [], []
+        self.distance = self.min_distance = math.inf
+        self._moved = False
+
+    def _record(self, physics: arm.ArmPhysics) -> None:
+        self.postures.append(physics.posture())
+        self.hands.append(physics.hand_position())
+        self.distance = float(hand_distances(self.hands[-1][None], self._goal)[0])
+        self.min_distance = min(self.min_distance, self.distance)
+        self.outcome = decide_outcomes([self.distance], [self.still], [self.steps], self.success_radius,
+                                       self.max_steps)[0]
+
     def initialize_episode(self, physics: arm.ArmPhysics):
-        physics.kinematic = self.mode == "kinematic"
+        physics.moved_by_task = True
         physics.set_posture(self.test.start)
         physics.set_target(self.test.goal)
-        self.steps = 0
+        self._new_episode()
+        self._record(physics)
         super().initialize_episode(physics)
 
     def action_spec(self, physics):
@@ -241,13 +298,24 @@ class ReachTask(base.Task):
     def before_step(self, action, physics: arm.ArmPhysics):
         action = getattr(action, "continuous_actions", action)
         change = np.clip(arm.finite_vector(action, 3, "action"), -self.max_action_deg, self.max_action_deg)
-        ranges = physics.joint_ranges_deg()
-        wanted = np.clip(physics.posture() + change, ranges[:, 0], ranges[:, 1])
-        if self.mode == "kinematic":
-            physics.set_posture(wanted)
-        else:
-            physics.command_posture(wanted)
+        self._moved = False
+        if self.outcome:  # decided at the start (a test that starts at its goal): nothing to do
+            return
+        if not change.any():
+            self.outcome = "stalled"
+            return
+        before = physics.posture()
+        physics.move(change, self.plant_mode)
         self.steps += 1
+        moved = max(abs(a - b) for a, b in zip(physics.posture().tolist(), before.tolist()))  # on floats: 3x cheaper
+        self.still = self.still + 1 if moved < STILL_DEG else 0
+        self._moved = True
+
+    def after_step(self, physics: arm.ArmPhysics):
+        if self._moved:
+            self._record(physics)
+            self._moved = False
+        super().after_step(physics)
 
     def get_observation(self, physics: arm.ArmPhysics):
         obs = collections.OrderedDict()
@@ -257,17 +325,14 @@ class ReachTask(base.Task):
         obs["to_target"] = physics.hand_to_target()
         return obs
 
-    def distance(self, physics: arm.ArmPhysics) -> float:
-        return float(np.linalg.norm(physics.hand_to_target()))
-
     def get_reward(self, physics):
-        return float(rewards.tolerance(self.distance(physics), bounds=(0.0, self.success_radius)))
+        return float(rewards.tolerance(self.distance, bounds=(0.0, self.success_radius)))
 
     def get_termination(self, physics):
-        if self.distance(physics) <= self.success_radius:
-            return 0.0
-        if self.steps >= self.max_steps:
+        if self.outcome == "timeout":
             return 1.0
+        if self.outcome:
+            return 0.0
         return None
 
 
@@ -279,22 +344,22 @@ SUITE = containers.TaggedTasks()
 
 
 @SUITE.add("paper")
-def reach(test: ReachTest | int | None = None, mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
+def reach(test: ReachTest | int | None = None, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
           success_radius: float = SUCCESS_RADIUS, physics: arm.ArmPhysics | None = None,
           random: int | np.random.RandomState | None = None,
           environment_kwargs: dict | None = None) -> control.Environment:
     """The reaching environment for one test.
 
     ``test``: a ReachTest, or an index into ``suite_tests(DEFAULT_TEST_BORDER)``, or None for its first.
-    ``mode``: 'kinematic' (one bookkeeping physics step per control step) or 'dynamic'
-    (``DYNAMIC_SUB_STEPS`` simulated steps per control step).
+    ``plant_mode``: 'kinematic' or 'dynamic' (``ArmPhysics.move``); either way one environment step
+    is one control step. ``physics``: reuse one (e.g. across the tests of a suite).
     """
     if test is None or isinstance(test, (int, np.integer)):
         test = suite_tests(DEFAULT_TEST_BORDER)[int(test or 0)]
     physics = physics if physics is not None else arm.load_physics()
-    task = ReachTask(test, mode=mode, max_steps=max_steps, success_radius=success_radius, random=random)
-    kwargs = {"n_sub_steps": 1 if mode == "kinematic" else DYNAMIC_SUB_STEPS, **(environment_kwargs or {})}
-    return control.Environment(physics, task, **kwargs)
+    task = ReachTask(test, plant_mode=plant_mode, max_steps=max_steps, success_radius=success_radius,
+                     random=random)
+    return control.Environment(physics, task, **(environment_kwargs or {}))
 
 
 def load(task_name: str = "reach", **kwargs) -> control.Environment:

@@ -1,15 +1,6 @@
-"""Command-line front end of ``tasks.render``: the ``render``, ``figure7``, ``conditions`` and ``jacobians``
-subcommands of ``xcsf-arm``.
-
-Wiring (tasks/cli.py)::
-
-    from tasks import render_cli
-    render_cli.add_render_parser(subparsers)          # adds the four subcommands
-    ...
-    if args.command in render_cli.COMMANDS:
-        return render_cli.run_render(args)           # exit code
-
-Also runs by itself: ``python -m tasks.render_cli render --method oracle --test 0 --out renders/demo``.
+"""The render commands of ``xcsf-arm`` (``tasks.cli.main`` adds them with ``add_render_parser``):
+``render``, ``figure7``, ``conditions`` and ``jacobians``. Their default outputs are under
+``renders/``, where the curated renders the README shows live (``renders/README.md``).
 
 - ``render --model MODEL --method M [--tests FILE | --test N ...] [--results FILE] --out DIR``: runs the
   chosen tests (default: all 78 of the test border) through the reaching suite and writes
@@ -21,28 +12,24 @@ Also runs by itself: ``python -m tasks.render_cli render --method oracle --test 
   (two models: e.g. before and after compaction, one row each).
 - ``jacobians --model MODEL --out PNG``: learned vs true local Jacobians as arrows over the workspace.
 
-Exit codes: 0 done; 1 rendering unavailable (no EGL: the one-line message on stderr, no traceback);
-2 bad input (unreadable model or tests file, unknown method, ...), also one line.
+Exit codes as every command (``tasks.cli._args``): 0 done; 2 with one line on stderr for rendering
+unavailable (no EGL) or bad input (unreadable model or tests file, unknown method, ...).
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
+from control.methods import METHODS, get_method
+from tasks.arm import PLANT_MODES
+from tasks.cli._args import UsageError
+
 __all__ = ["COMMANDS", "add_render_parser", "run_render", "main"]
 
 COMMANDS = ("render", "figure7", "conditions", "jacobians")
-_METHODS = ("zero", "transpose", "pinv", "oracle")  # tasks.suite.METHODS (not imported: it imports MuJoCo)
 _GOAL_NAMES = ("low", "centre", "high")  # suite goal order: all-low, all-centre, all-high posture
-
-
-class _Fail(Exception):
-    def __init__(self, message, code=2):
-        super().__init__(message)
-        self.code = code
 
 
 # --------------------------------------------------------------------------------------------------
@@ -53,11 +40,11 @@ def _add_reach_options(p, model_required=False):
     p.add_argument("--model", help="forward model file (from 'xcsf-arm train'); not needed for --method oracle",
                    required=model_required)
     p.add_argument("--method", default="transpose",
-                   help=f"inverse method: {', '.join(_METHODS)} (default transpose)")
+                   help=f"control method: {', '.join(METHODS)} (default transpose)")
     p.add_argument("--test-border", type=float, default=0.3, help="test border of the 78 suite tests (default 0.3)")
-    p.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic", help="plant mode")
+    p.add_argument("--plant", choices=PLANT_MODES, default="kinematic", help="plant mode")
     p.add_argument("--max-steps", type=int, default=1000, help="step budget per test (default 1000)")
-    p.add_argument("--results", help="a results JSON of a suite run (tasks.suite.save_results): render its "
+    p.add_argument("--results", help="a results JSON of a suite run (tasks.results.save_results): render its "
                                      "trajectories instead of running the tests")
 
 
@@ -129,21 +116,21 @@ def add_render_parser(subparsers) -> None:
 
 
 def _load_model(path, method=None):
-    if method == "oracle" and not path:
+    if method is not None and not get_method(method).needs_model and not path:
         return None
     if not path:
-        raise _Fail(f"--model is needed for method {method!r} (only 'oracle' runs without one)")
+        raise UsageError(f"--model is needed for method {method!r} (only methods on the true Jacobian, "
+                         "e.g. 'oracle', run without one)")
     from tasks.forward_model import ArmForwardModel
 
     try:
         return ArmForwardModel.load(path)
     except (ValueError, OSError) as e:  # ModelLoadError is a ValueError
-        raise _Fail(f"cannot load model: {e}") from None
+        raise UsageError(f"cannot load model: {e}") from None
 
 
 def _check_method(method):
-    if method not in _METHODS:
-        raise _Fail(f"unknown method {method!r}; valid: {', '.join(_METHODS)}")
+    get_method(method)  # ValueError naming the valid methods
 
 
 def _parent_dir(path: Path) -> None:
@@ -154,51 +141,51 @@ def _select_tests(args):
     from tasks import reaching
 
     if not 0 <= args.test_border < 0.5:
-        raise _Fail(f"--test-border must be in [0, 0.5), got {args.test_border}")
+        raise UsageError(f"--test-border must be in [0, 0.5), got {args.test_border}")
     if getattr(args, "tests", None):
         try:
             return reaching.load_tests(args.tests)
         except (ValueError, OSError) as e:
-            raise _Fail(str(e)) from None
+            raise UsageError(str(e)) from None
     tests = reaching.suite_tests(args.test_border)
     chosen = getattr(args, "test", None)
     if chosen:
         bad = [i for i in chosen if not 0 <= i < len(tests)]
         if bad:
-            raise _Fail(f"--test {bad[0]}: suite tests are numbered 0..{len(tests) - 1}")
+            raise UsageError(f"--test {bad[0]}: suite tests are numbered 0..{len(tests) - 1}")
         tests = [tests[i] for i in dict.fromkeys(chosen)]
     return tests
 
 
 def _records_from_results(path, indices=None):
-    from tasks import suite
+    from tasks import closed_loop, results
 
     try:
-        data = suite.load_results(path)
+        data = results.load_results(path)
     except ValueError as e:
-        raise _Fail(str(e)) from None
+        raise UsageError(str(e)) from None
     records = list(data.get("tests") or [])
     if indices:
         by_index = {int(r["index"]): r for r in records}
         missing = [i for i in indices if i not in by_index]
         if missing:
-            raise _Fail(f"{path}: has no test {missing[0]}")
+            raise UsageError(f"{path}: has no test {missing[0]}")
         records = [by_index[i] for i in dict.fromkeys(indices)]
     if not records:
-        raise _Fail(f"{path}: no test records")
+        raise UsageError(f"{path}: no test records")
     return records, data.get("summary", {}).get("method")
 
 
 def _run_tests(args, tests, model, stream=None):
-    from tasks import suite
+    from tasks import closed_loop, results
 
     stream = stream or sys.stdout
     try:
-        summary, records = suite.run_suite(model, args.method, tests, plant_mode=args.plant,
+        summary, records = closed_loop.run_suite(model, args.method, tests, plant_mode=args.plant,
                                            max_steps=args.max_steps)
     except (ValueError, TypeError) as e:
-        raise _Fail(str(e)) from None
-    stream.write(suite.format_table([summary]) + "\n")
+        raise UsageError(str(e)) from None
+    stream.write(results.format_table([summary]) + "\n")
     stream.flush()
     return summary, records
 
@@ -207,7 +194,7 @@ def _postures(record):
     for key in ("postures", "trajectory_deg", "trajectory"):
         if key in record:
             return record[key]
-    raise _Fail(f"test record {record.get('index')} has no joint-angle trajectory ('postures')")
+    raise UsageError(f"test record {record.get('index')} has no joint-angle trajectory ('postures')")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -219,11 +206,11 @@ def _cmd_render(args) -> int:
 
     _check_method(args.method)
     if args.stride < 1 or args.fps <= 0 or args.hold < 0 or args.gif_fps <= 0:
-        raise _Fail("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
+        raise UsageError("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
     renderer_name = render.gl_backend_check()  # fail before running anything
     out = Path(args.out)
     if args.results and args.tests:
-        raise _Fail("--results and --tests exclude each other (--test N picks tests of the results file)")
+        raise UsageError("--results and --tests exclude each other (--test N picks tests of the results file)")
     if args.results:
         records, method = _records_from_results(args.results, args.test)
         method = method or args.method
@@ -233,10 +220,10 @@ def _cmd_render(args) -> int:
         model = _load_model(args.model, args.method)
         summary, records = _run_tests(args, tests, model)
         method = args.method
-        from tasks import suite
+        from tasks import closed_loop, results
 
         out.mkdir(parents=True, exist_ok=True)
-        suite.save_results(out / "results.json", summary, records,
+        results.save_results(out / "results.json", summary, records,
                            meta={"method": args.method, "model": args.model, "test_border": args.test_border,
                                  "plant": args.plant})
     progress = not args.no_progress
@@ -347,11 +334,9 @@ def _render_montage(args, records, out: Path, progress: bool):
 
 
 def _cmd_figure7(args) -> int:
-    from tasks import render
-
     _check_method(args.method)
     if not 1 <= args.per_goal <= 26:
-        raise _Fail("--per-goal must be in 1..26")
+        raise UsageError("--per-goal must be in 1..26")
     if args.results:
         records, _ = _records_from_results(args.results)
     else:
@@ -360,7 +345,7 @@ def _cmd_figure7(args) -> int:
         from tasks import reaching
 
         if not 0 <= args.test_border < 0.5:
-            raise _Fail(f"--test-border must be in [0, 0.5), got {args.test_border}")
+            raise UsageError(f"--test-border must be in [0, 0.5), got {args.test_border}")
         tests = reaching.suite_tests(args.test_border)
         picks = np.unique(np.linspace(0, 25, args.per_goal).round().astype(int))
         chosen = [tests[_GOAL_NAMES.index(g) * 26 + int(k)] for g in args.goals for k in picks]
@@ -384,12 +369,15 @@ def _cmd_figure7(args) -> int:
             trajs.append(_postures(m))
             goals.append(m["goal"])
     if not trajs:
-        raise _Fail("no trajectories for the chosen goals (a --results file of other tests?)")
+        raise UsageError("no trajectories for the chosen goals (a --results file of other tests?)")
     out = Path(args.out)
     _parent_dir(out)
     sup = f"method {args.method}, test border {args.test_border:g}" + (f", model {Path(args.model).name}"
                                                                        if args.model else "")
-    render.figure7(trajs, goals, out, titles=titles, suptitle=sup)
+    from tasks.arm import joint_positions
+    from tasks.plots.arm import figure7
+
+    figure7([joint_positions(t) for t in trajs], goals, out, titles=titles, suptitle=sup)
     print(out)
     return 0
 
@@ -408,30 +396,31 @@ def _model_title(path, model):
 
 
 def _cmd_conditions(args) -> int:
-    from tasks import render
-
     if len(args.model) > 2:
-        raise _Fail("--model takes one or two files")
+        raise UsageError("--model takes one or two files")
     models = [_load_model(p) for p in args.model]
     pops = [m.xcsf.classifiers() for m in models]
     titles = args.titles or [_model_title(p, m) for p, m in zip(args.model, models)]
     out = Path(args.out)
     _parent_dir(out)
-    render.plot_conditions(pops, out, scale=args.scale, titles=titles)
+    from tasks.plots.arm import plot_conditions
+
+    plot_conditions(pops, out, scale=args.scale, titles=titles)
     print(out)
     return 0
 
 
 def _cmd_jacobians(args) -> int:
-    from tasks import render
-
     if args.grid < 2:
-        raise _Fail("--grid must be >= 2")
+        raise UsageError("--grid must be >= 2")
     model = _load_model(args.model)
     out = Path(args.out)
     _parent_dir(out)
-    render.plot_jacobian_field(model.jacobians, out, n=args.grid, wrist_deg=args.wrist, border=args.border,
-                               arrow_deg=args.arrow_deg)
+    from tasks.forward_model import jacobian_field
+    from tasks.plots.arm import plot_jacobian_field
+
+    hands, learned, true, wrist = jacobian_field(model, n=args.grid, wrist_deg=args.wrist, border=args.border)
+    plot_jacobian_field(hands, learned, true, out, wrist_deg=wrist, arrow_deg=args.arrow_deg)
     print(out)
     return 0
 
@@ -441,36 +430,7 @@ _HANDLERS = {"render": _cmd_render, "figure7": _cmd_figure7, "conditions": _cmd_
 
 
 def run_render(args) -> int:
-    """Runs a parsed render/figure7/conditions/jacobians command; returns the exit code. Errors are one
-    line on stderr: 1 when rendering is unavailable (no EGL), 2 for bad input."""
+    """Runs a parsed render/figure7/conditions/jacobians command; returns the exit code (errors are
+    raised, for ``tasks.cli._args.run_command`` to report in one line)."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything here imports MuJoCo
-    from tasks.render import RenderUnavailable
-
-    command = getattr(args, "render_command", None) or getattr(args, "command", None)
-    if command not in _HANDLERS:
-        print(f"xcsf-arm: error: unknown render command {command!r}", file=sys.stderr)
-        return 2
-    try:
-        return _HANDLERS[command](args)
-    except RenderUnavailable as e:
-        print(f"xcsf-arm: error: {e}", file=sys.stderr)
-        return 1
-    except _Fail as e:
-        print(f"xcsf-arm: error: {e}", file=sys.stderr)
-        return e.code
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-
-
-def main(argv=None) -> int:
-    """Standalone entry point: ``python -m tasks.render_cli {render,figure7,conditions,jacobians} ...``."""
-    parser = argparse.ArgumentParser(prog="xcsf-arm", description="Renders and pictures of the XCSF arm.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_render_parser(sub)
-    args = parser.parse_args(argv)
-    return run_render(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return _HANDLERS[args.render_command](args)

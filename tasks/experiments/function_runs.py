@@ -6,7 +6,7 @@
   :class:`xcsf.XCSF` keyword (``params``).
 * :func:`run_one` trains one XCSF online on fresh samples and records, every ``eval_every``
   iterations, the mean absolute error on a fixed test set and the population sizes.
-* :func:`run_sweep` runs many specs in parallel (local process pool, a Dask cluster, or Ray),
+* :func:`run_sweep` runs many specs in parallel (local process pool or a Dask cluster),
   saving each finished run as its own JSON file the moment it ends; rerunning resumes.
 * :func:`aggregate` averages the curves over seeds, per configuration.
 
@@ -39,14 +39,13 @@ from typing import Iterable, Optional
 
 import numpy as np
 
-from xcsf._files import write_json
-
+from . import sweep
 from .functions import FUNCTIONS, get_function, sample
 
 __all__ = ["RunSpec", "run_one", "run_sweep", "aggregate", "load_records", "spec_path",
            "config_label", "ENGINES"]
 
-ENGINES = ("process", "dask", "ray", "serial")
+ENGINES = sweep.ENGINES
 RECORD_FORMAT = 1
 
 
@@ -248,7 +247,7 @@ def run_one(spec: RunSpec) -> dict:
 
 # ---------------------------------------------------------------------------------------- files
 def spec_path(spec: RunSpec, out_dir) -> Path:
-    return Path(out_dir) / f"{spec.name()}.json"
+    return Path(out_dir) / _spec_file(spec)
 
 
 def _load_existing(spec: RunSpec, path: Path) -> Optional[dict]:
@@ -282,172 +281,30 @@ def load_records(out_dir) -> list:
 
 
 # ---------------------------------------------------------------------------------------- sweeps
-def _engine_process(todo, jobs, on_done):
-    from .pool import run_in_processes
-
-    # spawn, not fork: the caller may hold threads (a Dask client, tqdm's monitor) and numba's
-    # compiled functions load from their cache in each worker anyway. A worker that dies (killed,
-    # out of memory) costs only its own run: the runs its broken pool took down are run again.
-    # Interrupted: the queued runs are dropped and the running ones not waited for.
-    run_in_processes(run_one, todo, jobs, on_done, start_method="spawn")
+def _spec_file(spec: RunSpec) -> str:
+    return f"{spec.name()}.json"
 
 
-def _engine_serial(todo, jobs, on_done):
-    import concurrent.futures as cf
-
-    for spec in todo:
-        fut = cf.Future()
-        try:
-            fut.set_result(run_one(spec))
-        except Exception as exc:   # noqa: BLE001 - handed to on_done like the other engines
-            fut.set_exception(exc)
-        on_done(spec, fut)
-
-
-def _engine_dask(todo, jobs, on_done, address, cluster_kwargs):
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ImportError("engine='dask' needs dask's distributed scheduler: "
-                          "pip install 'dask[distributed]'") from None
-    cluster = None
-    own_client = True
-    if isinstance(address, Client):
-        client, own_client = address, False
-    elif address is None:
-        kw = {"n_workers": jobs, "threads_per_worker": 1, "processes": True,
-              "dashboard_address": None}
-        kw.update(cluster_kwargs or {})
-        cluster = LocalCluster(**kw)
-        client = Client(cluster)
-    else:
-        client = Client(address)
-    try:
-        futures = {}
-        for spec in todo:
-            fut = client.submit(run_one, spec, pure=False, key=f"xcsf-run-{spec.name()}")
-            futures[fut] = spec
-        for fut in as_completed(list(futures)):
-            on_done(futures[fut], fut)
-            fut.release()
-    finally:
-        if own_client:
-            client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-class _RayFuture:
-    def __init__(self, ray, ref):
-        self._ray, self._ref = ray, ref
-
-    def result(self):
-        return self._ray.get(self._ref)
-
-
-def _engine_ray(todo, jobs, on_done, address):
-    try:
-        import ray
-    except ImportError:
-        raise ImportError("engine='ray' needs the ray package, which is not installed "
-                          "(pip install 'ray[default]'), or use engine='process' or 'dask'") from None
-    started = False
-    if not ray.is_initialized():
-        kw = {"address": address} if address else {"num_cpus": jobs}
-        ray.init(**kw)
-        started = True
-    try:
-        remote = ray.remote(num_cpus=1)(run_one)
-        refs = {remote.remote(spec): spec for spec in todo}
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            for ref in ready:
-                on_done(refs[ref], _RayFuture(ray, ref))
-    finally:
-        if started:
-            ray.shutdown()
+def _postfix(rec: dict) -> dict:
+    return {"err": f"{rec['final']['test_error']:.2e}", "macro": rec["final"]["macro"]}
 
 
 def run_sweep(specs: Iterable[RunSpec], out_dir, engine: str = "process", address=None,
               jobs: Optional[int] = None, progress: bool = True, cluster_kwargs: Optional[dict] = None,
               desc: str = "runs") -> list:
-    """Run every spec (skipping those already saved in ``out_dir``); return their records in order.
+    """Runs every spec (skipping those already saved in ``out_dir``); returns their records in order.
 
-    ``engine``: ``'process'`` (a local ``ProcessPoolExecutor`` with ``jobs`` workers, default
-    ``os.cpu_count()``), ``'dask'`` (``address`` of a scheduler, a ``distributed.Client``, or None
-    for a ``LocalCluster`` of ``jobs`` single-threaded workers; ``cluster_kwargs`` go to it),
-    ``'ray'`` (``address`` of a Ray cluster or None for a local one) or ``'serial'`` (in this
-    process, no pool). Each finished run is written at once to ``out_dir/<spec name>.json``
-    (atomically), so an interrupted sweep keeps what it finished and a rerun computes only the
-    missing runs. A run that fails does not stop the others; after all have ended a RuntimeError
-    lists the failures.
+    The runner is ``tasks.experiments.sweep.run_sweep`` (engines 'process', 'serial', 'dask'); each
+    finished run is ``out_dir/<spec name>.json``.
     """
     specs = [s if isinstance(s, RunSpec) else RunSpec.from_dict(s) for s in specs]
-    if engine not in ENGINES:
-        raise ValueError(f"engine={engine!r} is invalid: choose one of {ENGINES}")
-    if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
-        raise ValueError(f"jobs={jobs!r} is invalid: must be an integer >= 1")
-    names = [s.name() for s in specs]
-    if len(set(names)) != len(names):
-        raise ValueError("the sweep lists the same spec more than once")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = jobs or os.cpu_count() or 1
-
-    records = {}
-    for spec in specs:
-        rec = _load_existing(spec, spec_path(spec, out_dir))
-        if rec is not None:
-            records[spec.name()] = rec
-    todo = [s for s in specs if s.name() not in records]
-
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc=desc)
-    failures = {}
-
-    def on_done(spec, fut):
-        try:
-            rec = fut.result()
-        except Exception as exc:   # noqa: BLE001 - reported after the sweep
-            failures[spec.name()] = f"{type(exc).__name__}: {exc}"
-        else:
-            write_json(spec_path(spec, out_dir), rec, compact=True, make_folder=True)
-            records[spec.name()] = rec
-            if bar is not None:
-                bar.set_postfix(err=f"{rec['final']['test_error']:.2e}", macro=rec["final"]["macro"],
-                                refresh=False)
-        if bar is not None:
-            bar.update(1)
-
-    try:
-        if todo:
-            if engine == "process":
-                _engine_process(todo, min(jobs, len(todo)), on_done)
-            elif engine == "serial":
-                _engine_serial(todo, jobs, on_done)
-            elif engine == "dask":
-                _engine_dask(todo, min(jobs, len(todo)), on_done, address, cluster_kwargs)
-            else:
-                _engine_ray(todo, jobs, on_done, address)
-    finally:
-        if bar is not None:
-            bar.close()
-    if failures:
-        lines = "; ".join(f"{k}: {v}" for k, v in sorted(failures.items()))
-        raise RuntimeError(f"{len(failures)} of {len(specs)} runs failed (the others are saved in "
-                           f"{out_dir}): {lines}")
-    return [records[n] for n in names]
+    records, _ = sweep.run_sweep(specs, run_one, out_dir, _spec_file, _load_existing, engine=engine, jobs=jobs,
+                                 address=address, cluster_kwargs=cluster_kwargs, progress=progress, desc=desc,
+                                 postfix=_postfix)
+    return records
 
 
 # ---------------------------------------------------------------------------------------- averaging
-def _stats(rows):
-    arr = np.asarray(rows, dtype=float)
-    return {"mean": arr.mean(axis=0).tolist(), "std": arr.std(axis=0).tolist()}
-
-
 def aggregate(records_or_dir) -> dict:
     """Average the curves over seeds, one entry per configuration (spec without its seed).
 
@@ -476,7 +333,7 @@ def aggregate(records_or_dir) -> dict:
         entry = {"config": config, "label": config_label(config), "n_runs": len(recs),
                  "seeds": [r["spec"]["seed"] for r in recs], "iterations": its}
         for key in ("test_error", "macro", "micro"):
-            entry[key] = _stats([r["curves"][key] for r in recs])
+            entry[key] = sweep.curve_stats([r["curves"][key] for r in recs])
         entry["final"] = {key: float(np.mean([r["final"][key] for r in recs]))
                           for key in ("test_error", "macro", "micro")}
         comps = [r["compaction"] for r in recs if r.get("compaction")]

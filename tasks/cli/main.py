@@ -12,7 +12,7 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
   transpose, pinv and oracle, prints the table, writes the model and the results.
-- ``fig4`` / ``fig56``: the paper's Figure 4 and Figures 5/6 (``tasks.arm_experiments``).
+- ``fig4`` / ``fig56``: the paper's Figure 4 and Figures 5/6 (``tasks.experiments.arm_runs``).
 
 Every bad input ends with one line ``xcsf-arm: error: <what is wrong>`` on stderr and exit status 2;
 set XCSF_ARM_DEBUG=1 to get the traceback of an unexpected error instead.
@@ -20,143 +20,99 @@ set XCSF_ARM_DEBUG=1 to get the traceback of an unexpected error instead.
 
 from __future__ import annotations
 
-import argparse
 import logging
 import os
 import sys
 
-# MuJoCo needs no GL context except for renders, which open EGL themselves (tasks.render); without
+# MuJoCo needs no GL context except for renders, which open EGL themselves (tasks.render.gl); without
 # this, importing mujoco looks for an X display (GLFW) and warns on a headless machine.
 os.environ.setdefault("MUJOCO_GL", "disable")
 import time
 from pathlib import Path
-from tasks import render_cli
+
+from control.methods import METHODS
+from tasks.arm import PLANT_MODES
+from tasks.cli import render as render_cli
+from tasks.cli._args import Parser, UsageError, border, compaction, integer, run_command
 
 PROG = "xcsf-arm"
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
 
 log = logging.getLogger("tasks.cli")
-
-
-class UsageError(Exception):
-    """Bad input found after parsing (one line for the user)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports errors in one line and never exits by itself on bad input."""
-
-    def error(self, message):  # noqa: D401 - argparse API
-        raise UsageError(message)
-
-
-# --------------------------------------------------------------------------------------------------
-# argument types (their ValueError/ArgumentTypeError messages become the one-line error)
-
-
-def _int(name, minimum):
-    def parse(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < minimum:
-            raise argparse.ArgumentTypeError(f"{name} must be >= {minimum}, got {v}")
-        return v
-    parse.__name__ = name
-    return parse
-
-
-def _border(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"border must be a number, got {text!r}") from None
-    if not 0.0 <= v < 0.5:
-        raise argparse.ArgumentTypeError(f"border must be a fraction in [0, 0.5), got {text}")
-    return v
-
-
-def _compaction(text):
-    if text.lower() in ("none", "never", "off"):
-        return None
-    return _int("compaction iteration", 0)(text)
-
 
 # --------------------------------------------------------------------------------------------------
 # parser
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="XCSF learns the forward model of a 3-joint MuJoCo arm and steers "
+def build_parser() -> Parser:
+    p = Parser(prog=PROG, description="XCSF learns the forward model of a 3-joint MuJoCo arm and steers "
                                        "the hand to goals by inverting it (Butz & Herbort, GECCO 2008).")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress messages")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     render_cli.add_render_parser(sub)
 
     t = sub.add_parser("train", help="learn a forward model of the arm")
-    t.add_argument("--iterations", type=_int("iterations", 1), required=True, metavar="N")
-    t.add_argument("--seed", type=_int("seed", 0), default=0, metavar="S")
-    t.add_argument("--train-border", type=_border, default=0.1, metavar="B",
+    t.add_argument("--iterations", type=integer("iterations", 1), required=True, metavar="N")
+    t.add_argument("--seed", type=integer("seed", 0), default=0, metavar="S")
+    t.add_argument("--train-border", type=border, default=0.1, metavar="B",
                    help="fraction of each joint range left unsampled at both ends (default 0.1)")
-    t.add_argument("--n-max", type=_int("n-max", 1), default=6400, help="population size (micro-classifiers)")
-    t.add_argument("--compaction", type=_compaction, default=None, metavar="ITER",
+    t.add_argument("--n-max", type=integer("n-max", 1), default=6400, help="population size (micro-classifiers)")
+    t.add_argument("--compaction", type=compaction, default=None, metavar="ITER",
                    help="iteration at which compaction starts (default: none)")
-    t.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
+    t.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (plus MODEL.arm.json)")
     t.add_argument("--checkpoint", metavar="PATH", default=None,
                    help="checkpoint file, written every --checkpoint-every iterations and at the end; "
                         "if PATH exists, training resumes from it (same options needed)")
-    t.add_argument("--checkpoint-every", type=_int("checkpoint-every", 1), default=None, metavar="N",
+    t.add_argument("--checkpoint-every", type=integer("checkpoint-every", 1), default=None, metavar="N",
                    help="iterations between checkpoints (default 10000; needs --checkpoint)")
 
     r = sub.add_parser("reach", help="run the reaching tests with a model (or the oracle)")
     r.add_argument("--model", metavar="MODEL", help="model file from 'train' (not needed for oracle)")
-    r.add_argument("--method", choices=("zero", "transpose", "pinv", "oracle"), required=True)
-    r.add_argument("--test-border", type=_border, default=0.3, metavar="B",
+    r.add_argument("--method", choices=tuple(METHODS), required=True)
+    r.add_argument("--test-border", type=border, default=0.3, metavar="B",
                    help="border of the 78 paper tests (default 0.3); ignored with --tests")
     r.add_argument("--tests", metavar="FILE", help='JSON list of {"start": [deg, deg, deg], "goal": [x, y]}')
-    r.add_argument("--plant", choices=("kinematic", "dynamic"), default="kinematic")
-    r.add_argument("--max-steps", type=_int("max-steps", 1), default=1000)
+    r.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
+    r.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
     r.add_argument("--rows", action="store_true", help="print one row per test")
     r.add_argument("--out", required=True, metavar="RESULTS.json")
 
     d = sub.add_parser("demo", help="train on defaults, run the 78 tests with transpose, pinv, oracle")
-    d.add_argument("--iterations", type=_int("iterations", 1), default=60_000, metavar="N")
-    d.add_argument("--seed", type=_int("seed", 0), default=0, metavar="S")
-    d.add_argument("--test-border", type=_border, default=0.3, metavar="B")
+    d.add_argument("--iterations", type=integer("iterations", 1), default=60_000, metavar="N")
+    d.add_argument("--seed", type=integer("seed", 0), default=0, metavar="S")
+    d.add_argument("--test-border", type=border, default=0.3, metavar="B")
     d.add_argument("--out-dir", default="results/demo", metavar="DIR")
     d.add_argument("--no-progress", action="store_true")
 
     f4 = sub.add_parser("fig4", help="Figure 4: prediction error and population size during learning")
-    f4.add_argument("--runs", type=_int("runs", 1), default=10)
-    f4.add_argument("--iterations", type=_int("iterations", 1), nargs="+", default=None, metavar="N",
+    f4.add_argument("--runs", type=integer("runs", 1), default=10)
+    f4.add_argument("--iterations", type=integer("iterations", 1), nargs="+", default=None, metavar="N",
                     help="run lengths (default 120000 500000), paired with --compaction")
-    f4.add_argument("--compaction", type=_compaction, nargs="+", default=None, metavar="ITER",
+    f4.add_argument("--compaction", type=compaction, nargs="+", default=None, metavar="ITER",
                     help="compaction iteration per run length (default 100000 400000; 'none' for never)")
-    f4.add_argument("--train-borders", type=_border, nargs="+", default=[0.0, 0.1], metavar="B")
-    f4.add_argument("--seeds", type=_int("first seed", 0), default=0, metavar="START",
+    f4.add_argument("--train-borders", type=border, nargs="+", default=[0.0, 0.1], metavar="B")
+    f4.add_argument("--seeds", type=integer("first seed", 0), default=0, metavar="START",
                     help="seed of the first run; run r uses START + r")
-    f4.add_argument("--n-max", type=_int("n-max", 1), default=6400)
-    f4.add_argument("--record-every", type=_int("record-every", 1), default=1000)
-    f4.add_argument("--jobs", type=_int("jobs", 1), default=None, help="worker processes (default: CPU count)")
+    f4.add_argument("--n-max", type=integer("n-max", 1), default=6400)
+    f4.add_argument("--record-every", type=integer("record-every", 1), default=1000)
+    f4.add_argument("--jobs", type=integer("jobs", 1), default=None, help="worker processes (default: CPU count)")
     f4.add_argument("--out", default="results/fig4", metavar="DIR")
     f4.add_argument("--no-progress", action="store_true")
 
     f5 = sub.add_parser("fig56", help="Figures 5/6: success rate and path efficiency during learning")
-    f5.add_argument("--runs", type=_int("runs", 1), default=10)
-    f5.add_argument("--iterations", type=_int("iterations", 1), default=120_000, metavar="N")
-    f5.add_argument("--compaction", type=_compaction, default=100_000, metavar="ITER")
-    f5.add_argument("--eval-every", type=_int("eval-every", 1), default=10_000, metavar="N")
-    f5.add_argument("--train-border", type=_border, default=0.1, metavar="B")
-    f5.add_argument("--test-borders", type=_border, nargs="+", default=[0.1, 0.3], metavar="B")
-    f5.add_argument("--methods", nargs="+", choices=("zero", "transpose", "pinv", "oracle"),
+    f5.add_argument("--runs", type=integer("runs", 1), default=10)
+    f5.add_argument("--iterations", type=integer("iterations", 1), default=120_000, metavar="N")
+    f5.add_argument("--compaction", type=compaction, default=100_000, metavar="ITER")
+    f5.add_argument("--eval-every", type=integer("eval-every", 1), default=10_000, metavar="N")
+    f5.add_argument("--train-border", type=border, default=0.1, metavar="B")
+    f5.add_argument("--test-borders", type=border, nargs="+", default=[0.1, 0.3], metavar="B")
+    f5.add_argument("--methods", nargs="+", choices=tuple(METHODS),
                     default=["zero", "transpose", "pinv"])
-    f5.add_argument("--seeds", type=_int("first seed", 0), default=0, metavar="START")
-    f5.add_argument("--n-max", type=_int("n-max", 1), default=6400)
-    f5.add_argument("--max-steps", type=_int("max-steps", 1), default=1000)
-    f5.add_argument("--jobs", type=_int("jobs", 1), default=None)
+    f5.add_argument("--seeds", type=integer("first seed", 0), default=0, metavar="START")
+    f5.add_argument("--n-max", type=integer("n-max", 1), default=6400)
+    f5.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
+    f5.add_argument("--jobs", type=integer("jobs", 1), default=None)
     f5.add_argument("--out", default="results/fig56", metavar="DIR")
     f5.add_argument("--no-progress", action="store_true")
     return p
@@ -226,11 +182,14 @@ def _load_model(path):
 
 def cmd_reach(a) -> int:
     from tasks import reaching
-    from tasks.suite import run_suite, save_results
+    from tasks.closed_loop import run_suite
+    from tasks.results import save_results
 
-    if a.method != "oracle" and not a.model:
-        raise UsageError(f"reach --method {a.method} needs --model MODEL (only oracle runs without one)")
-    model = _load_model(a.model) if a.method != "oracle" else None
+    method = METHODS[a.method]
+    if method.needs_model and not a.model:
+        raise UsageError(f"reach --method {a.method} needs --model MODEL (only methods on the true Jacobian, "
+                         f"e.g. oracle, run without one)")
+    model = _load_model(a.model) if method.needs_model else None
     if a.tests:
         tests = reaching.load_tests(a.tests)
         source = f"{len(tests)} tests from {a.tests}"
@@ -262,7 +221,8 @@ def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
 def cmd_demo(a) -> int:
     from tasks import reaching
     from tasks.forward_model import prediction_error, train_arm_model
-    from tasks.suite import format_table, run_suite, save_results
+    from tasks.closed_loop import run_suite
+    from tasks.results import format_table, save_results
     from xcsf._files import write_json
 
     out_dir = Path(a.out_dir)
@@ -279,7 +239,7 @@ def cmd_demo(a) -> int:
     tests = reaching.suite_tests(a.test_border)
     summaries, paths = [], {}
     for method in ("transpose", "pinv", "oracle"):
-        summary, records = run_suite(model if method != "oracle" else None, method, tests)
+        summary, records = run_suite(model if METHODS[method].needs_model else None, method, tests)
         summaries.append(summary)
         paths[method] = out_dir / f"reach-{method}.json"
         save_results(paths[method], summary, records,
@@ -298,7 +258,7 @@ def cmd_demo(a) -> int:
 
 
 def cmd_fig4(a) -> int:
-    from tasks import arm_experiments as ex
+    from tasks.experiments import arm_runs as ex
 
     iterations = a.iterations
     compaction = a.compaction
@@ -331,7 +291,7 @@ def cmd_fig4(a) -> int:
 
 
 def cmd_fig56(a) -> int:
-    from tasks import arm_experiments as ex
+    from tasks.experiments import arm_runs as ex
 
     agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction,
                              eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
@@ -357,42 +317,14 @@ COMMANDS = {"train": cmd_train, "reach": cmd_reach, "demo": cmd_demo, "fig4": cm
 COMMANDS.update({c: render_cli.run_render for c in render_cli.COMMANDS})
 
 
-def _one_line(msg) -> str:
-    return " ".join(str(msg).split()) or "unknown error"
-
-
-def _fail(msg) -> int:
-    sys.stderr.write(f"{PROG}: error: {_one_line(msg)}\n")
-    sys.stderr.flush()
-    return EXIT_USAGE
+def _setup(args) -> None:
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format=f"{PROG}: %(levelname)s: %(message)s")
 
 
 def main(argv=None) -> int:
     """Entry point of ``xcsf-arm``; returns the exit status (0 on success)."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except UsageError as e:
-        return _fail(e)
-    except SystemExit as e:  # --help
-        return int(e.code or 0)
-    if args.command is None:
-        return _fail(f"a command is needed: one of {', '.join(COMMANDS)} (see {PROG} --help)")
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format=f"{PROG}: %(levelname)s: %(message)s")
-    try:
-        return COMMANDS[args.command](args) or 0
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted\n")
-        return EXIT_INTERRUPTED
-    except (UsageError, ValueError, TypeError, OSError, RuntimeError) as e:
-        if os.environ.get("XCSF_ARM_DEBUG"):
-            raise
-        return _fail(e)
-    except Exception as e:  # noqa: BLE001 - one line, never a traceback (XCSF_ARM_DEBUG=1 shows it)
-        if os.environ.get("XCSF_ARM_DEBUG"):
-            raise
-        return _fail(f"unexpected {type(e).__name__}: {e}")
+    return run_command(PROG, build_parser(), COMMANDS, argv, setup=_setup)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ evaluation at the compaction iteration (100k) sees the model just before compact
 switches at its first learning iteration numbered 100000); the next ones see the compacting model.
 
 Runs are independent: they run in worker processes (``jobs`` workers, spawn start method; a worker that
-dies costs only its own run, see ``tasks.pool``),
+dies costs only its own run, see ``tasks.experiments.sweep``),
 each finished run is written at once to its own JSON file in the output folder (atomically), and a
 run whose file already exists (same configuration: the file name carries a hash of it) is loaded
 instead of recomputed, so an interrupted experiment resumes. The aggregate (mean and std over runs
@@ -26,16 +26,19 @@ configuration.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import logging
 import os
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
+
+from tasks.plots.learning_curves import plot_fig4, plot_fig56
+from xcsf._files import write_json
+
+from . import sweep
 
 __all__ = [
     "FIG4_CONFIGS",
@@ -49,8 +52,6 @@ __all__ = [
     "run_specs",
     "aggregate_fig4",
     "aggregate_fig56",
-    "plot_fig4",
-    "plot_fig56",
     "figure4",
     "figure56",
 ]
@@ -179,7 +180,7 @@ def run_fig56(spec: dict) -> dict:
     """Trains one model, pausing every ``eval_every`` iterations to run the reaching suites."""
     from tasks.forward_model import continue_training, make_arm_model, sample_rng
     from tasks.reaching import suite_tests
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
 
     c = spec["config"]
     seed = spec["seed"]
@@ -221,14 +222,19 @@ def run_fig56(spec: dict) -> dict:
 _RUNNERS = {"fig4": run_fig4, "fig56": run_fig56}
 
 
-def _execute(spec: dict, out_dir: str) -> str:
-    """Worker: run one spec, write its file atomically, return the file name."""
-    from xcsf._files import write_json
-
+def _execute(spec: dict) -> dict:
+    """Worker: one run of ``spec``, as the record its file holds."""
     logging.getLogger("tasks").setLevel(logging.WARNING)
     result = _RUNNERS[spec["kind"]](spec)
-    write_json(Path(out_dir) / spec["name"], {"format": RUN_FORMAT, "version": VERSION, **spec, **result})
+    return {"format": RUN_FORMAT, "version": VERSION, **spec, **result}
+
+
+def _file_name(spec: dict) -> str:
     return spec["name"]
+
+
+def _load_done(spec: dict, path: Path) -> dict | None:
+    return _load_run(path, spec)
 
 
 def _load_run(path: Path, spec: dict) -> dict | None:
@@ -248,85 +254,19 @@ def run_specs(specs, out_dir, jobs: int | None = None, progress: bool = True):
 
     ``runs``: every run's data in spec order (loaded or computed). ``stats``: {"computed": [names],
     "skipped": [names]}. ``jobs`` workers (default ``os.cpu_count()``); ``jobs=1`` runs in this
-    process. A run that fails is logged and the others go on; then RuntimeError names the failures
-    (the finished ones are on disk, so a rerun resumes).
+    process. The runner is ``tasks.experiments.sweep.run_sweep``: a run that fails is logged and
+    the others go on; then RuntimeError names the failures (a rerun resumes).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    names = [s["name"] for s in specs]
-    if len(set(names)) != len(names):
-        raise ValueError("two runs share a file name (repeated configuration)")
-    todo, skipped = [], []
-    for s in specs:
-        if _load_run(out / s["name"], s) is not None:
-            skipped.append(s["name"])
-        else:
-            todo.append(s)
-    if skipped:
-        log.info("%d of %d runs already in %s: skipped", len(skipped), len(specs), out)
     jobs = int(jobs) if jobs else (os.cpu_count() or 1)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    computed, failed = [], []
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(specs), initial=len(skipped), unit="run", desc="runs")
-    try:
-        if todo and (jobs == 1 or len(todo) == 1):
-            for s in todo:
-                try:
-                    computed.append(_execute(s, str(out)))
-                except Exception as e:  # noqa: BLE001 - report and go on with the other runs
-                    log.error("run %s failed: %s", s["name"], e)
-                    failed.append((s["name"], str(e)))
-                if bar is not None:
-                    bar.update(1)
-        elif todo:
-            from tasks.pool import run_in_processes
-
-            def on_done(s, f):
-                try:
-                    computed.append(f.result())
-                except Exception as e:  # noqa: BLE001
-                    log.error("run %s failed: %s", s["name"], e)
-                    failed.append((s["name"], f"{type(e).__name__}: {e}"))
-                if bar is not None:
-                    bar.update(1)
-
-            # a worker that dies costs only its own run: the runs its broken pool took down are run
-            # again, each in its own process (tasks.pool)
-            run_in_processes(functools.partial(_execute, out_dir=str(out)), todo, min(jobs, len(todo)),
-                             on_done, start_method="spawn")
-    finally:
-        if bar is not None:
-            bar.close()
-    if failed:
-        raise RuntimeError(f"{len(failed)} run(s) failed ({'; '.join(f'{n}: {e}' for n, e in failed)}); "
-                           f"the {len(skipped) + len(computed)} finished ones are in {out}: rerun to resume")
-    runs = []
-    for s in specs:
-        data = _load_run(out / s["name"], s)
-        if data is None:
-            raise RuntimeError(f"run file {out / s['name']} is missing or unreadable after the run")
-        runs.append(data)
-    return runs, {"computed": computed, "skipped": skipped}
+    engine = "serial" if jobs == 1 or len(specs) == 1 else "process"
+    return sweep.run_sweep(specs, _execute, out_dir, _file_name, _load_done, engine=engine, jobs=jobs,
+                           progress=progress)
 
 
 # --------------------------------------------------------------------------------------------------
 # aggregation
-
-
-def _stats(rows):
-    """Mean and std over runs (axis 0) of equal-length curves, ignoring None/NaN entries."""
-    a = np.array([[np.nan if v is None else float(v) for v in r] for r in rows], dtype=float)
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: no run succeeded there
-        mean = np.nanmean(a, axis=0)
-        std = np.nanstd(a, axis=0)
-    count = np.sum(np.isfinite(a), axis=0)
-    nan_to_none = lambda x: [None if not np.isfinite(v) else float(v) for v in x]  # noqa: E731
-    return {"mean": nan_to_none(mean), "std": nan_to_none(std), "n": count.astype(int).tolist()}
 
 
 def _same_grid(runs, key):
@@ -348,9 +288,9 @@ def aggregate_fig4(runs) -> dict:
             "iterations_total": iterations, "compaction": compaction, "train_border": border, "n_runs": len(rs),
             "seeds": [r["seed"] for r in rs],
             "iterations": _same_grid(rs, lambda r: r["curve"]["iterations"]),
-            "error": _stats([r["curve"]["error"] for r in rs]),
-            "macro": _stats([r["curve"]["macro"] for r in rs]),
-            "micro": _stats([r["curve"]["micro"] for r in rs]),
+            "error": sweep.curve_stats([r["curve"]["error"] for r in rs]),
+            "macro": sweep.curve_stats([r["curve"]["macro"] for r in rs]),
+            "micro": sweep.curve_stats([r["curve"]["micro"] for r in rs]),
         })
     return {"format": AGG_FORMAT, "version": VERSION, "figure": 4, "curves": curves}
 
@@ -369,111 +309,19 @@ def aggregate_fig56(runs) -> dict:
         for b in c["test_borders"]:
             key = f"{b:g}"
             slots = [r["evaluations"]["results"][method][key] for r in runs]
-            results[method][key] = {m: _stats([s[m] for s in slots])
+            results[method][key] = {m: sweep.curve_stats([s[m] for s in slots])
                                     for m in ("success_rate", "path_efficiency", "mean_steps")}
     return {"format": AGG_FORMAT, "version": VERSION, "figure": "5/6", "config": c, "n_runs": len(runs),
             "seeds": [r["seed"] for r in runs],
             "iterations": _same_grid(runs, lambda r: r["evaluations"]["iterations"]),
-            "macro": _stats([r["evaluations"]["macro"] for r in runs]),
+            "macro": sweep.curve_stats([r["evaluations"]["macro"] for r in runs]),
             "error_curve": {"iterations": _same_grid(runs, lambda r: r["curve"]["iterations"]),
-                            "error": _stats([r["curve"]["error"] for r in runs])},
+                            "error": sweep.curve_stats([r["curve"]["error"] for r in runs])},
             "results": results}
 
 
 # --------------------------------------------------------------------------------------------------
 # plots
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _band(ax, x, stats, **kw):
-    m = np.array([np.nan if v is None else v for v in stats["mean"]], dtype=float)
-    s = np.array([np.nan if v is None else v for v in stats["std"]], dtype=float)
-    line, = ax.plot(x, m, **kw)
-    ax.fill_between(x, m - s, m + s, color=line.get_color(), alpha=0.15, linewidth=0)
-    return line
-
-
-def plot_fig4(agg: dict, path) -> None:
-    """One panel per (iterations, compaction) pair: error (log axis, left) and macro-classifiers (right)
-    for each train border; a dotted line where compaction starts."""
-    plt = _pyplot()
-    configs = sorted({(c["iterations_total"], c["compaction"]) for c in agg["curves"]},
-                     key=lambda t: (t[0], t[1] if t[1] is not None else -1))
-    fig, axes = plt.subplots(1, len(configs), figsize=(6.2 * len(configs), 4.4), squeeze=False)
-    for ax, (total, comp), letter in zip(axes[0], configs, "abcdefgh"):
-        ax2 = ax.twinx()
-        handles = []
-        for i, c in enumerate(sorted((c for c in agg["curves"] if (c["iterations_total"], c["compaction"]) == (total, comp)),
-                                     key=lambda c: c["train_border"])):
-            x = np.array(c["iterations"]) / 1000.0
-            colour = f"C{i}"
-            handles.append(_band(ax, x, c["error"], color=colour,
-                                 label=f"pred. error, train border {c['train_border']:g}"))
-            handles.append(_band(ax2, x, c["macro"], color=colour, linestyle="--",
-                                 label=f"macro-classifiers, border {c['train_border']:g}"))
-        ax.set_yscale("log")
-        ax.set_xlabel("learning iterations (1000s)")
-        ax.set_ylabel("prediction error (mean |dx|, |dy|)")
-        ax2.set_ylabel("macro-classifiers")
-        ax2.set_ylim(bottom=0)
-        if comp is not None:
-            ax.axvline(comp / 1000.0, color="grey", linestyle=":", linewidth=1)
-        n = max(c["n_runs"] for c in agg["curves"])
-        ax.set_title(f"({letter}) compaction after {comp // 1000 if comp is not None else '-'}k steps "
-                     f"({n} runs)")
-        ax.legend(handles=handles, fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-_METHOD_TITLES = {"zero": "one joint zero in turn (Fig. 5)", "transpose": "transpose iteration (Fig. 6)",
-                  "pinv": "damped pseudo-inverse (beyond the paper)"}
-
-
-def plot_fig56(agg: dict, path) -> None:
-    """A row per method, a column per test border (wider area first): success rate and path
-    efficiency over learning; a dotted line where compaction starts."""
-    plt = _pyplot()
-    c = agg["config"]
-    methods = list(agg["results"])
-    borders = sorted(c["test_borders"])
-    x = np.array(agg["iterations"]) / 1000.0
-    fig, axes = plt.subplots(len(methods), len(borders), figsize=(5.4 * len(borders), 3.6 * len(methods)),
-                             squeeze=False, sharex=True)
-    for i, method in enumerate(methods):
-        for j, b in enumerate(borders):
-            ax = axes[i, j]
-            r = agg["results"][method][f"{b:g}"]
-            _band(ax, x, r["success_rate"], color="C0", marker="o", markersize=3, label="success rate")
-            _band(ax, x, r["path_efficiency"], color="C1", marker="s", markersize=3, label="path efficiency")
-            if c["compaction"] is not None:
-                ax.axvline(c["compaction"] / 1000.0, color="grey", linestyle=":", linewidth=1)
-            ax.set_ylim(0, 1.02)
-            ax.grid(alpha=0.3)
-            area = "wider" if b == borders[0] and len(borders) > 1 else "narrower" if len(borders) > 1 else ""
-            ax.set_title(f"{_METHOD_TITLES.get(method, method)}\ntest border {b:g}"
-                         + (f" ({area} area)" if area else ""), fontsize=9)
-            if i == len(methods) - 1:
-                ax.set_xlabel("learning iterations (1000s)")
-            if j == 0:
-                ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"reaching during learning: train border {c['train_border']:g}, {agg['n_runs']} runs", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-# --------------------------------------------------------------------------------------------------
-# whole experiments
 
 
 def figure4(out_dir, runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TRAIN_BORDERS, seed_start: int = 0,
@@ -487,8 +335,6 @@ def figure4(out_dir, runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TR
     results, stats = run_specs(specs, out_dir, jobs, progress)
     agg = aggregate_fig4(results)
     out = Path(out_dir)
-    from xcsf._files import write_json
-
     write_json(out / "fig4.json", agg)
     plot_fig4(agg, out / "fig4.png")
     return agg, stats
@@ -508,8 +354,6 @@ def figure56(out_dir, runs: int = 10, iterations: int = 120_000, compaction: int
     results, stats = run_specs(specs, out_dir, jobs, progress)
     agg = aggregate_fig56(results)
     out = Path(out_dir)
-    from xcsf._files import write_json
-
     write_json(out / "fig56.json", agg)
     plot_fig56(agg, out / "fig56.png")
     return agg, stats

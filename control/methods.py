@@ -1,0 +1,63 @@
+"""The method registry: a control method's name, resolved once, into what it needs and how to
+build its controller. The command lines, the reaching suite, the renders and the experiments take
+their list of methods from ``METHODS``; adding a method is one entry.
+
+What a method needs (``Method.jacobians``): ``LEARNED`` local models (the match set of a learned
+forward model at the current posture) or the plant's ``TRUE`` Jacobian (as a one-classifier match
+set). The closed loop (``tasks.closed_loop``) provides either; nothing here knows of XCSF or MuJoCo.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .inverse import Controller, OracleInverse, PseudoInverse, TransposeInverse, ZeroJointInverse
+
+__all__ = ["LEARNED", "TRUE", "Method", "METHODS", "get_method", "make_controller"]
+
+LEARNED = "learned"
+TRUE = "true"
+
+
+@dataclass(frozen=True)
+class Method:
+    """One control method: ``name``, what it inverts (``jacobians``: LEARNED or TRUE), the
+    ``controller`` factory (keyword arguments go to it), a one-line ``description``."""
+
+    name: str
+    jacobians: str
+    controller: Callable[..., Controller] = field(repr=False)
+    description: str = ""
+
+    @property
+    def needs_model(self) -> bool:
+        """True when the method inverts a learned model (so a model must be given)."""
+        return self.jacobians == LEARNED
+
+    def build(self, **kwargs) -> Controller:
+        return self.controller(**kwargs)
+
+
+METHODS: dict[str, Method] = {m.name: m for m in (
+    Method("zero", LEARNED, ZeroJointInverse,
+           "the paper's inversion (a): solve for two joints with the third at zero, the zero joint in turn"),
+    Method("transpose", LEARNED, TransposeInverse,
+           "the paper's inversion (b): iterated transpose descent on the local models"),
+    Method("pinv", LEARNED, PseudoInverse,
+           "damped pseudo-inverse of the mean local model, null space away from the joint limits"),
+    Method("oracle", TRUE, OracleInverse,
+           "the pseudo-inverse on the plant's true Jacobian: the closed loop's ceiling"),
+)}
+
+
+def get_method(name: str) -> Method:
+    """The registry entry of ``name``, or ValueError listing the valid names."""
+    try:
+        return METHODS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown method {name!r}; valid: {', '.join(METHODS)}") from None
+
+
+def make_controller(name: str, **kwargs) -> Controller:
+    """``get_method(name).build(**kwargs)``."""
+    return get_method(name).build(**kwargs)

@@ -1,0 +1,101 @@
+"""What the command lines share: argument types, the parser, and one error style.
+
+Every bad input or failure ends with one line ``<prog>: error: <what is wrong>`` on stderr and exit
+status 2; Ctrl-C ends with ``<prog>: interrupted`` and 130. ``XCSF_ARM_DEBUG=1`` shows the traceback
+of an unexpected error instead.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Callable
+
+__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Parser", "integer", "border", "compaction",
+           "run_command"]
+
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    """Bad input found after parsing (one line for the user)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports errors as ``UsageError`` (one line) and never exits by itself on bad input."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise UsageError(message)
+
+
+def integer(name: str, minimum: int):
+    """An argparse type: an integer >= ``minimum``; the message names ``name``."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"{name} must be >= {minimum}, got {v}")
+        return v
+    parse.__name__ = name
+    return parse
+
+
+def border(text):
+    """An argparse type: a train/test border, a fraction of each joint range in [0, 0.5)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"border must be a number, got {text!r}") from None
+    if not 0.0 <= v < 0.5:
+        raise argparse.ArgumentTypeError(f"border must be a fraction in [0, 0.5), got {text}")
+    return v
+
+
+def compaction(text):
+    """An argparse type: the iteration at which compaction starts, or none/never/off."""
+    if text.lower() in ("none", "never", "off"):
+        return None
+    return integer("compaction iteration", 0)(text)
+
+
+def _one_line(msg) -> str:
+    return " ".join(str(msg).split()) or "unknown error"
+
+
+def fail(prog: str, msg) -> int:
+    """Writes ``prog: error: msg`` (one line) to stderr; returns the error exit status."""
+    sys.stderr.write(f"{prog}: error: {_one_line(msg)}\n")
+    sys.stderr.flush()
+    return EXIT_ERROR
+
+
+def run_command(prog: str, parser: argparse.ArgumentParser, commands: dict[str, Callable], argv=None,
+                setup: Callable | None = None, interrupted_note: str = "") -> int:
+    """Parses ``argv`` and runs ``commands[args.command](args)``, with the error style above.
+    ``setup(args)`` runs after parsing (e.g. logging)."""
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        return fail(prog, e)
+    except SystemExit as e:  # --help
+        return int(e.code or 0)
+    if getattr(args, "command", None) is None:
+        return fail(prog, f"a command is needed: one of {', '.join(commands)} (see {prog} --help)")
+    if setup is not None:
+        setup(args)
+    try:
+        return commands[args.command](args) or 0
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{prog}: interrupted{interrupted_note}\n")
+        return EXIT_INTERRUPTED
+    except (UsageError, ValueError, TypeError, OSError, RuntimeError, ImportError) as e:
+        if os.environ.get("XCSF_ARM_DEBUG"):
+            raise
+        return fail(prog, e)
+    except Exception as e:  # noqa: BLE001 - one line, never a traceback (XCSF_ARM_DEBUG=1 shows it)
+        if os.environ.get("XCSF_ARM_DEBUG"):
+            raise
+        return fail(prog, f"unexpected {type(e).__name__}: {e}")

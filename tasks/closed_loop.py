@@ -1,0 +1,235 @@
+"""The closed reaching loop (paper section 4, SPEC section 3): a method's controller steers the arm
+through the reaching task, test after test or many side by side.
+
+Per step: take the local Jacobians at the current posture (a learned model's match set,
+``model.jacobians(posture_deg)``, or the plant's true Jacobian: what the method needs, as
+``control.methods`` says), let the controller turn them into a joint command of 1.8 degrees
+(``control.inverse``), apply it. The rules of an episode (start, goal, action limits, success radius,
+outcomes, what a kinematic or dynamic step is) are those of ``tasks.reaching.ReachTask``; every
+outcome is a record (``tasks.results.make_record``), never an exception.
+
+Two engines give the same records, bit for bit (tested):
+
+- ``run_episode``: a plain dm_env loop over ``tasks.reaching.load(...)``; any method, plant mode
+  and controller;
+- ``reach_lockstep``: many tests side by side, each step one call to ``model.jacobians_batch`` for
+  all running tests, one to ``Controller.commands`` and one to ``ArmPhysics.place_many``, so the
+  per-call overhead is paid once per step, not once per test. It applies the task's rules through
+  the same functions (``reaching.decide_outcomes``, ``reaching.hand_distances``), for a kinematic
+  plant, a learned model with ``jacobians_batch`` and a controller with batched commands.
+
+``run_suite`` runs a list of tests with one method and picks the engine.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import IO, Protocol, Sequence
+
+import numpy as np
+
+from control.inverse import Controller, NoLocalModel
+from control.methods import Method, get_method
+from tasks import arm, reaching
+from tasks.reaching import DEFAULT_MAX_STEPS, STILL_DEG, SUCCESS_RADIUS, ReachTest
+from tasks.results import format_table, make_record, summarise_records
+
+__all__ = ["ENGINES", "TrueJacobian", "jacobian_source", "run_episode", "reach", "reach_lockstep",
+           "run_suite"]
+
+log = logging.getLogger(__name__)
+
+ENGINES = ("auto", "lockstep", "sequential")
+
+
+class JacobianSource(Protocol):
+    """What the loop needs of a model (an ``ArmForwardModel`` is one)."""
+
+    def jacobians(self, posture_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J (M, 2, 3) per radian, numerosity (M,), fitness (M,)) at a posture in degrees."""
+
+
+class TrueJacobian:
+    """The plant's true Jacobian (MuJoCo's ``mj_jacSite`` of the hand) as a one-classifier match set,
+    read from ``physics`` at its current posture."""
+
+    _one = np.ones(1)
+
+    def __init__(self, physics: arm.ArmPhysics):
+        self.physics = physics
+
+    def jacobians(self, posture_deg):
+        return self.physics.hand_jacobian()[None], self._one, self._one
+
+
+def jacobian_source(method: Method, model, physics: arm.ArmPhysics):
+    """What ``method`` inverts: ``model`` (checked) for a learned-model method, the true Jacobian of
+    ``physics`` for a true-Jacobian one."""
+    if not method.needs_model:
+        return TrueJacobian(physics)
+    if model is None:
+        raise ValueError(f"method {method.name!r} needs a model (only methods on the true Jacobian, "
+                         f"e.g. 'oracle', run without one)")
+    if not callable(getattr(model, "jacobians", None)):
+        raise TypeError(f"the model must have a jacobians(posture_deg) method (e.g. an ArmForwardModel), "
+                        f"got {type(model).__name__}")
+    return model
+
+
+def _check_budget(max_steps, radius):
+    max_steps = int(max_steps)
+    if max_steps < 0:
+        raise ValueError(f"max_steps must be >= 0, got {max_steps}")
+    if not (math.isfinite(radius) and radius >= 0):
+        raise ValueError(f"radius must be a non-negative number, got {radius!r}")
+    return max_steps
+
+
+def run_episode(env, source: JacobianSource | None, controller: Controller, method: str | None = None,
+                model=None) -> dict:
+    """Runs one episode of a reaching environment (``tasks.reaching.load``) in a plain dm_env loop;
+    returns its record. The agent: the local models at the observed posture (``source``, or, when
+    None, what ``method`` needs: ``model`` or the env's true Jacobian), the controller's command
+    toward the observed target. The controller is ``reset()`` first."""
+    task = env.task
+    if source is None:
+        source = jacobian_source(get_method(method), model, env.physics)
+    controller.reset()
+    ts = env.reset()
+    outcome = None
+    while not ts.last():
+        obs = ts.observation
+        try:
+            J, num, fit = source.jacobians(obs["posture"])
+            u = controller(J, num, fit, obs["posture"], obs["hand"], obs["target"])
+        except NoLocalModel:
+            outcome = "no_model"
+            break
+        ts = env.step(u)
+    return make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
+                       np.array(task.postures), np.array(task.hands), task.success_radius)
+
+
+def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode: str = "kinematic",
+          max_steps: int = DEFAULT_MAX_STEPS, radius: float = SUCCESS_RADIUS, *,
+          controller: Controller | None = None, physics: arm.ArmPhysics | None = None,
+          controller_kwargs: dict | None = None) -> dict:
+    """Runs one test in the closed loop (``run_episode`` on ``reaching.load('reach', test, ...)``);
+    returns its record. ``model``: anything with ``jacobians(posture_deg)`` (an ``ArmForwardModel``);
+    ignored (may be None) for a method on the true Jacobian. ``controller`` and ``physics`` may be
+    passed in to reuse them across tests (``run_suite`` does)."""
+    m = get_method(method)
+    if not isinstance(test, ReachTest):
+        raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
+    max_steps = _check_budget(max_steps, radius)
+    physics = physics if physics is not None else arm.load_physics()
+    controller = controller if controller is not None else m.build(**(controller_kwargs or {}))
+    env = reaching.load("reach", test=test, plant_mode=plant_mode, max_steps=max_steps, success_radius=radius,
+                        physics=physics)
+    return run_episode(env, jacobian_source(m, model, physics), controller)
+
+
+def reach_lockstep(model, tests: Sequence[ReachTest], controller: Controller, plant: arm.Plant,
+                   max_steps: int = DEFAULT_MAX_STEPS, radius: float = SUCCESS_RADIUS) -> list[dict]:
+    """The tests side by side, step by step, under the reaching task's rules (module docstring);
+    ``model`` must have ``jacobians_batch(postures) -> (J (S, 2, 3), numerosity (S,), fitness (S,),
+    offsets (n + 1,))`` and ``plant`` be kinematic. Same records as ``run_episode``, bit for bit:
+    each test's arithmetic is the same, only the order in which tests take their steps differs."""
+    tests = list(tests)
+    if not all(isinstance(t, ReachTest) for t in tests):
+        raise TypeError("tests must be ReachTest objects")
+    max_steps = _check_budget(max_steps, radius)
+    n = len(tests)
+    goals = np.array([np.asarray(t.goal, dtype=float) for t in tests]).reshape(n, 2)
+    room = min(max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
+    P = np.zeros((n, room, 3))
+    H = np.zeros((n, room, 2))
+    for i, t in enumerate(tests):
+        P[i, 0], H[i, 0] = plant.reset(t.start)
+    posture, hand = P[:, 0].copy(), H[:, 0].copy()
+    steps = np.zeros(n, np.int64)
+    still = np.zeros(n, np.int64)
+    dist = reaching.hand_distances(hand, goals)
+    min_dist = dist.copy()
+    outcome = reaching.decide_outcomes(dist, still, steps, radius, max_steps)
+    controller.reset()
+    active = np.flatnonzero(outcome == "")
+    k = 0  # every running test has taken k steps
+    while active.size:
+        J, num, fit, offsets = model.jacobians_batch(posture[active])
+        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
+        moving = u.any(axis=1)
+        outcome[active[~has_model]] = "no_model"
+        outcome[active[has_model & ~moving]] = "stalled"
+        go = has_model & moving
+        idx, u = active[go], u[go]
+        new_posture, new_hand = plant.step_many(posture[idx], u)
+        k += 1
+        if k == P.shape[1]:
+            P = np.concatenate([P, np.zeros_like(P)], axis=1)
+            H = np.concatenate([H, np.zeros_like(H)], axis=1)
+        steps[idx] = k
+        moved = np.max(np.abs(new_posture - posture[idx]), axis=1)
+        still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, 0)
+        posture[idx], hand[idx] = new_posture, new_hand
+        P[idx, k], H[idx, k] = new_posture, new_hand
+        d = reaching.hand_distances(new_hand, goals[idx])
+        dist[idx] = d
+        min_dist[idx] = np.minimum(min_dist[idx], d)
+        outcome[idx] = reaching.decide_outcomes(d, still[idx], steps[idx], radius, max_steps)
+        active = idx[outcome[idx] == ""]
+    return [make_record(t, outcome[i], steps[i], dist[i], min_dist[i], P[i, :steps[i] + 1], H[i, :steps[i] + 1],
+                        radius) for i, t in enumerate(tests)]
+
+
+def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTest], plant_mode: str = "kinematic",
+              max_steps: int = DEFAULT_MAX_STEPS,
+              radius: float = SUCCESS_RADIUS, controller_kwargs: dict | None = None,
+              stream: IO[str] | None = None, verbose: bool = False,
+              title: str | None = None, engine: str = "auto") -> tuple[dict, list[dict]]:
+    """Runs every test with one method (one controller, one MuJoCo physics); returns (summary, records).
+
+    ``engine``: 'sequential' runs ``run_episode`` test after test; 'lockstep' runs them side by side
+    (``reach_lockstep``: same records, a fraction of the time); 'auto' (default) takes lockstep where
+    it applies (kinematic plant, a learned model with ``jacobians_batch``, a controller with batched
+    commands) and sequential otherwise.
+
+    Summary: method, n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over the
+    successful tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
+    With ``stream`` (a text file such as ``sys.stdout``) the table of ``format_table`` is written to
+    it (one row per test only with ``verbose``).
+    """
+    m = get_method(method)
+    tests = list(tests)
+    if not tests:
+        raise ValueError("run_suite needs at least one test")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if plant_mode not in arm.PLANT_MODES:
+        raise ValueError(f"plant_mode must be one of {arm.PLANT_MODES}, got {plant_mode!r}")
+    max_steps = _check_budget(max_steps, radius)
+    physics = arm.load_physics()
+    controller = m.build(**(controller_kwargs or {}))
+    source = jacobian_source(m, model, physics)  # fail before the first test, not inside it
+    lockstep = (plant_mode == "kinematic" and m.needs_model and controller.batched
+                and callable(getattr(model, "jacobians_batch", None)))
+    if engine == "lockstep" and not lockstep:
+        raise ValueError("engine 'lockstep' needs a kinematic plant, a learned model with jacobians_batch "
+                         "(an ArmForwardModel) and a controller with batched commands")
+    t0 = time.perf_counter()
+    if lockstep and engine != "sequential":
+        records = reach_lockstep(model, tests, controller, arm.Plant("kinematic", physics), max_steps, radius)
+    else:
+        records = [run_episode(reaching.load("reach", test=t, plant_mode=plant_mode, max_steps=max_steps,
+                                             success_radius=radius, physics=physics), source, controller)
+                   for t in tests]
+    wall = time.perf_counter() - t0
+    summary = summarise_records(records, m.name, wall)
+    log.info("%s: %d/%d reached, path efficiency %s, %.1f s", m.name, summary["n_success"], summary["n_tests"],
+             "-" if summary["mean_path_efficiency"] is None else f"{summary['mean_path_efficiency']:.4f}", wall)
+    if stream is not None:
+        stream.write(format_table([summary], records if verbose else None, title=title) + "\n")
+        stream.flush()
+    return summary, records
