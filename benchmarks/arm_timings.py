@@ -19,7 +19,7 @@ untimed warm-up):
    seed ``--seed``; the same samples and model as ``train_arm_model(iterations, seed)``), in two
    stretches, 0 -> ``--early`` and ``--early`` -> ``--iterations`` (``continue_training``); also the
    time of drawing ``--iterations`` samples from the kinematic plant alone;
-3. suites: ``tasks.suite.run_suite`` on the 78 tests at test border 0.3 and 0.1 with each method
+3. suites: ``tasks.closed_loop.run_suite`` on the 78 tests at test border 0.3 and 0.1 with each method
    (zero, transpose, pinv, oracle) on the model after ``--iterations``, and with the three learned
    methods on the model after ``--early`` (models early in learning take more steps and time out
    more, so evaluations are dearer); its default engine (lockstep for the learned methods, which
@@ -120,7 +120,8 @@ def _per_call(fn, budget=0.25, repeats=5):
 
 
 def controller_timings(ms=(50, 200, 500), seed=0) -> list[dict]:
-    from control.inverse import TransposeInverse, make_controller
+    from control.inverse import TransposeInverse
+    from control.methods import make_controller
 
     rng = np.random.default_rng(seed)
     posture, hand, goal = np.array([30.0, 60.0, 40.0]), np.array([1.0, 2.0]), np.array([1.5, 1.2])
@@ -166,7 +167,7 @@ def controller_table(rows) -> str:
 def _warm_up():
     from tasks.forward_model import train_arm_model
     from tasks.reaching import suite_tests
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
 
     with Clock() as c:
         m = train_arm_model(2000, seed=99, n_max=100)
@@ -179,7 +180,7 @@ def _suite(model, method, border, engine="auto"):
     import gc
 
     from tasks.reaching import suite_tests
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
 
     tests = suite_tests(border)
     gc.collect()  # the previous run's garbage is not this one's cost

@@ -18,7 +18,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tasks.functions import sample  # noqa: E402
+from tasks.experiments.functions import sample  # noqa: E402
 from xcsf import XCSF  # noqa: E402
 
 KINDS = ("ellipsoid", "axis_ellipsoid", "interval")

@@ -1,6 +1,6 @@
 """Where the reaching suite's per-step time goes: a cProfile of the 78 tests with the pinv and transpose
 controllers on a trained arm model, and a low-overhead breakdown of the same runs, for both engines of
-``tasks.suite.run_suite``.
+``tasks.closed_loop.run_suite``.
 
 Run with the project venv (``arm_timings.py`` saves the model it trains; without one this trains it)::
 
@@ -111,7 +111,7 @@ class _Timers:
 def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
     from tasks import arm
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
     from xcsf import learning
 
     with _Timers() as t:
@@ -144,7 +144,7 @@ def breakdown(model, method, tests, engine) -> dict:
 
 
 def profile(model, method, tests, top, engine) -> dict:
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
 
     prof = cProfile.Profile()
     load = os.getloadavg()[0]
@@ -199,7 +199,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
 
     from tasks.reaching import suite_tests
-    from tasks.suite import run_suite
+    from tasks.closed_loop import run_suite
 
     meta = machine_meta(sys.argv[1:] if argv is None else argv)
     model, how = load_or_train(a.model, a.iterations, a.seed)

@@ -78,9 +78,9 @@ def _time_config(width, height, n_frames, antialias):
 
 def _suite_frames(fps=30.0, hold_s=1.0):
     """Frame counts of the 78 tests' videos as the render command makes them, from an oracle run."""
-    from tasks import reaching, suite
+    from tasks import closed_loop, reaching
 
-    _, records = suite.run_suite(None, "oracle", reaching.suite_tests(0.3))
+    _, records = closed_loop.run_suite(None, "oracle", reaching.suite_tests(0.3))
     steps = [r["steps"] for r in records]
     return steps, sum(render.trajectory_frame_count(s + 1, 1, fps, hold_s) for s in steps)
 

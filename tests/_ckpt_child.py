@@ -117,7 +117,7 @@ def pool_job(item):
 def sweep_run_one(spec):
     """``tasks.experiments.run_one``, but the worker running seed 1 kills itself the first time
     (folder in $XCSF_TEST_KILL_DIR)."""
-    from tasks.experiments import run_one
+    from tasks.experiments.function_runs import run_one
     folder = Path(os.environ["XCSF_TEST_KILL_DIR"])
     with open(folder / "log.txt", "a") as fh:
         fh.write(f"start {spec.seed}\n")

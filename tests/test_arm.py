@@ -245,7 +245,7 @@ def test_dynamic_plant_reaches_commanded_postures():
         wanted = wanted + change
         posture, hand = plant.step(wanted - plant.posture())
         np.testing.assert_allclose(posture, wanted, atol=0.01)
-        assert plant.last_settle_steps < plant.max_settle_steps
+        assert plant.last_settle_steps < arm.MAX_SETTLE_STEPS
         np.testing.assert_allclose(hand, arm.forward_kinematics(posture), atol=1e-9)
     # a command beyond a limit ends at the limit
     posture, _ = plant.step([0, -500, 0])

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tasks import arm
-from tasks.cli import main
+from tasks.cli.main import main
 from tasks.forward_model import sidecar_path, train_arm_model
 from tasks.reaching import random_tests, save_tests
 
@@ -44,7 +44,7 @@ def _assert_one_line_error(capsys, argv, *fragments):
 
 def test_help_runs_as_a_module():
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "disable"}
-    p = subprocess.run([sys.executable, "-m", "tasks.cli", "--help"], cwd=ROOT, env=env, capture_output=True,
+    p = subprocess.run([sys.executable, "-m", "tasks.cli.main", "--help"], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     for cmd in ("train", "reach", "demo", "fig4", "fig56"):

@@ -3,15 +3,14 @@ import itertools
 import numpy as np
 import pytest
 
+from control.methods import METHODS, make_controller
 from control import (
-    CONTROLLERS,
     DEFAULT_JOINT_RANGES_DEG as RANGES,
     NoLocalModel,
     OracleInverse,
     PseudoInverse,
     TransposeInverse,
     ZeroJointInverse,
-    make_controller,
     step_direction,
 )
 from tasks.metrics import path_efficiency
@@ -76,7 +75,7 @@ def test_step_direction_is_error_vector():
     assert np.allclose(step_direction([1.0, 2.0], [0.5, 3.0]), [-0.5, 1.0])
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("name", list(METHODS))
 def test_goal_at_hand_gives_zero_command(name):
     q = POSTURES[1]
     assert np.all(make_controller(name)(*match_set(q), q, fk(q), fk(q)) == 0)
@@ -315,13 +314,13 @@ GOOD = dict(jacobians=match_set(Q)[0], numerosity=np.ones(4), fitness=np.ones(4)
         ("goal", np.zeros(3), "goal"),
     ],
 )
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("name", list(METHODS))
 def test_bad_input_raises(name, field, value, word):
     with pytest.raises(ValueError, match=word):
         make_controller(name)(**{**GOOD, field: value})
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("name", list(METHODS))
 def test_empty_match_set_raises_no_local_model(name):
     with pytest.raises(NoLocalModel, match="no classifier"):
         make_controller(name)(**{**GOOD, "jacobians": np.zeros((0, 2, 3)), "numerosity": np.zeros(0),
@@ -329,7 +328,7 @@ def test_empty_match_set_raises_no_local_model(name):
 
 
 def test_make_controller_unknown_and_bad_parameters():
-    with pytest.raises(ValueError, match=r"'newton'.*oracle, pinv, transpose, zero"):
+    with pytest.raises(ValueError, match=r"'newton'.*zero, transpose, pinv, oracle"):
         make_controller("newton")
     with pytest.raises(ValueError, match="units"):
         make_controller("transpose", units="gradian")

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import tasks.experiments as ex
-from tasks.experiments import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
-from tasks.experiments_cli import main
+from tasks.experiments.function_runs import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
+from tasks.cli.experiments import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,7 +94,7 @@ def test_run_one_test_error_matches_model():
     """The recorded error is the mean absolute error on the run's own fixed test set."""
     spec = tiny(iterations=1000, eval_every=1000, compaction_iteration=None)
     from xcsf import XCSF
-    from tasks.functions import sample
+    from tasks.experiments.functions import sample
     test = sample(spec.function, spec.n_test, spec.k, spec.m, spec.a, spec.b,
                   np.random.default_rng(np.random.SeedSequence([spec.seed, 0])))
     rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 1]))
@@ -241,8 +241,8 @@ def test_ellipse_geometry_matches_the_model():
     """The drawn ellipse (at scale 1) is the model's matching boundary d2 = 1."""
     from xcsf import XCSF
     from xcsf.learning import distances
-    from tasks.experiments_cli import ellipse_params
-    from tasks.functions import sample
+    from tasks.plots.functions import ellipse_params
+    from tasks.experiments.functions import sample
 
     ctx, inp, out = sample("f3", 3000, 2, 2, rng=0)
     model = XCSF(n_max=80, random_state=0).fit(inp, out, context=ctx)
@@ -317,7 +317,7 @@ def test_bad_arguments_exit_with_one_line(argv, match, capsys):
 def test_bad_values_report_one_line_without_traceback(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT), MUJOCO_GL="disable")
     proc = subprocess.run(
-        [sys.executable, "-m", "tasks.experiments_cli", "figure13", "--iterations", "1000",
+        [sys.executable, "-m", "tasks.cli.experiments", "figure13", "--iterations", "1000",
          "--snapshot", "2000", "--out", str(tmp_path)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from tasks.functions import FUNCTIONS, f1, f2, f3, sample
+from tasks.experiments.functions import FUNCTIONS, f1, f2, f3, sample
 
 
 def test_f1_hand_computed():

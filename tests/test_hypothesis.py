@@ -387,7 +387,8 @@ POSTURE = st.one_of(VALID_POSTURE, VALID_POSTURE, st.lists(
 def test_reaching_gives_a_clear_error_or_an_outcome(start, goal, method):
     from tasks import arm
     from tasks.reaching import ReachTest
-    from tasks.suite import OUTCOMES, reach
+    from tasks.closed_loop import reach
+    from tasks.reaching import OUTCOMES
 
     try:
         test = ReachTest(start=start, goal=goal)

@@ -131,7 +131,7 @@ def test_registry():
 
 def test_reset_puts_arm_at_test_start_and_target_at_goal():
     test = reaching.suite_tests(0.3)[17]
-    env = reaching.load("reach", test=test, mode="kinematic")
+    env = reaching.load("reach", test=test, plant_mode="kinematic")
     ts = env.reset()
     assert ts.first()
     np.testing.assert_allclose(ts.observation["posture"], test.start, atol=1e-12)
@@ -149,7 +149,7 @@ def test_action_spec_is_bounded_joint_change():
 
 def test_kinematic_step_moves_joints_by_the_action():
     test = far_test()
-    env = reaching.load("reach", test=test, mode="kinematic")
+    env = reaching.load("reach", test=test, plant_mode="kinematic")
     env.reset()
     action = np.array([1.2, -0.7, 0.4])
     ts = env.step(action)
@@ -184,13 +184,39 @@ def test_step_budget_ends_episode_without_success():
     ts = env.reset()
     for _ in range(3):
         assert not ts.last()
-        ts = env.step(np.zeros(3))
+        ts = env.step(np.array([0.1, 0.0, 0.0]))
     assert ts.last() and ts.reward == 0.0 and ts.discount == 1.0
+    assert env.task.outcome == "timeout" and env.task.steps == 3 and len(env.task.postures) == 4
+
+
+def test_zero_action_stalls_at_once_without_a_step():
+    env = reaching.load("reach", test=far_test())
+    env.reset()
+    ts = env.step(np.zeros(3))
+    assert ts.last() and ts.discount == 0.0
+    assert env.task.outcome == "stalled" and env.task.steps == 0 and len(env.task.postures) == 1
+
+
+def test_pushing_against_a_limit_stalls_after_stall_steps():
+    start = np.array([150.0, 60.0, 50.0])  # shoulder at its upper limit
+    env = reaching.load("reach", test=ReachTest(start=start, goal=arm.forward_kinematics(np.array([0.0, 60, 50]))))
+    ts = env.reset()
+    n = 0
+    while not ts.last():
+        ts = env.step(np.array([1.8, 0.0, 0.0]))  # the clip keeps the arm where it is
+        n += 1
+    assert env.task.outcome == "stalled" and n == reaching.STALL_STEPS == env.task.steps
+
+
+def test_decide_outcomes_order_of_rules():
+    out = reaching.decide_outcomes([0.01, 0.01, 1.0, 1.0, 1.0, 1.0], [0, 5, 3, 3, 0, 0], [0, 10, 5, 10, 10, 4],
+                                   0.05, 10)
+    assert list(out) == ["reached", "reached", "stalled", "stalled", "timeout", ""]
 
 
 def test_dynamic_step_moves_joints_by_the_action():
     test = far_test()
-    env = reaching.load("reach", test=test, mode="dynamic")
+    env = reaching.load("reach", test=test, plant_mode="dynamic")
     env.reset()
     action = np.array([1.2, -0.7, 0.4])
     ts = env.step(action)
@@ -205,7 +231,7 @@ def test_true_jacobian_pseudo_inverse_reaches_goals_in_the_dm_env_loop(mode):
     tests = reaching.suite_tests(0.3)
     tests = tests if mode == "kinematic" else tests[::13]
     for test in tests:
-        env = reaching.load("reach", test=test, mode=mode)
+        env = reaching.load("reach", test=test, plant_mode=mode)
         ts = env.reset()
         while not ts.last():
             u = np.linalg.pinv(env.physics.hand_jacobian()) @ ts.observation["to_target"]

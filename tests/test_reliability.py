@@ -137,13 +137,13 @@ def test_train_arm_model_killed_by_sigkill_resumes_bit_identical(tmp_path):
 
 
 def test_cli_train_killed_by_sigkill_resumes_bit_identical(tmp_path, capsys):
-    from tasks.cli import main
+    from tasks.cli.main import main
     from tasks.forward_model import ArmForwardModel, train_arm_model
 
     ck, out = tmp_path / "ck" / "train.ckpt.npz", tmp_path / "m.npz"
     argv = ["train", "--iterations", "5000", "--seed", "3", "--n-max", "100", "--no-progress",
             "--out", str(out), "--checkpoint", str(ck), "--checkpoint-every", "1000"]
-    proc = subprocess.Popen([sys.executable, "-m", "tasks.cli", *argv], cwd=ROOT, env=ENV,
+    proc = subprocess.Popen([sys.executable, "-m", "tasks.cli.main", *argv], cwd=ROOT, env=ENV,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     wait_for(ck.exists, proc, what="the first checkpoint")
     kill(proc)
@@ -466,7 +466,7 @@ def test_pool_reruns_only_the_runs_of_the_dead_worker(tmp_path):
 
 def test_sweep_whose_worker_is_killed_reruns_only_its_unfinished_runs(tmp_path, monkeypatch):
     import tasks.experiments as ex
-    from tasks.experiments import RunSpec, run_one, run_sweep, spec_path
+    from tasks.experiments.function_runs import RunSpec, run_one, run_sweep, spec_path
 
     specs = [RunSpec(function="f1", k=2, m=1, a=1.0, b=1.0, n_max=40, iterations=600,
                      compaction_iteration=None, eval_every=300, n_test=50, seed=s) for s in (0, 1, 2)]
@@ -599,7 +599,8 @@ class _WrongShoulderModel:
 def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges():
     from tasks import arm
     from tasks.reaching import suite_tests
-    from tasks.suite import OUTCOMES, reach
+    from tasks.closed_loop import reach
+    from tasks.reaching import OUTCOMES
 
     lo, hi = arm.JOINT_RANGES_DEG.T
     outcomes = []
@@ -616,7 +617,7 @@ def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges()
 def test_reaching_with_a_real_model_without_classifiers_is_no_model(tmp_path):
     from tasks.forward_model import train_arm_model
     from tasks.reaching import suite_tests
-    from tasks.suite import reach
+    from tasks.closed_loop import reach
 
     model = train_arm_model(1, seed=0, n_max=10)
     model.xcsf.population_.meta[:2] = 0            # an empty population
@@ -627,7 +628,7 @@ def test_reaching_with_a_real_model_without_classifiers_is_no_model(tmp_path):
 def test_arm_model_refuses_postures_outside_its_ranges():
     from tasks.forward_model import RANGE_SLACK_DEG, train_arm_model
     from tasks.reaching import ReachTest
-    from tasks.suite import reach
+    from tasks.closed_loop import reach
 
     model = train_arm_model(300, seed=0, n_max=30)
     for posture, words in [([151.0, 10, 10], "shoulder angle 151"), ([0, -0.5, 10], "elbow"),

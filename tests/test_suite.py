@@ -8,16 +8,10 @@ import numpy as np
 import pytest
 
 from tasks import arm
-from tasks import arm_experiments as ex
-from tasks.reaching import ReachTest, suite_tests
-from tasks.suite import (
-    OUTCOMES,
-    format_table,
-    load_results,
-    reach,
-    run_suite,
-    save_results,
-)
+from tasks.experiments import arm_runs as ex
+from tasks.closed_loop import reach, run_suite
+from tasks.reaching import OUTCOMES, ReachTest, suite_tests
+from tasks.results import format_table, load_results, save_results
 
 RECORD_KEYS = {"index", "start", "goal", "success", "outcome", "steps", "path_efficiency", "final_distance",
                "min_distance", "postures", "hand_path"}
@@ -232,13 +226,12 @@ def test_learned_model_reaches_like_the_paper():
             assert s["n_success"] == 78 and s["mean_path_efficiency"] >= 0.93
 
 
-class ReferencePlant(arm.Plant):
+class ReferencePhysics(arm.ArmPhysics):
     """The kinematic step through the public, checked ``set_posture`` (a full ``mj_forward``)."""
 
-    def step(self, joint_change_deg):
-        wanted = np.clip(self.posture() + joint_change_deg, self.ranges_deg[:, 0], self.ranges_deg[:, 1])
-        self.physics.set_posture(wanted)
-        return self.posture(), self.hand_position()
+    def _place(self, change_deg):
+        ranges = self.joint_ranges_deg()
+        self.set_posture(np.clip(self.posture() + change_deg, ranges[:, 0], ranges[:, 1]))
 
 
 @pytest.fixture(scope="module")
@@ -256,11 +249,11 @@ def test_compiled_loop_reproduces_the_numpy_reference_loop(learned_model, method
     from reference_control import REFERENCE_CONTROLLERS
 
     tests = suite_tests(0.1)[::7] + suite_tests(0.3)[::5]
-    fast_plant, slow_plant = arm.Plant(), ReferencePlant()
+    fast_physics, slow_physics = arm.load_physics(), ReferencePhysics.from_xml_path(str(arm.MODEL_PATH))
     reached = 0
     for t in tests:
-        fast = reach(learned_model, t, method, plant=fast_plant, max_steps=300)
-        slow = reach(learned_model, t, method, plant=slow_plant, max_steps=300,
+        fast = reach(learned_model, t, method, physics=fast_physics, max_steps=300)
+        slow = reach(learned_model, t, method, physics=slow_physics, max_steps=300,
                      controller=REFERENCE_CONTROLLERS[method]())
         assert (fast["outcome"], fast["steps"]) == (slow["outcome"], slow["steps"]), t.index
         if fast["success"]:  # (a run that times out circling near a limit lets rounding grow)
@@ -285,7 +278,7 @@ def test_lockstep_engine_gives_the_sequential_records_bit_for_bit(learned_model,
 
 
 def test_engine_choice_and_errors(learned_model, tests03):
-    from tasks.suite import reach_lockstep
+    from tasks.closed_loop import reach_lockstep
 
     with pytest.raises(ValueError, match="engine"):
         run_suite(learned_model, "pinv", tests03[:1], engine="parallel")
@@ -295,7 +288,7 @@ def test_engine_choice_and_errors(learned_model, tests03):
         run_suite(ExactModel(), "pinv", tests03[:1], engine="lockstep")  # no jacobians_batch
     with pytest.raises(ValueError, match="lockstep"):
         run_suite(learned_model, "pinv", tests03[:1], plant_mode="dynamic", engine="lockstep")
-    from control import make_controller
+    from control.methods import make_controller
     with pytest.raises(ValueError, match="max_steps"):
         reach_lockstep(learned_model, tests03[:1], make_controller("pinv"), arm.Plant(), max_steps=-1)
     with pytest.raises(TypeError, match="ReachTest"):
@@ -312,3 +305,41 @@ def test_lockstep_trajectories_longer_than_the_first_buffer(learned_model):
     _, lock = run_suite(learned_model, "zero", tests, max_steps=600, engine="lockstep")
     assert lock == seq
     assert max(r["steps"] for r in lock) > 512
+
+
+def _plain_dm_env_loop(model, test, method):
+    """One test through nothing but a dm_env loop over ``reaching.load``: the agent reads the
+    observation, asks the model (or the env's true Jacobian) for the local models and steps."""
+    from control.methods import make_controller
+    from tasks import reaching
+
+    env = reaching.load("reach", test=test)
+    controller = make_controller(method)
+    ts = env.reset()
+    while not ts.last():
+        o = ts.observation
+        if method == "oracle":
+            J, num, fit = env.physics.hand_jacobian()[None], np.ones(1), np.ones(1)
+        else:
+            J, num, fit = model.jacobians(o["posture"])
+        ts = env.step(controller(J, num, fit, o["posture"], o["hand"], o["target"]))
+    return env.task.outcome, env.task.steps, np.array(env.task.hands)
+
+
+@pytest.mark.parametrize("method", ["pinv", "transpose", "zero", "oracle"])
+def test_suite_runner_implements_the_dm_env_task(learned_model, method):
+    """The 78 tests (border 0.3) and 100 random ones (border 0.1) through a plain dm_env loop and
+    through run_suite (its lockstep engine for the learned methods): the same outcome and step count
+    on every test, and the same hand path to the last bit."""
+    from tasks.reaching import random_tests
+
+    tests = suite_tests(0.3) + random_tests(100, 0.1, np.random.default_rng(11))
+    summary, records = run_suite(learned_model, method, tests)
+    assert summary["n_tests"] == 178
+    outcomes = {}
+    for t, rec in zip(tests, records):
+        outcome, steps, hands = _plain_dm_env_loop(learned_model, t, method)
+        assert (rec["outcome"], rec["steps"]) == (outcome, steps), t.index
+        assert rec["hand_path"] == np.round(hands, 8).tolist(), t.index
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+    assert outcomes.get("reached", 0) >= 170, outcomes

@@ -126,7 +126,7 @@ def fig56_specs(runs: int = 10, iterations: int = 120_000, compaction: int | Non
                 record_every: int = 1000, xcsf_kwargs: dict | None = None) -> list[dict]:
     """The runs of Figures 5/6: one per seed, each evaluated on every test border with every method."""
     _check_counts(runs, seed_start)
-    from tasks.suite import METHODS
+    from control.methods import METHODS
 
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
