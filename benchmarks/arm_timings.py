@@ -59,8 +59,10 @@ from scaling import loadavg, machine_meta, shown, write_json  # noqa: E402
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "arm_timings.json")
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
-METHODS = ("zero", "transpose", "pinv", "oracle")
-SWEEP_METHODS = ("zero", "transpose", "pinv")
+from control.methods import METHODS as REGISTRY  # noqa: E402
+
+METHODS = tuple(REGISTRY)
+SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].needs_model)
 BORDERS = (0.3, 0.1)
 SWEEP = {"runs": 10, "iterations": 120_000, "eval_every": 10_000}
 
@@ -188,7 +190,7 @@ def _suite(model, method, border, engine="auto"):
         s, records = run_suite(model, method, tests, engine=engine)
     steps = sum(r["steps"] for r in records)
     if engine == "auto":
-        engine = "sequential" if method == "oracle" else "lockstep"
+        engine = "lockstep" if REGISTRY[method].needs_model else "sequential"
     return {"method": method, "engine": engine, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
             "steps": steps, "us_per_step": 1e6 * c.wall / max(steps, 1),
             "cpu_us_per_step": 1e6 * c.cpu / max(steps, 1), "n_success": s["n_success"],

@@ -25,7 +25,7 @@ Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untim
      Jacobians per radian);
    - controller: ``Controller.commands`` / ``__call__`` (input checks, the compiled inversion,
      rescaling to 1.8 degrees);
-   - plant: ``tasks.arm.Plant.step_many`` / ``step`` (clip, MuJoCo ``mj_kinematics``, reading posture
+   - plant: ``tasks.arm.Plant.step_many`` / ``ArmPhysics.move`` (clip, MuJoCo ``mj_kinematics``, reading posture
      and hand);
    - loop overhead: everything else in ``reach_lockstep`` / ``reach`` / ``run_suite`` (distance checks,
      trajectories, rounding them for the record, path efficiency, summaries).
@@ -124,7 +124,7 @@ def breakdown(model, method, tests, engine) -> dict:
             t.wrap(learning, "match_set", "matching")
             t.wrap(model, "jacobians", "jacobians")
             t.wrap(inverse.Controller, "__call__", "controller")
-            t.wrap(arm.Plant, "step", "plant")
+            t.wrap(arm.ArmPhysics, "move", "plant")
         load = os.getloadavg()[0]
         gc.collect()  # a full collection of the previous run's garbage would otherwise land in this one
         w0, c0 = time.perf_counter(), time.process_time()

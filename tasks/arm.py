@@ -28,6 +28,8 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
+from tasks.modes import PLANT_MODES
+
 __all__ = [
     "LIMB_LENGTHS",
     "REACH",
@@ -85,8 +87,6 @@ HAND_SITE = "hand"
 TARGET_SITE = "target"
 TARGET_BODY = "target"
 
-#: The two meanings of a control step (``ArmPhysics.move``).
-PLANT_MODES = ("kinematic", "dynamic")
 #: Dynamic mode: the servos have settled within this many degrees of the command (and move less than
 #: that per check interval), checked every SETTLE_CHECK_EVERY physics steps (2 ms each), for at most
 #: MAX_SETTLE_STEPS steps (4 s) per control step.

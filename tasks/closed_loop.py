@@ -26,7 +26,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import IO, Protocol, Sequence
+from typing import IO, Any, Protocol, Sequence
 
 import numpy as np
 
@@ -64,7 +64,7 @@ class TrueJacobian:
         return self.physics.hand_jacobian()[None], self._one, self._one
 
 
-def jacobian_source(method: Method, model, physics: arm.ArmPhysics):
+def jacobian_source(method: Method, model: Any, physics: arm.ArmPhysics) -> JacobianSource:
     """What ``method`` inverts: ``model`` (checked) for a learned-model method, the true Jacobian of
     ``physics`` for a true-Jacobian one."""
     if not method.needs_model:
@@ -87,8 +87,8 @@ def _check_budget(max_steps, radius):
     return max_steps
 
 
-def run_episode(env, source: JacobianSource | None, controller: Controller, method: str | None = None,
-                model=None) -> dict:
+def run_episode(env: Any, source: JacobianSource | None, controller: Controller, method: str | None = None,
+                model: Any = None) -> dict:
     """Runs one episode of a reaching environment (``tasks.reaching.load``) in a plain dm_env loop;
     returns its record. The agent: the local models at the observed posture (``source``, or, when
     None, what ``method`` needs: ``model`` or the env's true Jacobian), the controller's command
@@ -131,7 +131,7 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
     return run_episode(env, jacobian_source(m, model, physics), controller)
 
 
-def reach_lockstep(model, tests: Sequence[ReachTest], controller: Controller, plant: arm.Plant,
+def reach_lockstep(model: Any, tests: Sequence[ReachTest], controller: Controller, plant: arm.Plant,
                    max_steps: int = DEFAULT_MAX_STEPS, radius: float = SUCCESS_RADIUS) -> list[dict]:
     """The tests side by side, step by step, under the reaching task's rules (module docstring);
     ``model`` must have ``jacobians_batch(postures) -> (J (S, 2, 3), numerosity (S,), fitness (S,),

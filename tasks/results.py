@@ -19,7 +19,7 @@ import numpy as np
 
 from xcsf._files import write_json
 from tasks import metrics
-from tasks.reaching import OUTCOMES
+from tasks.reaching import OUTCOMES, ReachTest
 
 __all__ = ["RESULTS_FORMAT", "RESULTS_VERSION", "make_record", "summarise_records", "format_table",
            "save_results", "load_results"]
@@ -31,8 +31,8 @@ _POSTURE_DECIMALS = 6
 _HAND_DECIMALS = 8
 
 
-def make_record(test, outcome: str, steps: int, final_distance: float, min_distance: float, postures, hand_path,
-                radius: float) -> dict:
+def make_record(test: ReachTest, outcome: str, steps: int, final_distance: float, min_distance: float,
+                postures: np.ndarray, hand_path: np.ndarray, radius: float) -> dict:
     """The record of one finished test (see the module docstring)."""
     goal = np.asarray(test.goal, dtype=float)
     success = outcome == "reached"

@@ -183,3 +183,11 @@ def test_bad_inputs_give_one_line(tmp_path, capsys, model_file):
     notdir.write_text("x")
     e(["demo", "--iterations", "10", "--out-dir", str(notdir)], "not a folder")
     assert not (tmp_path / "r.json").exists()  # nothing was written by a refused command
+
+
+def test_command_lines_import_no_mujoco_before_a_command_runs():
+    """--help and argument errors stay fast, and a render command can still pick EGL before MuJoCo loads."""
+    code = ("import sys; import tasks.cli.main, tasks.cli.experiments; tasks.cli.main.build_parser(); "
+            "tasks.cli.experiments.build_parser(); print('mujoco' in sys.modules)")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.strip() == "False", p.stderr

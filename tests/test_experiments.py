@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import tasks.experiments as ex
+import tasks.experiments.function_runs as ex
 from tasks.experiments.function_runs import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
 from tasks.cli.experiments import main
 
@@ -214,21 +214,6 @@ def test_dask_with_an_existing_client(tmp_path):
     assert curves_equal(recs[0], recs2[0])
 
 
-def test_ray_missing_or_bad_engine(tmp_path):
-    with pytest.raises(ValueError, match="engine='spark'"):
-        run_sweep(sweep_specs(), tmp_path, engine="spark")
-    with pytest.raises(ValueError, match="jobs=0"):
-        run_sweep(sweep_specs(), tmp_path, jobs=0)
-    with pytest.raises(ValueError, match="more than once"):
-        run_sweep([tiny(), tiny()], tmp_path)
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        with pytest.raises(ImportError, match="ray package"):
-            run_sweep(sweep_specs()[:1], tmp_path, engine="ray", progress=False)
-    else:
-        pytest.skip("ray is installed; its engine is not exercised here")
-
 
 def test_load_records_skips_other_json(tmp_path):
     run_sweep(sweep_specs()[:1], tmp_path, engine="serial", progress=False)
@@ -307,9 +292,7 @@ def test_figure13_command(tmp_path, capsys):
     ([], "required"),
 ])
 def test_bad_arguments_exit_with_one_line(argv, match, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code != 0
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
 
@@ -324,19 +307,6 @@ def test_bad_values_report_one_line_without_traceback(tmp_path):
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--snapshot (2000) must not exceed --iterations (1000)" in lines[0]
-
-
-def test_ray_engine_without_ray_is_a_clean_cli_error(tmp_path, capsys):
-    try:
-        import ray  # noqa: F401
-        pytest.skip("ray is installed")
-    except ImportError:
-        pass
-    rc = main(["figure13", "--iterations", "100", "--snapshot", "50", "--compaction", "80",
-               "--n-max", "20", "--engine", "ray", "--no-progress", "--out", str(tmp_path)])
-    assert rc != 0
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "ray package" in err[0]
 
 
 # ---------------------------------------------------------------------------------------- the claims

@@ -442,7 +442,7 @@ def test_this_version_still_writes_the_fixture_models():
 
 # ================================================================================ sweeps
 def test_pool_reruns_only_the_runs_of_the_dead_worker(tmp_path):
-    from tasks.pool import WorkerDied, run_in_processes
+    from tasks.experiments.sweep import WorkerDied, run_in_processes
 
     items = [("a", str(tmp_path), False), ("b", str(tmp_path), True), ("c", str(tmp_path), False),
              ("d", str(tmp_path), "always")]
@@ -465,7 +465,7 @@ def test_pool_reruns_only_the_runs_of_the_dead_worker(tmp_path):
 
 
 def test_sweep_whose_worker_is_killed_reruns_only_its_unfinished_runs(tmp_path, monkeypatch):
-    import tasks.experiments as ex
+    import tasks.experiments.function_runs as ex
     from tasks.experiments.function_runs import RunSpec, run_one, run_sweep, spec_path
 
     specs = [RunSpec(function="f1", k=2, m=1, a=1.0, b=1.0, n_max=40, iterations=600,
@@ -729,8 +729,8 @@ def test_resuming_is_logged(tmp_path, caplog):
 
 
 def _public_callables():
-    from control import inverse
-    from tasks import forward_model, reaching, suite
+    from control import inverse, methods
+    from tasks import closed_loop, forward_model, reaching, results
     from xcsf import checkpoint, io
 
     out = [getattr(XCSF, n) for n in ("__init__", "fit", "partial_fit", "predict", "score", "match_set",
@@ -742,10 +742,10 @@ def _public_callables():
             if inspect.isfunction(getattr(forward_model, n))]
     out += [f for n, f in vars(forward_model.ArmForwardModel).items()
             if inspect.isfunction(f) and not n.startswith("_")]
-    out += [getattr(suite, n) for n in suite.__all__ if inspect.isfunction(getattr(suite, n))]
+    out += [getattr(m, n) for m in (closed_loop, results) for n in m.__all__ if inspect.isfunction(getattr(m, n))]
     out += [getattr(reaching, n) for n in ("suite_tests", "load_tests", "save_tests", "random_tests",
                                             "reach", "load")]
-    out += [inverse.make_controller, inverse.step_direction, inverse.rescale]
+    out += [methods.get_method, methods.make_controller, inverse.step_direction, inverse.rescale]
     return out
 
 

@@ -199,7 +199,7 @@ def test_joint_positions_match_mujoco_bodies():
     d = physics.named.data
     mujoco_pts = np.array([d.xpos["base"][:2], d.xpos["forearm"][:2], d.xpos["hand_limb"][:2],
                            d.site_xpos["hand"][:2]])
-    np.testing.assert_allclose(render.joint_positions(posture), mujoco_pts, atol=1e-9)
+    np.testing.assert_allclose(arm.joint_positions(posture), mujoco_pts, atol=1e-9)
 
 
 def test_importing_render_does_not_import_mujoco():
@@ -215,7 +215,7 @@ def test_importing_render_does_not_import_mujoco():
 
 
 # --------------------------------------------------------------------------------------------------
-# no EGL: one line, exit 1, no traceback
+# no EGL: one line, exit 2, no traceback
 
 _HIDE_GL_LIBS = """
 import ctypes, ctypes.util, sys
@@ -227,11 +227,11 @@ def _no_gl(self, name, *a, **k):
 ctypes.CDLL.__init__ = _no_gl
 _find = ctypes.util.find_library
 ctypes.util.find_library = lambda n: None if n in ("EGL", "OpenGL", "GL") else _find(n)
-from tasks.render_cli import main
+from tasks.cli.main import main
 sys.exit(main(sys.argv[1:]))
 """
 
-_CLI = "import sys; from tasks.render_cli import main; sys.exit(main(sys.argv[1:]))"
+_CLI = "import sys; from tasks.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 
 @pytest.mark.parametrize("how", ["no_vendor_driver", "no_libegl"])
@@ -241,7 +241,7 @@ def test_without_egl_render_says_what_to_install_in_one_line(tmp_path, how):
         proc = _run(_CLI, *args, __EGL_VENDOR_LIBRARY_FILENAMES=str(tmp_path / "none.json"))
     else:  # libEGL / libOpenGL absent, as on a machine without the Debian packages
         proc = _run(_HIDE_GL_LIBS, *args)
-    assert proc.returncode == 1, (proc.stdout, proc.stderr)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -336,22 +336,25 @@ def _png_ok(path):
 
 
 def test_figure7_writes_a_png(tmp_path):
-    from tasks import reaching
+    from tasks import arm, reaching
+    from tasks.plots.arm import figure7
 
     tests = reaching.suite_tests(0.3)
     trajs, goals = [], []
     for i in (0, 13, 26, 39, 52, 65):  # two starts for each of the three goals
         t = tests[i]
-        trajs.append(np.linspace(t.start, t.goal_posture, 25))
+        trajs.append(arm.joint_positions(np.linspace(t.start, t.goal_posture, 25)))
         goals.append(t.goal)
-    render.figure7(trajs, goals, tmp_path / "f7.png", titles=["low", "centre", "high"], suptitle="straight lines")
+    figure7(trajs, goals, tmp_path / "f7.png", titles=["low", "centre", "high"], suptitle="straight lines")
     img = _png_ok(tmp_path / "f7.png")
     assert img.shape[1] > 2 * img.shape[0]  # three panels side by side
     with pytest.raises(ValueError):
-        render.figure7(trajs, goals[:-1], tmp_path / "bad.png")
+        figure7(trajs, goals[:-1], tmp_path / "bad.png")
 
 
 def test_plot_conditions_writes_a_png(tmp_path):
+    from tasks.plots.arm import plot_conditions
+
     rng = np.random.default_rng(0)
     n = 200
 
@@ -360,20 +363,22 @@ def test_plot_conditions_writes_a_png(tmp_path):
         return {"center": rng.uniform(size=(k, 3)), "stretch": rng.uniform(0.05, 0.4, size=(k, 3)),
                 "rotation": q, "numerosity": rng.integers(1, 20, size=k)}
 
-    render.plot_conditions(pop(n), tmp_path / "one.png")
+    plot_conditions(pop(n), tmp_path / "one.png")
     _png_ok(tmp_path / "one.png")
-    render.plot_conditions([pop(n), pop(20)], tmp_path / "two.png", titles=["before", "after"])
+    plot_conditions([pop(n), pop(20)], tmp_path / "two.png", titles=["before", "after"])
     two = _png_ok(tmp_path / "two.png")
     one = _png_ok(tmp_path / "one.png")
     assert two.shape[0] > 1.5 * one.shape[0]  # one row per population
 
 
 def test_projected_ellipse_is_the_shadow_of_the_ellipsoid():
+    from tasks.plots.arm import projected_ellipses
+
     rng = np.random.default_rng(1)
     q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     s = np.array([0.3, 0.1, 0.05])
     c = np.array([0.5, 0.4, 0.6])
-    xy, w, h, ang = render.projected_ellipses(c[None], s[None], q[None], (0, 2), scale=1.0)
+    xy, w, h, ang = projected_ellipses(c[None], s[None], q[None], (0, 2), scale=1.0)
     # brute force: extent of the ellipsoid's points along directions in the (x0, x2) plane
     z = rng.normal(size=(200000, 3))
     z /= np.linalg.norm(z, axis=1, keepdims=True)
@@ -386,22 +391,26 @@ def test_projected_ellipse_is_the_shadow_of_the_ellipsoid():
     assert np.max(minor @ shadow) == pytest.approx(h[0] / 2, rel=1e-3)
     np.testing.assert_allclose(xy[0], c[[0, 2]])
     # axis-aligned: the stretches themselves, times the scale
-    _, w2, h2, _ = render.projected_ellipses(c[None], s[None], np.eye(3)[None], (0, 1), scale=0.2)
+    _, w2, h2, _ = projected_ellipses(c[None], s[None], np.eye(3)[None], (0, 1), scale=0.2)
     assert (w2[0], h2[0]) == pytest.approx((2 * 0.2 * 0.3, 2 * 0.2 * 0.1))
 
 
 def test_plot_jacobian_field_writes_a_png(tmp_path):
     from tasks import arm
+    from tasks.forward_model import jacobian_field
+    from tasks.plots.arm import plot_jacobian_field
 
-    calls = []
+    class Model:  # the ArmForwardModel.jacobians shape: (J (M,2,3), numerosity, fitness)
+        calls = []
 
-    def learned(posture):  # the ArmForwardModel.jacobians shape: (J (M,2,3), numerosity, fitness)
-        calls.append(posture)
-        J = arm.analytic_jacobian(posture)
-        return np.stack([J * 0.9, J * 1.1]), np.array([1.0, 1.0]), np.array([0.5, 0.5])
+        def jacobians(self, posture):
+            self.calls.append(posture)
+            J = arm.analytic_jacobian(posture)
+            return np.stack([J * 0.9, J * 1.2]), np.array([1.0, 1.0]), np.array([0.75, 0.25])
 
-    render.plot_jacobian_field(learned, tmp_path / "jac.png", n=4)
+    hands, learned, true, wrist = jacobian_field(Model(), n=4)
+    assert len(Model.calls) == 16 and wrist == 70.0
+    np.testing.assert_allclose(learned, true * (0.9 * 0.75 + 1.2 * 0.25))  # the fitness-weighted mean
+    np.testing.assert_allclose(hands, arm.hand_positions(np.array(Model.calls)), atol=1e-12)
+    plot_jacobian_field(hands, learned, true, tmp_path / "jac.png", wrist_deg=wrist)
     _png_ok(tmp_path / "jac.png")
-    assert len(calls) == 16
-    np.testing.assert_allclose(render._mean_jacobian(learned(np.array([10.0, 20.0, 30.0]))),
-                               arm.analytic_jacobian([10.0, 20.0, 30.0]))

@@ -109,7 +109,8 @@ def cmd_figure2(args) -> int:
                        "n_max": args.n_max, "eval_every": args.eval_every, "n_test": args.n_test,
                        "k": 3, "b": 1.0, "seeds": list(range(args.seed0, args.seed0 + args.runs))}
     write_json(out / "figure2.json", agg, compact=True, make_folder=True)
-    plot_figure2(agg, out / "figure2.png", args.n_max, compaction)
+    plot_figure2(agg, out / "figure2.png", args.n_max, compaction, functions=FIG2_FUNCTIONS, ms=FIG2_M,
+                 amplitudes=FIG2_A)
     print(figure2_table(agg))
     print(f"wrote {out / 'figure2.json'} and {out / 'figure2.png'} ({len(records)} runs in {out / 'runs'})")
     return 0

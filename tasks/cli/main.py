@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from control.methods import METHODS
-from tasks.arm import PLANT_MODES
+from tasks.modes import PLANT_MODES
 from tasks.cli import render as render_cli
 from tasks.cli._args import Parser, UsageError, border, compaction, integer, run_command
 

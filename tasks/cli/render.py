@@ -23,10 +23,10 @@ import sys
 from pathlib import Path
 
 from control.methods import METHODS, get_method
-from tasks.arm import PLANT_MODES
+from tasks.modes import PLANT_MODES
 from tasks.cli._args import UsageError
 
-__all__ = ["COMMANDS", "add_render_parser", "run_render", "main"]
+__all__ = ["COMMANDS", "add_render_parser", "run_render"]
 
 COMMANDS = ("render", "figure7", "conditions", "jacobians")
 _GOAL_NAMES = ("low", "centre", "high")  # suite goal order: all-low, all-centre, all-high posture
@@ -65,7 +65,7 @@ def add_render_parser(subparsers) -> None:
     p.add_argument("--fps", type=float, default=30.0)
     p.add_argument("--stride", type=int, default=1, help="render every N-th step (the last is always shown)")
     p.add_argument("--hold", type=float, default=1.0, help="seconds the last frame is held (default 1)")
-    p.add_argument("--gif", action="store_true", help="also write a small GIF per test")
+    p.add_argument("--gif", action="store_true", help="also write a small GIF per test (and of the montage)")
     p.add_argument("--gif-width", type=int, default=320, help="GIF width in pixels (default 320)")
     p.add_argument("--gif-fps", type=float, default=15.0, help="GIF frame rate (frames are dropped to match)")
     p.add_argument("--montage", action="store_true", help="also montage.mp4 and montage.png: all tests side by side")
@@ -314,10 +314,15 @@ def _render_montage(args, records, out: Path, progress: bool):
                                                  caption=short(int(rec["index"])), hand_path=rec.get("hand_path"))
                    for rec in records]
 
+        gif_every = max(1, round(args.fps / args.gif_fps))
+        gif_frames = []
+
         def frames():
             nonlocal last
-            for f in render.iter_montage(sources, cols, tile_w, gap, max_width=10 ** 6):
+            for k, f in enumerate(render.iter_montage(sources, cols, tile_w, gap, max_width=10 ** 6)):
                 last = f
+                if args.gif and k % gif_every == 0:
+                    gif_frames.append(f.copy())
                 if bar is not None:
                     bar.update(1)
                 yield f
@@ -330,7 +335,12 @@ def _render_montage(args, records, out: Path, progress: bool):
                 bar.close()
     png = out / "montage.png"
     render.write_png(np.asarray(last), png)
-    return [str(path), str(png)]
+    written = [str(path), str(png)]
+    if args.gif:  # the montage as a GIF, each tile about --gif-width wide
+        gif = out / "montage.gif"
+        render.write_gif(gif_frames, gif, fps=args.fps / gif_every, scale=min(1.0, args.gif_width / tile_w))
+        written.append(str(gif))
+    return written
 
 
 def _cmd_figure7(args) -> int:

@@ -3,10 +3,6 @@ the conditions of a population as ellipses over [0, 1]^2 (Figures 1 and 3). They
 and aggregates of ``tasks.experiments.function_runs`` as arguments."""
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from ._figure import save_figure
 
 #: The paper draws each condition at 20% of its size.
@@ -14,18 +10,20 @@ ELLIPSE_SCALE = 0.2
 
 __all__ = ["plot_figure2", "ellipse_params", "draw_conditions", "plot_figure1", "plot_figure3"]
 
-def plot_figure2(agg: dict, path, n_max: int, compaction=None, eps0=0.01):
-    """Three panels (a) f1, (b) f2, (c) f3: error (solid) and macro-classifiers / N (dashed) on
-    one log axis against learning iterations, one colour per (m, a)."""
+def plot_figure2(agg: dict, path, n_max: int, compaction=None, eps0=0.01, functions=("f1", "f2", "f3"),
+                 ms=(1, 2, 3), amplitudes=(1.0, 2.0)):
+    """One panel per function ((a) f1, (b) f2, (c) f3): error (solid) and macro-classifiers / N
+    (dashed) on one log axis against learning iterations, one colour per (m, a)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), sharey=True)
+    fig, axes = plt.subplots(1, len(functions), figsize=(5 * len(functions), 4.6), sharey=True, squeeze=False)
+    axes = axes[0]
     colours = {(m, a): plt.cm.tab10(i) for i, (m, a) in
-               enumerate((m, a) for a in FIG2_A for m in FIG2_M)}
-    for ax, f, letter in zip(axes, FIG2_FUNCTIONS, "abc"):
+               enumerate((m, a) for a in amplitudes for m in ms)}
+    for ax, f, letter in zip(axes, functions, "abcdefgh"):
         for entry in agg["configs"]:
             c = entry["config"]
             if c["function"] != f:
@@ -46,7 +44,7 @@ def plot_figure2(agg: dict, path, n_max: int, compaction=None, eps0=0.01):
         ax.grid(True, which="major", alpha=0.3)
     axes[0].set_ylabel(f"mean abs. error (solid), macro-classifiers / {n_max} (dashed)")
     handles = [Line2D([], [], color=colours[(m, a)], lw=2.4 - 0.6 * (m - 1), label=f"m={m}, a={a:g}")
-               for a in FIG2_A for m in FIG2_M]
+               for a in amplitudes for m in ms]
     handles += [Line2D([], [], color="k", ls="-", label="error"),
                 Line2D([], [], color="k", ls="--", label="macro / N"),
                 Line2D([], [], color="0.75", ls="-", label=f"eps0 = {eps0:g}")]

@@ -7,6 +7,7 @@ several tests' frames. Every file is written to a temporary file beside the targ
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np

@@ -1,0 +1,136 @@
+"""The layering of ../shared/DESIGN.md, checked on the source: every import statement (module level
+and inside functions) of xcsf/, control/ and tasks/ is read with ``ast``, and
+
+- ``xcsf`` imports nothing of the project outside ``xcsf``;
+- ``control`` imports neither ``xcsf`` nor MuJoCo / dm_control, nor ``tasks``;
+- ``tasks.plots`` imports no MuJoCo, no XCSF estimator and nothing of ``tasks`` outside itself (the
+  one file writer ``xcsf._files`` is allowed);
+- nothing imports in a circle: the graph of project modules is acyclic;
+- no source file of those packages is over 600 lines.
+"""
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("xcsf", "control", "tasks")
+MAX_LINES = 600
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _sources():
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            yield _module_name(path), path
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """Absolute names of every module ``path`` imports (relative imports resolved)."""
+    is_pkg = path.name == "__init__.py"
+    base = name.split(".") if is_pkg else name.split(".")[:-1]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                stem = base[:len(base) - node.level + 1]
+                mod = ".".join(stem + ([node.module] if node.module else []))
+            else:
+                mod = node.module
+            out.add(mod)
+            out.update(f"{mod}.{a.name}" for a in node.names)  # "from pkg import module"
+    return out
+
+
+def graph() -> dict[str, set[str]]:
+    modules = dict(_sources())
+    return {name: {m for m in _imports(name, path) if m in modules and m != name}
+            for name, path in modules.items()}
+
+
+def _all_imports():
+    return {name: _imports(name, path) for name, path in _sources()}
+
+
+def _top(m):
+    return m.split(".")[0]
+
+
+def test_xcsf_imports_nothing_of_the_project():
+    bad = {n: sorted(m for m in imps if _top(m) in ("tasks", "control"))
+           for n, imps in _all_imports().items() if n.startswith("xcsf")}
+    assert {n: v for n, v in bad.items() if v} == {}
+
+
+def test_control_imports_neither_xcsf_nor_mujoco():
+    bad = {n: sorted(m for m in imps if _top(m) in ("xcsf", "tasks", "mujoco", "dm_control", "dm_env"))
+           for n, imps in _all_imports().items() if n.startswith("control")}
+    assert {n: v for n, v in bad.items() if v} == {}
+
+
+def test_plots_draw_only_what_they_are_given():
+    allowed = {"xcsf._files", "xcsf._files.atomic_path", "xcsf"}
+    bad = {n: sorted(m for m in imps if (_top(m) in ("mujoco", "dm_control", "control")
+                                         or (_top(m) == "xcsf" and m not in allowed)
+                                         or (_top(m) == "tasks" and not m.startswith("tasks.plots"))))
+           for n, imps in _all_imports().items() if n.startswith("tasks.plots")}
+    assert {n: v for n, v in bad.items() if v} == {}
+
+
+def find_cycle(g: dict[str, set[str]]):
+    """A list of modules that import each other in a circle, or None (depth-first search)."""
+    state, stack = {}, []
+
+    def visit(n):
+        state[n] = "open"
+        stack.append(n)
+        for m in sorted(g.get(n, ())):
+            if state.get(m) == "open":
+                return stack[stack.index(m):] + [m]
+            if m not in state:
+                found = visit(m)
+                if found:
+                    return found
+        stack.pop()
+        state[n] = "done"
+        return None
+
+    for n in sorted(g):
+        if n not in state:
+            found = visit(n)
+            if found:
+                return found
+    return None
+
+
+def _without_package_reexports(g):
+    """A package's ``__init__`` that re-exports its submodules is not a circle with them: drop the
+    edge submodule -> its own parent package (importing ``tasks.render.frames`` runs
+    ``tasks/render/__init__`` first anyway, which is the same dependency seen from the other side)."""
+    return {n: {m for m in deps if not n.startswith(m + ".")} for n, deps in g.items()}
+
+
+def test_no_import_circle():
+    assert find_cycle(_without_package_reexports(graph())) is None
+
+
+def test_cycle_finder_finds_a_planted_circle():
+    g = _without_package_reexports(graph())
+    g["xcsf.io"] = set(g["xcsf.io"]) | {"tasks.closed_loop"}
+    g["tasks.closed_loop"] = set(g["tasks.closed_loop"]) | {"xcsf.io"}
+    cycle = find_cycle(g)
+    assert cycle is not None and cycle[0] == cycle[-1] and {"xcsf.io", "tasks.closed_loop"} <= set(cycle)
+
+
+@pytest.mark.parametrize("name, path", list(_sources()), ids=[n for n, _ in _sources()])
+def test_source_files_stay_short(name, path):
+    n = len(path.read_text().splitlines())
+    assert n <= MAX_LINES or "generated" in path.read_text()[:400].lower(), f"{path.name}: {n} lines"
