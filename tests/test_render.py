@@ -276,7 +276,7 @@ def test_render_command_writes_videos_gif_montage(tmp_path, rendered):
                 "--no-progress", timeout=180)
     assert proc.returncode == 0, proc.stderr[-3000:]
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["montage.mp4", "montage.png", "results.json", "test_00.gif", "test_00.mp4",
+    assert names == ["montage.gif", "montage.mp4", "montage.png", "results.json", "test_00.gif", "test_00.mp4",
                      "test_40.gif", "test_40.mp4"]
     results = json.loads((out / "results.json").read_text())
     steps = {r["index"]: r["steps"] for r in results["tests"]}
@@ -286,6 +286,10 @@ def test_render_command_writes_videos_gif_montage(tmp_path, rendered):
         assert video.shape == (render.trajectory_frame_count(steps[i] + 1, 1, 10, 0.3), 120, 160, 3)
     montage = mediapy.read_video(out / "montage.mp4")
     assert len(montage) == max(render.trajectory_frame_count(s + 1, 1, 10, 0.3) for s in steps.values())
+    from PIL import Image
+
+    with Image.open(out / "montage.gif") as gif:  # tiles narrower than --gif-width: not scaled
+        assert 2 <= gif.n_frames <= len(montage) and gif.size == (montage.shape[2], montage.shape[1])
 
 
 # --------------------------------------------------------------------------------------------------
