@@ -449,7 +449,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
 def _resume(path, run):
     from xcsf.checkpoint import check_same_run, load_checkpoint, restore_rng
 
-    saved = load_checkpoint(path)
+    saved = load_checkpoint(path, XCSF)
     check_same_run(path, saved.state, run)
     est = saved.model
     position = saved.state.get("position")

@@ -735,7 +735,7 @@ def _public_callables():
     out = [getattr(XCSF, n) for n in ("__init__", "fit", "partial_fit", "predict", "score", "match_set",
                                        "local_models", "classifiers", "summary", "save", "set_params")]
     out.append(XCSF.load.__func__)
-    out += [io.save_model, io.load_model, io.read_model]
+    out += [io.write_model_file, io.read_model_file]
     out += [getattr(checkpoint, n) for n in checkpoint.__all__ if inspect.isfunction(getattr(checkpoint, n))]
     out += [getattr(forward_model, n) for n in forward_model.__all__
             if inspect.isfunction(getattr(forward_model, n))]

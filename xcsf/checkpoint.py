@@ -11,6 +11,10 @@ a checkpoint as the model it holds.
 
 Used by ``XCSF.fit(..., checkpoint=path, checkpoint_every=N, resume=True)`` and by
 ``tasks.forward_model.train_arm_model`` (``xcsf-arm train --checkpoint PATH``).
+
+This module builds on :mod:`xcsf.io` alone, not on the estimator: a model gives its file state
+(``model._to_file_state()``) to ``save_checkpoint``, and ``load_checkpoint`` hands the file state
+to the class it is given (``model_type._from_file_state``, e.g. ``load_checkpoint(path, XCSF)``).
 """
 from __future__ import annotations
 
@@ -20,14 +24,11 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Dict, NamedTuple, Optional, Union
+from typing import Any, Dict, NamedTuple, Optional, Protocol, Tuple, Union
 
 import numpy as np
 
-from .io import ModelFileError, read_model, save_model
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .estimator import XCSF
+from .io import ModelFile, ModelFileError, read_model_file, write_model_file
 
 __all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "Checkpoint", "CheckpointMismatch",
            "save_checkpoint", "load_checkpoint", "rng_state", "restore_rng", "data_digest",
@@ -44,10 +45,17 @@ class CheckpointMismatch(ValueError):
 
 
 class Checkpoint(NamedTuple):
-    """What ``load_checkpoint`` returns: the model, the loop's state (JSON) and extra arrays."""
-    model: "object"
+    """What ``load_checkpoint`` returns: the model (None unless a ``model_type`` was given), the
+    loop's state (JSON) and extra arrays."""
+    model: Any
     state: dict
     arrays: Dict[str, np.ndarray]
+
+
+class HasFileState(Protocol):
+    """What ``save_checkpoint`` needs of a model (``XCSF`` is one)."""
+
+    def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]: ...
 
 
 def rng_state(generator: np.random.Generator) -> dict:
@@ -80,29 +88,34 @@ def _jsonable(obj):
     return json.loads(json.dumps(obj))
 
 
-def save_checkpoint(path: Union[str, os.PathLike], model: "XCSF", state: dict, arrays: Optional[dict] = None) -> None:
-    """Writes ``model`` plus the loop's ``state`` (JSON-able) and ``arrays`` to ``path``, atomically."""
-    header = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **_jsonable(state)}
-    save_model(model, path, extra_header=header, extra_arrays=arrays)
+def save_checkpoint(path: Union[str, os.PathLike], model: HasFileState, state: dict,
+                    arrays: Optional[dict] = None) -> None:
+    """Writes ``model`` (a fitted ``XCSF``) plus the loop's ``state`` (JSON-able) and ``arrays``
+    to ``path``, atomically."""
+    header, model_arrays = model._to_file_state()
+    entry = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **_jsonable(state)}
+    write_model_file(path, header, model_arrays, checkpoint=entry, extras=arrays)
     log.debug("checkpoint written to %s at iteration %d", path, model.n_iter_)
 
 
-def load_checkpoint(path: Union[str, os.PathLike]) -> Checkpoint:
-    """Reads a checkpoint written by ``save_checkpoint``.
+def load_checkpoint(path: Union[str, os.PathLike], model_type: Optional[type] = None) -> Checkpoint:
+    """Reads a checkpoint written by ``save_checkpoint``; with ``model_type`` (``XCSF``) also the
+    model it holds (``model_type._from_file_state``), else ``Checkpoint.model`` is None.
 
     FileNotFoundError if there is no file; ``ModelFileError`` naming the problem if the file is not
     a model file (see ``xcsf.io``), is a plain model file without checkpoint state, or is a
-    checkpoint of a newer version.
+    checkpoint of a newer version (and, with ``model_type``, if the model in it is invalid).
     """
-    model, header, arrays = read_model(path)
-    state = header.get("checkpoint")
+    file: ModelFile = read_model_file(path)
+    state = file.header.get("checkpoint")
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ModelFileError(f"{path} is an XCSF model file but not a checkpoint (no checkpoint state)")
     version = state.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version > CHECKPOINT_VERSION:
         raise ModelFileError(f"{path} is a checkpoint of a newer version ({version!r}); this library "
                              f"reads versions up to {CHECKPOINT_VERSION}")
-    return Checkpoint(model, state, arrays)
+    model = None if model_type is None else model_type._from_file_state(file)
+    return Checkpoint(model, state, file.extras)
 
 
 def check_same_run(path: Union[str, os.PathLike], saved: dict, expected: dict) -> None:

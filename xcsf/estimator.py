@@ -20,7 +20,7 @@ import logging
 import math
 import numbers
 import os
-from typing import Callable, Optional, Tuple, Union
+from typing import Callable, Dict, Optional, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,9 +28,14 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.metrics import r2_score
 
 from . import learning
-from .io import ModelFileError, _params_for_json as _params_json
+from ._validation import (BIT_GENERATORS, MAX_ABS_VALUE, NonNumericInputError, as_2d as _as_2d,
+                          check_population, count, flag, float_array)
+from .checkpoint import check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
-from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate
+from .io import ModelFile, ModelFileError, read_model_file, write_model_file
+from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate, in_layout
+
+__all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError"]
 
 COMPACTION_KINDS = ("closest", "greedy")
 #: What ``random_state`` accepts: None, a non-negative int or a numpy Generator.
@@ -38,84 +43,14 @@ RandomState = Union[None, int, np.random.Generator]
 #: What ``condition_range`` accepts: ``'data'`` or a (low, high) pair of scalars or arrays.
 ConditionRange = Union[str, Tuple[ArrayLike, ArrayLike]]
 PathLike = Union[str, os.PathLike]
-#: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
-#: and errors would overflow to infinity and poison the population with NaN.
-MAX_ABS_VALUE = 1e150
 
 log = logging.getLogger(__name__)
-
-
-class NonNumericInputError(ValueError, TypeError):
-    """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
 
 
 def _gather(pop, rows) -> dict:
     """Copies of the classifiers ``rows``' linear models (``np.take``: 3x faster than indexing)."""
     return {"weights": np.take(pop.weights, rows, axis=0), "numerosity": np.take(pop.numerosity, rows),
             "fitness": np.take(pop.fitness, rows), "error": np.take(pop.error, rows)}
-
-
-def _as_2d(name: str, a, n_cols: Optional[int] = None, allow_1d: bool = False) -> np.ndarray:
-    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem.
-
-    ``allow_1d``: a 1-D array is one column (targets); otherwise 1-D input is refused, as
-    scikit-learn does (a single feature and a single sample would be ambiguous).
-    """
-    if a is None:
-        if name == "y":
-            raise ValueError("XCSF requires y to be passed, but the target y is None")
-        raise ValueError(f"{name} is required")
-    if _is_sparse(a):
-        raise ValueError(f"{name} is a sparse matrix: sparse input is not supported, pass a dense "
-                         f"array ({name}.toarray())")
-    try:
-        raw = np.asarray(a)
-    except (TypeError, ValueError) as exc:   # ragged nested lists
-        raise NonNumericInputError(f"{name} must be a numeric array: {exc}") from None
-    if np.iscomplexobj(raw):
-        raise ValueError(f"{name} has complex values: Complex data not supported")
-    try:
-        arr = raw.astype(np.float64)
-    except (TypeError, ValueError) as exc:
-        raise NonNumericInputError(f"{name} must be numeric: {exc}") from None
-    if arr.ndim == 1 and allow_1d:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2:
-        if arr.ndim < 2 and not allow_1d:
-            raise ValueError(f"{name} must be a 2-D array (n_samples, n_features), got a {arr.ndim}-D "
-                             f"array of shape {arr.shape}: Reshape your data either using "
-                             f"{name}.reshape(-1, 1) if it has a single feature or "
-                             f"{name}.reshape(1, -1) if it is a single sample")
-        allowed = "a 1-D or 2-D array" if allow_1d else "a 2-D array (n_samples, n_features)"
-        raise ValueError(f"{name} must be {allowed}, got a {arr.ndim}-D array of shape {arr.shape}")
-    if arr.shape[0] == 0:
-        raise ValueError(f"{name} is empty: 0 sample(s) (shape={arr.shape}) while a minimum of 1 "
-                         "is required.")
-    if arr.shape[1] == 0:
-        raise ValueError(f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is "
-                         "required.")
-    magnitude = np.abs(arr)
-    if not np.all(magnitude <= MAX_ABS_VALUE):   # False for NaN too: one pass for both checks
-        if not np.all(np.isfinite(arr)):
-            bad = np.argwhere(~np.isfinite(arr))[0]
-            raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
-        bad = np.argwhere(magnitude > MAX_ABS_VALUE)[0]
-        raise ValueError(f"{name} has a value too large for XCSF's arithmetic ({arr[bad[0], bad[1]]:g} at "
-                         f"row {bad[0]}, column {bad[1]}; the limit is |value| <= {MAX_ABS_VALUE:g}): "
-                         "scale the data")
-    if n_cols is not None and arr.shape[1] != n_cols:
-        raise ValueError(f"{name} has {arr.shape[1]} features, but XCSF is expecting {n_cols} "
-                         f"features as input (called with {arr.shape[1]} features, but the model "
-                         f"was fitted with {n_cols})")
-    return np.ascontiguousarray(arr)
-
-
-def _is_sparse(a) -> bool:
-    try:
-        from scipy import sparse
-    except ImportError:  # pragma: no cover - scipy comes with scikit-learn
-        return False
-    return sparse.issparse(a)
 
 
 class XCSF(RegressorMixin, BaseEstimator):
@@ -237,6 +172,18 @@ class XCSF(RegressorMixin, BaseEstimator):
             self.__dict__.update(before)
             raise
         return self
+
+    def _learning_params(self) -> dict:
+        """The constructor parameters that define what is learned , as JSON
+        values: what a model file's ``params`` and a checkpoint's run check hold. A Generator
+        ``random_state`` is stored as None (its state is stored separately)."""
+        params = {k: v for k, v in self.get_params(deep=False).items() }
+        if isinstance(params["random_state"], np.random.Generator):
+            params["random_state"] = None
+        cr = params["condition_range"]
+        if not isinstance(cr, str):
+            params["condition_range"] = [np.asarray(v, float).tolist() for v in cr]
+        return params
 
     def _params(self, k):
         kind = KINDS[self.condition]
@@ -379,7 +326,6 @@ class XCSF(RegressorMixin, BaseEstimator):
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
         n = cond.shape[0]
         n_iter = n if n_iter is None else int(n_iter)
-        from .checkpoint import rng_state
         start_rng = rng_state(self.rng_) if checkpoint is not None else None
         if n_iter <= n:
             order = self.rng_.permutation(n)[:n_iter]
@@ -389,8 +335,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         position, pending = 0, []
         run = None
         if checkpoint is not None:
-            from .checkpoint import data_digest
-            run = {"kind": "XCSF.fit", "params": _params_json(self), "n_iter": n_iter,
+            run = {"kind": "XCSF.fit", "params": self._learning_params(), "n_iter": n_iter,
                    "n_samples": n, "data": data_digest(cond, phi, targets),
                    "order_rng": start_rng}
             if resume and os.path.exists(checkpoint):
@@ -424,7 +369,6 @@ class XCSF(RegressorMixin, BaseEstimator):
         return self
 
     def _write_checkpoint(self, path, run, position, step, pending):
-        from .checkpoint import save_checkpoint
         arrays = {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)}
         if hasattr(self, "train_errors_"):
             arrays["train_errors"] = self.train_errors_
@@ -432,8 +376,7 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def _resume(self, path, run, step):
         """Takes over the state of the checkpoint at ``path``; returns (position, pending errors)."""
-        from .checkpoint import check_same_run, load_checkpoint
-        saved = load_checkpoint(path)
+        saved = load_checkpoint(path, type(self))
         check_same_run(path, saved.state, run)
         position = saved.state.get("position")
         loaded = saved.model
@@ -575,13 +518,72 @@ class XCSF(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ persistence
     def save(self, path: PathLike) -> None:
         """Write the model to ``path`` (atomically; see :mod:`xcsf.io` for the format)."""
-        from .io import save_model
-        save_model(self, path)
+        header, arrays = self._to_file_state()
+        write_model_file(path, header, arrays)
 
     @classmethod
     def load(cls, path: PathLike) -> "XCSF":
-        from .io import load_model
-        return load_model(path)
+        """The model saved at ``path`` (a checkpoint reads as the model it holds).
+
+        FileNotFoundError if there is none; ``ModelFileError`` (a ValueError) naming the file and
+        the problem if it is truncated, corrupt, foreign, of a newer version or inconsistent."""
+        return cls._from_file_state(read_model_file(path))
+
+    def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]:
+        """The model as a model file's header entries and arrays (:mod:`xcsf.io`): the learning
+        parameters, the fitted dimensions, the generator state; the population arrays and the condition normalisation."""
+        self._check_fitted()
+        header = {
+            "params": self._learning_params(),
+            "fitted": {"separated": bool(self.separated_), "n_features_in": int(self.n_features_in_),
+                       "n_context": int(self.n_context_), "n_outputs": int(self.n_outputs_),
+                       "single_output": bool(self.single_output_), "n_iter": int(self.n_iter_)},
+            "rng_state": self.rng_.bit_generator.state,
+            "rng_class": type(self.rng_.bit_generator).__name__,
+        }
+        arrays = {f"pop_{f}": getattr(self.population_, f) for f in Population._fields}
+        arrays["condition_low"] = self.condition_low_
+        arrays["condition_scale"] = self.condition_scale_
+        return header, arrays
+
+    @classmethod
+    def _from_file_state(cls, file: ModelFile) -> "XCSF":
+        """The model whose state ``file`` holds (``_to_file_state`` read back), after checking
+        every entry and array; ``ModelFileError`` naming ``file.path`` and the problem."""
+        header, data, path = file.header, file.arrays, file.path
+        try:
+            params = dict(header["params"])
+            if isinstance(params["condition_range"], list):
+                params["condition_range"] = tuple(   # scalars stay scalars: get_params round-trips
+                    float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                    else np.asarray(v, dtype=float) for v in params["condition_range"])
+            model = cls(**params)
+            fitted = header["fitted"]
+            model.separated_ = flag(fitted["separated"], "separated")
+            model.n_features_in_ = count(fitted["n_features_in"], "n_features_in", 1)
+            model.n_context_ = count(fitted["n_context"], "n_context", 1)
+            model.n_outputs_ = count(fitted["n_outputs"], "n_outputs", 1)
+            model.single_output_ = flag(fitted["single_output"], "single_output")
+            model.n_iter_ = count(fitted["n_iter"], "n_iter", 0)
+            model.condition_low_ = float_array(data["condition_low"], "condition_low",
+                                                (model.n_context_,))
+            model.condition_scale_ = float_array(data["condition_scale"], "condition_scale",
+                                                  (model.n_context_,))
+            if not np.all(model.condition_scale_ > 0):
+                raise ValueError("condition_scale must be positive")
+            if header["rng_class"] not in BIT_GENERATORS:
+                raise ValueError(f"unknown random generator {header['rng_class']!r}")
+            bitgen = getattr(np.random, header["rng_class"])()
+            bitgen.state = header["rng_state"]
+            model.rng_ = np.random.Generator(bitgen)
+            pop = Population(**{f: in_layout(f, data[f"pop_{f}"]) for f in Population._fields})
+            model.params_ = model._params(model.n_context_)
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+            raise ModelFileError(f"{path} is an XCSF model file with missing or invalid content: "
+                                 f"{type(exc).__name__}: {exc}") from None
+        check_population(path, pop, model)
+        model.population_ = pop
+        return model
 
     def __getstate__(self):
         state = dict(super().__getstate__())

@@ -1,0 +1,142 @@
+"""The checks ``XCSF`` runs on what it is given: its input arrays, and the state it is loaded
+from (a model file's entries and population, after :mod:`xcsf.io` has read the file).
+
+Every refusal is a ValueError (``NonNumericInputError`` is a TypeError too; ``ModelFileError`` for
+loaded state) whose message names the argument or the entry and what is wrong.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from .conditions import n_angles
+from .io import ModelFileError
+
+__all__ = ["MAX_ABS_VALUE", "NonNumericInputError", "as_2d", "BIT_GENERATORS", "flag", "count",
+           "float_array", "check_population"]
+
+#: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
+#: and errors would overflow to infinity and poison the population with NaN.
+MAX_ABS_VALUE = 1e150
+
+
+class NonNumericInputError(ValueError, TypeError):
+    """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
+
+
+# ------------------------------------------------------------------------------ input arrays
+def as_2d(name: str, a, n_cols: Optional[int] = None, allow_1d: bool = False) -> np.ndarray:
+    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem.
+
+    ``allow_1d``: a 1-D array is one column (targets); otherwise 1-D input is refused, as
+    scikit-learn does (a single feature and a single sample would be ambiguous).
+    """
+    if a is None:
+        if name == "y":
+            raise ValueError("XCSF requires y to be passed, but the target y is None")
+        raise ValueError(f"{name} is required")
+    if _is_sparse(a):
+        raise ValueError(f"{name} is a sparse matrix: sparse input is not supported, pass a dense "
+                         f"array ({name}.toarray())")
+    try:
+        raw = np.asarray(a)
+    except (TypeError, ValueError) as exc:   # ragged nested lists
+        raise NonNumericInputError(f"{name} must be a numeric array: {exc}") from None
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{name} has complex values: Complex data not supported")
+    try:
+        arr = raw.astype(np.float64)
+    except (TypeError, ValueError) as exc:
+        raise NonNumericInputError(f"{name} must be numeric: {exc}") from None
+    if arr.ndim == 1 and allow_1d:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2:
+        if arr.ndim < 2 and not allow_1d:
+            raise ValueError(f"{name} must be a 2-D array (n_samples, n_features), got a {arr.ndim}-D "
+                             f"array of shape {arr.shape}: Reshape your data either using "
+                             f"{name}.reshape(-1, 1) if it has a single feature or "
+                             f"{name}.reshape(1, -1) if it is a single sample")
+        allowed = "a 1-D or 2-D array" if allow_1d else "a 2-D array (n_samples, n_features)"
+        raise ValueError(f"{name} must be {allowed}, got a {arr.ndim}-D array of shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty: 0 sample(s) (shape={arr.shape}) while a minimum of 1 "
+                         "is required.")
+    if arr.shape[1] == 0:
+        raise ValueError(f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is "
+                         "required.")
+    magnitude = np.abs(arr)
+    if not np.all(magnitude <= MAX_ABS_VALUE):   # False for NaN too: one pass for both checks
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
+        bad = np.argwhere(magnitude > MAX_ABS_VALUE)[0]
+        raise ValueError(f"{name} has a value too large for XCSF's arithmetic ({arr[bad[0], bad[1]]:g} at "
+                         f"row {bad[0]}, column {bad[1]}; the limit is |value| <= {MAX_ABS_VALUE:g}): "
+                         "scale the data")
+    if n_cols is not None and arr.shape[1] != n_cols:
+        raise ValueError(f"{name} has {arr.shape[1]} features, but XCSF is expecting {n_cols} "
+                         f"features as input (called with {arr.shape[1]} features, but the model "
+                         f"was fitted with {n_cols})")
+    return np.ascontiguousarray(arr)
+
+
+def _is_sparse(a) -> bool:
+    try:
+        from scipy import sparse
+    except ImportError:  # pragma: no cover - scipy comes with scikit-learn
+        return False
+    return sparse.issparse(a)
+
+
+# ------------------------------------------------------------------------------ loaded state
+#: The bit generators a model file may name (``rng_class``).
+BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
+
+
+def flag(v, name):
+    """``v`` if it is a JSON boolean, else ValueError naming the entry."""
+    if not isinstance(v, bool):
+        raise ValueError(f"{name} must be true or false, got {v!r}")
+    return v
+
+
+def count(v, name, low):
+    """``v`` if it is an integer >= ``low``, else ValueError naming the entry."""
+    if not isinstance(v, int) or isinstance(v, bool) or v < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+    return v
+
+
+def float_array(a, name, shape):
+    """A copy of ``a`` if it is finite float64 of ``shape``, else ValueError naming the array."""
+    a = np.asarray(a)
+    if a.dtype != np.float64 or a.shape != shape or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be {shape} finite float64 values, got {a.dtype} {a.shape}")
+    return a.copy()
+
+
+def check_population(path, pop, model):
+    """``ModelFileError`` unless the loaded population has the shapes, dtypes, counts and finite
+    values that ``model``'s parameters and fitted dimensions imply."""
+    cap = int(model.n_max) + 3
+    k, m = model.n_context_, model.n_outputs_
+    p = 1 + (model.n_features_in_ if model.separated_ else k)
+    expected = {"center": (cap, k), "stretch": (cap, k), "angle": (cap, n_angles(k, model.params_.kind)),
+                "transform": (cap, k, k), "weights": (cap, m, p), "gain": (cap, p, p),
+                "error": (cap,), "fitness": (cap,), "set_size": (cap,), "timestamp": (cap,),
+                "experience": (cap,), "numerosity": (cap,), "meta": (3,)}
+    for field, shape in expected.items():
+        arr = getattr(pop, field)
+        dtype = np.int64 if field in ("experience", "numerosity", "meta") else np.float64
+        if arr.shape != shape or arr.dtype != dtype:
+            raise ModelFileError(f"{path}: array {field} is {arr.dtype} {arr.shape}, expected "
+                                 f"{np.dtype(dtype)} {shape}")
+    n = int(pop.meta[0])
+    if (not 0 <= n <= cap or np.any(pop.numerosity[:n] < 1)
+            or int(pop.numerosity[:n].sum()) != int(pop.meta[1]) or int(pop.meta[1]) > model.n_max):
+        raise ModelFileError(f"{path}: population counts are inconsistent")
+    for field in ("center", "stretch", "angle", "transform", "weights", "gain", "error", "fitness",
+                  "set_size"):
+        if not np.all(np.isfinite(getattr(pop, field)[:n])):
+            raise ModelFileError(f"{path}: array {field} contains NaN or infinity")
