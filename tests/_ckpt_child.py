@@ -1,5 +1,6 @@
-"""Child processes of tests/test_reliability.py: trainings that checkpoint and die by SIGKILL, a
-loop that saves models until it is killed, and pool jobs whose worker kills itself.
+"""Child processes of the reliability tests (tests/xcsf/test_reliability.py and
+tests/test_reliability.py): trainings that checkpoint and die by SIGKILL, a loop that saves models
+until it is killed, and pool jobs whose worker kills itself.
 
     python tests/_ckpt_child.py fit CHECKPOINT KILL_AT     # XCSF.fit, SIGKILL at iteration KILL_AT
     python tests/_ckpt_child.py arm CHECKPOINT KILL_AT     # train_arm_model, the same
@@ -16,8 +17,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+# Run as a script, this file's folder (tests/) comes first on sys.path, and there tests/xcsf/ would
+# shadow the real xcsf package: the checkout's root goes first instead.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "tests"]
+sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 

@@ -16,7 +16,7 @@ from control import (
 )
 from tasks.metrics import path_efficiency
 
-from reference_control import reference_pinv, reference_zero
+from tests.reference_control import reference_pinv, reference_zero
 
 LIMBS = np.array([1.4, 1.4, 0.8])
 
@@ -426,7 +426,7 @@ def test_batched_commands_equal_one_call_per_episode_bit_for_bit(name):
 
 
 def test_batched_commands_refuse_bad_input_and_custom_controllers():
-    from reference_control import ReferencePinv
+    from tests.reference_control import ReferencePinv
 
     J, num, fit = match_set(Q)
     args = dict(jacobians=J, numerosity=num, fitness=fit, offsets=[0, 4], postures_deg=Q[None], hands=fk(Q)[None],

@@ -22,7 +22,7 @@ from xcsf.evolution import draw_below
 from xcsf.population import find_same_condition
 from xcsf.rls import reset_gain, rls_update
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_generated_kernels_are_up_to_date():

@@ -9,7 +9,7 @@ import pytest
 
 from xcsf import XCSF, ModelFileError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def sine2(n, rng):
