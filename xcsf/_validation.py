@@ -1,21 +1,26 @@
-"""The checks ``XCSF`` runs on what it is given: its input arrays, and the state it is loaded
-from (a model file's entries and population, after :mod:`xcsf.io` has read the file).
+"""The checks ``XCSF`` runs on what it is given: its parameters (at the start of ``fit`` and
+``partial_fit``, as scikit-learn's estimators validate in ``fit``), its input arrays, and the state
+it is loaded from (a model file's entries and population, after :mod:`xcsf.io` has read the file).
 
 Every refusal is a ValueError (``NonNumericInputError`` is a TypeError too; ``ModelFileError`` for
-loaded state) whose message names the argument or the entry and what is wrong.
+loaded state) whose message names the parameter, the argument or the entry and what is wrong.
 """
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Optional
 
 import numpy as np
 
-from .conditions import n_angles
+from .conditions import KINDS, n_angles
 from .io import ModelFileError
 
-__all__ = ["MAX_ABS_VALUE", "NonNumericInputError", "as_2d", "BIT_GENERATORS", "flag", "count",
+__all__ = ["MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "as_2d", "check_params",
+           "check_n_iter", "check_flag", "check_every", "BIT_GENERATORS", "flag", "count",
            "float_array", "check_population"]
 
+COMPACTION_KINDS = ("closest", "greedy")
 #: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
 #: and errors would overflow to infinity and poison the population with NaN.
 MAX_ABS_VALUE = 1e150
@@ -23,6 +28,95 @@ MAX_ABS_VALUE = 1e150
 
 class NonNumericInputError(ValueError, TypeError):
     """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
+
+
+def _refuse(name, value, what):
+    raise ValueError(f"{name}={value!r} is invalid: {what}")
+
+
+def _real(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _integer(v) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def check_n_iter(value, name: str = "n_iter") -> None:
+    """``value`` is None or an integer >= 1."""
+    if value is not None and not (_integer(value) and value >= 1):
+        _refuse(name, value, "must be None or an integer >= 1")
+
+
+def check_every(value, name: str) -> None:
+    """``value`` is an integer >= 1 (an interval in iterations)."""
+    if not (_integer(value) and value >= 1):
+        _refuse(name, value, "must be an integer >= 1")
+
+
+def check_flag(value, name: str) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        _refuse(name, value, "must be True or False")
+
+
+#: name -> (test of the value, what a valid value is), in the constructor's order.
+_RULES = {
+    "n_max": (lambda v: _integer(v) and v >= 1, "must be an integer >= 1"),
+    "beta": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
+    "alpha": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
+    "nu": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "eps0": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "theta_ga": (lambda v: _real(v) and v >= 0, "must be >= 0"),
+    "tau": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
+    "chi": (lambda v: _real(v) and 0 <= v <= 1, "must be in [0, 1]"),
+    "mu": (lambda v: v is None or (_real(v) and 0 <= v <= 1), "must be None or in [0, 1]"),
+    "theta_del": (lambda v: _real(v) and v >= 0, "must be >= 0"),
+    "delta": (lambda v: _real(v) and 0 <= v <= 1, "must be in [0, 1]"),
+    "theta_sub": (lambda v: _real(v) and v >= 0, "must be >= 0"),
+    "subsumption": (lambda v: isinstance(v, (bool, np.bool_)), "must be True or False"),
+    "r0": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "rls_delta": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "rls_lambda": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
+    "x0": (lambda v: _real(v) and abs(v) <= MAX_ABS_VALUE,
+           f"must be a finite number with |x0| <= {MAX_ABS_VALUE:g}"),
+    "init_fitness": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "fitness_reduction": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
+    "angle_step": (lambda v: _real(v) and v >= 0, "must be >= 0"),
+    "condition": (lambda v: isinstance(v, str) and v in KINDS, f"must be one of {sorted(KINDS)}"),
+    "compaction_iteration": (lambda v: v is None or (_integer(v) and v >= 0),
+                             "must be None or an integer >= 0"),
+    "compaction": (lambda v: isinstance(v, str) and v in COMPACTION_KINDS,
+                   f"must be one of {COMPACTION_KINDS}"),
+    "n_closest": (lambda v: _integer(v) and v >= 1, "must be an integer >= 1"),
+    "random_state": (lambda v: v is None or isinstance(v, np.random.Generator) or (_integer(v) and v >= 0),
+                     "must be None, a non-negative int or a numpy Generator"),
+}
+
+
+def check_params(params: dict) -> None:
+    """Raises ValueError naming the first of ``params`` (an ``XCSF``'s ``get_params()``) that is
+    out of range; unknown names are left to the caller."""
+    for name, (ok, what) in _RULES.items():
+        if name in params and not ok(params[name]):
+            _refuse(name, params[name], what)
+    if "condition_range" in params:
+        _check_condition_range(params["condition_range"])
+    if "n_iter" in params:
+        check_n_iter(params["n_iter"])
+    if "progress" in params:
+        check_flag(params["progress"], "progress")
+
+
+def _check_condition_range(cr) -> None:
+    if isinstance(cr, str) and cr == "data":
+        return
+    try:
+        low, high = (np.asarray(v, dtype=float) for v in cr)
+    except (TypeError, ValueError):
+        raise ValueError(f"condition_range={cr!r} is invalid: must be 'data' or a (low, high) "
+                         "pair") from None
+    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
+        _refuse("condition_range", cr, "needs finite bounds with high > low")
 
 
 # ------------------------------------------------------------------------------ input arrays

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import math
-import numbers
 import os
 from typing import Callable, Dict, Optional, Tuple, Union
 
@@ -28,7 +27,9 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.metrics import r2_score
 
 from . import learning
-from ._validation import (BIT_GENERATORS, MAX_ABS_VALUE, NonNumericInputError, as_2d as _as_2d,
+from ._files import jsonable
+from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, NonNumericInputError,
+                          as_2d as _as_2d, check_every, check_flag, check_n_iter, check_params,
                           check_population, count, flag, float_array)
 from .checkpoint import check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
@@ -37,12 +38,14 @@ from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, alloca
 
 __all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError"]
 
-COMPACTION_KINDS = ("closest", "greedy")
 #: What ``random_state`` accepts: None, a non-negative int or a numpy Generator.
 RandomState = Union[None, int, np.random.Generator]
 #: What ``condition_range`` accepts: ``'data'`` or a (low, high) pair of scalars or arrays.
 ConditionRange = Union[str, Tuple[ArrayLike, ArrayLike]]
 PathLike = Union[str, os.PathLike]
+#: The run options among the constructor parameters, with their defaults: how long ``fit`` learns
+#: and how it reports, not what is learned (``fit`` takes each as a keyword override too).
+RUN_OPTIONS = {"n_iter": None, "progress": False}
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +67,14 @@ class XCSF(RegressorMixin, BaseEstimator):
     (the same, after one greedy compaction pass at the switch). ``condition_range`` maps the
     condition input onto [0, 1]: a ``(low, high)`` pair of scalars or per-dimension arrays, or
     ``'data'`` for the minimum and maximum of the data of the first ``fit``/``partial_fit``.
+
+    Run options (what ``clone`` and ``GridSearchCV`` set like any other parameter; ``fit`` takes
+    each as a keyword override for one call): ``n_iter``, the number of learning iterations of
+    ``fit`` (None: one per sample), and ``progress``, whether ``fit`` shows a progress bar.
+
+    As in scikit-learn, the constructor and ``set_params`` only store the values given; ``fit``
+    and ``partial_fit`` check them all before they learn anything and raise ValueError naming the
+    first one out of range.
     """
 
     def __init__(self, n_max: int = 6400, beta: float = 0.1, alpha: float = 1.0, nu: float = 5.0,
@@ -75,7 +86,8 @@ class XCSF(RegressorMixin, BaseEstimator):
                  angle_step: float = math.pi / 4, condition: str = "ellipsoid",
                  compaction_iteration: Optional[int] = None, compaction: str = "closest",
                  n_closest: int = 20, condition_range: ConditionRange = (0.0, 1.0),
-                 random_state: RandomState = None):
+                 random_state: RandomState = None, n_iter: Optional[int] = None,
+                 progress: bool = False):
         self.n_max = n_max
         self.beta = beta
         self.alpha = alpha
@@ -102,82 +114,26 @@ class XCSF(RegressorMixin, BaseEstimator):
         self.n_closest = n_closest
         self.condition_range = condition_range
         self.random_state = random_state
-        self._validate_params()
+        self.n_iter = n_iter
+        self.progress = progress
 
     # ------------------------------------------------------------------ parameters
-    def _validate_params(self):
-        def check(name, ok, what):
-            if not ok:
-                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: {what}")
-
-        def real(name):
-            v = getattr(self, name)
-            return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
-
-        def integer(name):
-            v = getattr(self, name)
-            return isinstance(v, numbers.Integral) and not isinstance(v, bool)
-
-        check("n_max", integer("n_max") and self.n_max >= 1, "must be an integer >= 1")
-        check("beta", real("beta") and 0 < self.beta <= 1, "must be in (0, 1]")
-        check("alpha", real("alpha") and 0 < self.alpha <= 1, "must be in (0, 1]")
-        check("nu", real("nu") and self.nu > 0, "must be > 0")
-        check("eps0", real("eps0") and self.eps0 > 0, "must be > 0")
-        check("theta_ga", real("theta_ga") and self.theta_ga >= 0, "must be >= 0")
-        check("tau", real("tau") and 0 < self.tau <= 1, "must be in (0, 1]")
-        check("chi", real("chi") and 0 <= self.chi <= 1, "must be in [0, 1]")
-        check("mu", self.mu is None or (real("mu") and 0 <= self.mu <= 1), "must be None or in [0, 1]")
-        check("theta_del", real("theta_del") and self.theta_del >= 0, "must be >= 0")
-        check("delta", real("delta") and 0 <= self.delta <= 1, "must be in [0, 1]")
-        check("theta_sub", real("theta_sub") and self.theta_sub >= 0, "must be >= 0")
-        check("subsumption", isinstance(self.subsumption, (bool, np.bool_)), "must be True or False")
-        check("r0", real("r0") and self.r0 > 0, "must be > 0")
-        check("rls_delta", real("rls_delta") and self.rls_delta > 0, "must be > 0")
-        check("rls_lambda", real("rls_lambda") and 0 < self.rls_lambda <= 1, "must be in (0, 1]")
-        check("x0", real("x0") and abs(self.x0) <= MAX_ABS_VALUE,
-              f"must be a finite number with |x0| <= {MAX_ABS_VALUE:g}")
-        check("init_fitness", real("init_fitness") and self.init_fitness > 0, "must be > 0")
-        check("fitness_reduction", real("fitness_reduction") and 0 < self.fitness_reduction <= 1,
-              "must be in (0, 1]")
-        check("angle_step", real("angle_step") and self.angle_step >= 0, "must be >= 0")
-        check("condition", self.condition in KINDS, f"must be one of {sorted(KINDS)}")
-        check("compaction_iteration", self.compaction_iteration is None
-              or (integer("compaction_iteration") and self.compaction_iteration >= 0),
-              "must be None or an integer >= 0")
-        check("compaction", self.compaction in COMPACTION_KINDS, f"must be one of {COMPACTION_KINDS}")
-        check("n_closest", integer("n_closest") and self.n_closest >= 1, "must be an integer >= 1")
-        rs = self.random_state
-        check("random_state", rs is None or isinstance(rs, np.random.Generator)
-              or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0),
-              "must be None, a non-negative int or a numpy Generator")
-        cr = self.condition_range
-        if not (isinstance(cr, str) and cr == "data"):
-            try:
-                low, high = (np.asarray(v, dtype=float) for v in cr)
-            except (TypeError, ValueError):
-                raise ValueError(f"condition_range={cr!r} is invalid: must be 'data' or a "
-                                 "(low, high) pair") from None
-            check("condition_range", np.all(np.isfinite(low)) and np.all(np.isfinite(high))
-                  and np.all(high > low), "needs finite bounds with high > low")
+    def _validate_params(self) -> None:
+        """Raises ValueError naming the first parameter out of range (``fit`` and ``partial_fit``
+        call it before learning). Replaces scikit-learn's ``_parameter_constraints`` check: the
+        messages say ``name=value is invalid: what is valid``."""
+        check_params(self.get_params(deep=False))
 
     def set_params(self, **params) -> "XCSF":
-        """scikit-learn's ``set_params``; a value out of range raises ValueError and leaves every
-        parameter as it was."""
-        before = dict(self.__dict__)
-        try:
-            super().set_params(**params)
-            self._validate_params()
-        except ValueError:
-            self.__dict__.clear()
-            self.__dict__.update(before)
-            raise
-        return self
+        """scikit-learn's ``set_params``: stores the values; ``fit``/``partial_fit`` check them
+        (a value out of range raises ValueError there, before any learning)."""
+        return super().set_params(**params)
 
     def _learning_params(self) -> dict:
-        """The constructor parameters that define what is learned , as JSON
+        """The constructor parameters that define what is learned (not ``RUN_OPTIONS``), as JSON
         values: what a model file's ``params`` and a checkpoint's run check hold. A Generator
         ``random_state`` is stored as None (its state is stored separately)."""
-        params = {k: v for k, v in self.get_params(deep=False).items() }
+        params = {k: v for k, v in self.get_params(deep=False).items() if k not in RUN_OPTIONS}
         if isinstance(params["random_state"], np.random.Generator):
             params["random_state"] = None
         cr = params["condition_range"]
@@ -284,15 +240,18 @@ class XCSF(RegressorMixin, BaseEstimator):
         return errors
 
     def fit(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
-            n_iter: Optional[int] = None, progress: bool = False,
+            n_iter: Optional[int] = None, progress: Optional[bool] = None,
             callback: Optional[Callable] = None, callback_every: int = 1000,
             checkpoint: Union[str, os.PathLike, None] = None, checkpoint_every: int = 10_000,
             resume: bool = False) -> "XCSF":
-        """Learn from scratch for ``n_iter`` iterations (default: one per sample).
+        """Learn from scratch for ``n_iter`` iterations (the constructor's ``n_iter``; None: one
+        per sample).
 
-        ``callback(model, iteration, train_errors)`` runs every ``callback_every`` iterations
-        (and at the end) with the training errors of that stretch: this is how the experiment
-        runner records learning curves. ``progress=True`` shows a progress bar.
+        Run options given here override the constructor's for this call only (the parameters stay
+        as they are): ``n_iter``, and ``progress=True`` for a progress bar (None: the
+        constructor's). ``callback(model, iteration, train_errors)`` runs every ``callback_every``
+        iterations (and at the end) with the training errors of that stretch: this is how the
+        experiment runner records learning curves.
 
         ``checkpoint``: a file that receives a checkpoint (:mod:`xcsf.checkpoint`: the model plus
         the position in the sample order) every ``checkpoint_every`` iterations and at the end,
@@ -302,22 +261,21 @@ class XCSF(RegressorMixin, BaseEstimator):
         final model is then bit for bit the model of an uninterrupted fit. Callbacks of the
         stretches finished before the checkpoint are not called again. Without a checkpoint file
         ``resume=True`` starts from scratch.
+
+        Every parameter and option is checked before anything is learned: ValueError naming it.
         """
         for attr in ("population_", "params_", "n_iter_", "rng_", "train_errors_"):
             self.__dict__.pop(attr, None)
         self._validate_params()
-        if not isinstance(callback_every, numbers.Integral) or isinstance(callback_every, bool) \
-                or callback_every < 1:
-            raise ValueError(f"callback_every={callback_every!r} is invalid: must be an integer >= 1")
+        n_iter = self.n_iter if n_iter is None else n_iter
+        progress = self.progress if progress is None else progress
+        check_n_iter(n_iter)
+        check_flag(progress, "progress")
+        check_every(callback_every, "callback_every")
         if checkpoint is None and resume:
             raise ValueError("resume=True needs checkpoint=<file>")
-        if checkpoint is not None and (not isinstance(checkpoint_every, numbers.Integral)
-                                       or isinstance(checkpoint_every, bool) or checkpoint_every < 1):
-            raise ValueError(f"checkpoint_every={checkpoint_every!r} is invalid: must be an integer >= 1")
-        if n_iter is not None and (not isinstance(n_iter, numbers.Integral)
-                                   or isinstance(n_iter, bool) or n_iter < 1):
-            raise ValueError(f"n_iter={n_iter!r} is invalid: must be an integer >= 1")
         if checkpoint is not None:
+            check_every(checkpoint_every, "checkpoint_every")
             folder = os.path.dirname(os.fspath(checkpoint)) or "."
             if not os.path.isdir(folder):
                 raise FileNotFoundError(f"cannot write checkpoints: folder {folder} does not exist")
@@ -402,9 +360,10 @@ class XCSF(RegressorMixin, BaseEstimator):
 
         Afterwards ``train_errors_`` holds, per row, the mean absolute error of the system
         prediction before learning from that row (XCSF's online error, what learning curves plot).
+        The parameters are checked first, as in ``fit``; the run options do not apply here. A
+        fitted model keeps learning with the parameters it was fitted (or loaded) with.
         """
-        if not hasattr(self, "population_"):
-            self._validate_params()
+        self._validate_params()
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
         self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))
         return self
@@ -531,7 +490,8 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]:
         """The model as a model file's header entries and arrays (:mod:`xcsf.io`): the learning
-        parameters, the fitted dimensions, the generator state; the population arrays and the condition normalisation."""
+        parameters, the fitted dimensions, the generator state, run options that differ from
+        their defaults; the population arrays and the condition normalisation."""
         self._check_fitted()
         header = {
             "params": self._learning_params(),
@@ -541,6 +501,9 @@ class XCSF(RegressorMixin, BaseEstimator):
             "rng_state": self.rng_.bit_generator.state,
             "rng_class": type(self.rng_.bit_generator).__name__,
         }
+        run = {k: getattr(self, k) for k, default in RUN_OPTIONS.items() if getattr(self, k) != default}
+        if run:
+            header["run"] = jsonable(run)
         arrays = {f"pop_{f}": getattr(self.population_, f) for f in Population._fields}
         arrays["condition_low"] = self.condition_low_
         arrays["condition_scale"] = self.condition_scale_
@@ -557,7 +520,11 @@ class XCSF(RegressorMixin, BaseEstimator):
                 params["condition_range"] = tuple(   # scalars stay scalars: get_params round-trips
                     float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
                     else np.asarray(v, dtype=float) for v in params["condition_range"])
-            model = cls(**params)
+            run = header.get("run", {})
+            if not isinstance(run, dict) or not set(run) <= set(RUN_OPTIONS):
+                raise ValueError(f"run must be an object with entries of {sorted(RUN_OPTIONS)}")
+            model = cls(**params, **run)
+            model._validate_params()
             fitted = header["fitted"]
             model.separated_ = flag(fitted["separated"], "separated")
             model.n_features_in_ = count(fitted["n_features_in"], "n_features_in", 1)
@@ -596,3 +563,4 @@ class XCSF(RegressorMixin, BaseEstimator):
         tags.target_tags.single_output = False
         tags.target_tags.multi_output = True
         return tags
+

@@ -205,31 +205,32 @@ PARAM_VALUES = st.one_of(
 PARAMS = ["n_max", "beta", "alpha", "nu", "eps0", "theta_ga", "tau", "chi", "mu", "theta_del", "delta",
           "theta_sub", "subsumption", "r0", "rls_delta", "rls_lambda", "x0", "init_fitness",
           "fitness_reduction", "angle_step", "condition", "compaction_iteration", "compaction",
-          "n_closest", "condition_range", "random_state"]
+          "n_closest", "condition_range", "random_state", "n_iter", "progress"]
 
 
 @settings(max_examples=300, **SETTINGS)
 @given(name=st.sampled_from(PARAMS), value=PARAM_VALUES)
-def test_constructor_refuses_out_of_range_parameters_by_name(name, value):
-    try:
-        model = XCSF(n_max=20, **{name: value}) if name != "n_max" else XCSF(n_max=value)
-    except ValueError as exc:
-        event("constructor: refused")
-        assert str(exc).startswith(f"{name}=") or name in str(exc), str(exc)
-        with pytest.raises(ValueError, match=name):    # set_params refuses it the same way
-            XCSF().set_params(**{name: value})
-        return
-    # accepted: a short fit works and predicts finite values (or says why fitness is undefined)
+def test_learning_refuses_out_of_range_parameters_by_name(name, value):
+    model = XCSF(n_max=20, **{name: value}) if name != "n_max" else XCSF(n_max=value)
+    assert getattr(model, name) is value            # stored as given
     rng = np.random.default_rng(1)
     X = rng.uniform(0, 1, (60, 2))
     try:
         pred = model.fit(X, X.sum(axis=1)).predict(X)
     except FloatingPointError as exc:
         assert name in ("nu", "eps0", "alpha") and "underflows" in str(exc)
-        event("constructor: accepted, FloatingPointError")
+        event("parameter: accepted, FloatingPointError")
         return
+    except ValueError as exc:
+        event("parameter: refused")
+        assert str(exc).startswith(f"{name}=") or name in str(exc), str(exc)
+        assert not hasattr(model, "population_")    # refused before any learning
+        with pytest.raises(ValueError, match=name):    # set_params, then partial_fit, the same way
+            XCSF().set_params(**{name: value}).partial_fit(X, X.sum(axis=1))
+        return
+    # accepted: the short fit worked and predicts finite values
     assert np.all(np.isfinite(pred))
-    event("constructor: accepted, fitted")
+    event("parameter: accepted, fitted")
 
 
 # ------------------------------------------------------------------------------ model files

@@ -1,48 +1,114 @@
-"""scikit-learn's own estimator checks on XCSF (issue 6), where its conventions apply.
-
-Checks that cannot apply (also listed in docs/API.md):
-
-- ``check_do_not_raise_errors_in_init_or_set_params``: XCSF validates its parameters in
-  ``__init__`` and ``set_params`` on purpose, so that an out-of-range value (negative N,
-  eps0 <= 0, tau outside (0, 1]) is reported where it is written; scikit-learn prefers to defer
-  validation to ``fit``.
+"""scikit-learn's conventions on XCSF (issues 6 and 10): its own ``check_estimator`` suite with no
+expected failure, parameters stored as given and validated when learning starts, and the run
+options (``n_iter``, ``progress``) as constructor parameters that ``clone`` and ``GridSearchCV`` set.
 
 scikit-learn itself skips ``check_array_api_input`` (unless SCIPY_ARRAY_API=1) and
 ``check_regressor_data_not_an_array`` when pandas is missing.
 """
-import warnings
+import json
 
+import numpy as np
 import pytest
-import sklearn
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from xcsf import XCSF
 
-_SKLEARN = tuple(int(p) for p in sklearn.__version__.split(".")[:2])
-if _SKLEARN < (1, 6):   # pragma: no cover - expected_failed_checks arrived in 1.6
-    pytest.skip("these checks need scikit-learn >= 1.6", allow_module_level=True)
 
-NOT_APPLICABLE = {
-    "check_do_not_raise_errors_in_init_or_set_params":
-        "XCSF validates parameters at construction and in set_params (issue 6: bad parameters are "
-        "reported where they are written)",
-}
-
-
-def _expected_failed(estimator):
-    return NOT_APPLICABLE
-
-
-@parametrize_with_checks([XCSF(random_state=0)], expected_failed_checks=_expected_failed)
+@parametrize_with_checks([XCSF(random_state=0)])
 def test_scikit_learn_estimator_checks(estimator, check):
-    with warnings.catch_warnings():
-        # the not-applicable check warns once per parameter before it fails as expected
-        warnings.filterwarnings("ignore", message=".*delay parameter validation.*")
-        check(estimator)
+    check(estimator)
 
 
-def test_the_not_applicable_check_really_fails_for_the_documented_reason():
-    with pytest.raises(ValueError, match="n_max=-1 is invalid"):
-        XCSF(n_max=-1)
+def _data(n=120, seed=0):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(size=(n, 2))
+    return X, np.sin(3 * X[:, 0]) + X[:, 1]
+
+
+def _arrays(model):
+    return {f: getattr(model.population_, f).copy() for f in model.population_._fields}
+
+
+def _assert_same_population(a, b):
+    for f, arr in _arrays(a).items():
+        np.testing.assert_array_equal(arr, getattr(b.population_, f), err_msg=f)
+
+
+def test_bad_parameters_are_stored_and_refused_when_learning_starts():
+    X, y = _data()
+    model = XCSF(n_max=-1)                      # stored as given, as scikit-learn wants
+    assert model.n_max == -1
+    for learn in (model.fit, model.partial_fit):
+        with pytest.raises(ValueError, match=r"^n_max=-1 is invalid: must be an integer >= 1"):
+            learn(X, y)
+        assert not hasattr(model, "population_")
+    # set_params stores a bad value too; learning refuses it before it changes anything
+    fitted = XCSF(n_max=20, random_state=0).fit(X, y)
+    before, n_iter = _arrays(fitted), fitted.n_iter_
+    assert fitted.set_params(tau=0) is fitted and fitted.tau == 0
+    with pytest.raises(ValueError, match=r"^tau=0 is invalid: must be in \(0, 1\]"):
+        fitted.partial_fit(X, y)
+    assert fitted.n_iter_ == n_iter
+    for f, arr in before.items():
+        np.testing.assert_array_equal(getattr(fitted.population_, f), arr, err_msg=f)
     with pytest.raises(ValueError, match="tau=0 is invalid"):
-        XCSF().set_params(tau=0)
+        fitted.fit(X, y)
+    for kwargs, words in [(dict(n_iter=0), "n_iter=0 is invalid"), (dict(n_iter=2.5), "n_iter=2.5"),
+                          (dict(progress="yes"), "progress='yes' is invalid")]:
+        with pytest.raises(ValueError, match=words):
+            XCSF(**kwargs).fit(X, y)
+
+
+def test_grid_search_sets_n_iter_and_eps0_and_clone_keeps_the_run_options():
+    X, y = _data()
+    # the score reports what each candidate really learnt with: its iterations and its eps0
+    search = GridSearchCV(XCSF(n_max=30, random_state=0), {"n_iter": [40, 300], "eps0": [0.01, 0.5]},
+                          cv=2, scoring=lambda m, X, y: m.n_iter_ + m.params_.eps0)
+    search.fit(X, y)
+    for params, score in zip(search.cv_results_["params"], search.cv_results_["mean_test_score"]):
+        assert score == params["n_iter"] + params["eps0"]
+    assert search.best_params_ == {"n_iter": 300, "eps0": 0.5}
+    best = search.best_estimator_
+    assert best.n_iter == 300 and best.n_iter_ == 300
+    _assert_same_population(best, XCSF(n_max=30, random_state=0, n_iter=300, eps0=0.5).fit(X, y))
+    model = XCSF(n_max=30, n_iter=250, progress=False, random_state=3)
+    twin = clone(model)
+    assert twin.get_params() == model.get_params() and twin.n_iter == 250
+    model.fit(X, y)
+    twin.fit(X, y)
+    assert model.n_iter_ == twin.n_iter_ == 250
+    _assert_same_population(model, twin)
+
+
+def test_fit_keywords_override_the_run_options_for_one_call():
+    X, y = _data()
+    a = XCSF(n_max=30, n_iter=500, random_state=1).fit(X, y)
+    b = XCSF(n_max=30, random_state=1).fit(X, y, n_iter=500)
+    c = XCSF(n_max=30, n_iter=80, random_state=1)
+    c.fit(X, y, n_iter=500)
+    assert a.n_iter_ == b.n_iter_ == c.n_iter_ == 500
+    assert c.n_iter == 80                       # the parameter stays as it was
+    _assert_same_population(a, b)
+    _assert_same_population(a, c)
+    assert c.fit(X, y).n_iter_ == 80
+    assert XCSF(n_max=30, random_state=1).fit(X, y).n_iter_ == len(X)     # default: one per sample
+    with pytest.raises(ValueError, match="n_iter=0 is invalid"):
+        XCSF(n_max=30).fit(X, y, n_iter=0)
+
+
+def test_run_options_are_saved_only_where_they_differ_from_their_defaults(tmp_path):
+    X, y = _data()
+    for kwargs, run in [({}, None), (dict(n_iter=90), {"n_iter": 90}),
+                        (dict(n_iter=90, progress=True), {"n_iter": 90, "progress": True})]:
+        model = XCSF(n_max=20, random_state=0, **kwargs).fit(X, y, progress=False)
+        path = tmp_path / "m.npz"
+        model.save(path)
+        with np.load(path) as z:
+            header = json.loads(z["header"].tobytes().decode())
+        assert header.get("run") == run
+        assert "n_iter" not in header["params"] and "progress" not in header["params"]
+        loaded = XCSF.load(path)
+        assert loaded.get_params() == model.get_params()
+        _assert_same_population(loaded, model)

@@ -197,10 +197,14 @@ def test_scikit_learn_conventions():
     (dict(condition="cube"), "condition"), (dict(compaction="lazy"), "compaction"),
     (dict(rls_delta=0), "rls_delta"), (dict(random_state="seed"), "random_state"),
     (dict(condition_range=(1, 0)), "condition_range"), (dict(nu=float("nan")), "nu"),
+    (dict(n_iter=0), "n_iter"), (dict(progress=None), "progress"),
 ])
-def test_parameters_out_of_range_are_refused_at_construction(kwargs, name):
-    with pytest.raises(ValueError, match=name):
-        XCSF(**kwargs)
+def test_parameters_out_of_range_are_refused_when_learning_starts(kwargs, name):
+    model = XCSF(**kwargs)          # stored as given (scikit-learn's convention)
+    for learn in (model.fit, model.partial_fit):
+        with pytest.raises(ValueError, match=rf"^{name}=.* is invalid"):
+            learn(np.zeros((3, 2)), np.zeros(3))
+        assert not hasattr(model, "population_")
 
 
 def test_bad_input_raises_value_errors_that_name_the_problem():
