@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import logging
 import math
-import numbers
 import os
-from typing import Callable, Optional, Tuple, Union
+from typing import Callable, Dict, Optional, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,94 +27,33 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.metrics import r2_score
 
 from . import learning
-from .io import ModelFileError, _params_for_json as _params_json
+from ._files import jsonable
+from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, NonNumericInputError,
+                          as_2d as _as_2d, check_every, check_flag, check_n_iter, check_params,
+                          check_population, count, flag, float_array)
+from .checkpoint import check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
-from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate
+from .io import ModelFile, ModelFileError, read_model_file, write_model_file
+from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate, in_layout
 
-COMPACTION_KINDS = ("closest", "greedy")
+__all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError"]
+
 #: What ``random_state`` accepts: None, a non-negative int or a numpy Generator.
 RandomState = Union[None, int, np.random.Generator]
 #: What ``condition_range`` accepts: ``'data'`` or a (low, high) pair of scalars or arrays.
 ConditionRange = Union[str, Tuple[ArrayLike, ArrayLike]]
 PathLike = Union[str, os.PathLike]
-#: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
-#: and errors would overflow to infinity and poison the population with NaN.
-MAX_ABS_VALUE = 1e150
+#: The run options among the constructor parameters, with their defaults: how long ``fit`` learns
+#: and how it reports, not what is learned (``fit`` takes each as a keyword override too).
+RUN_OPTIONS = {"n_iter": None, "progress": False}
 
 log = logging.getLogger(__name__)
-
-
-class NonNumericInputError(ValueError, TypeError):
-    """Input that cannot be read as numbers (a ValueError, and a TypeError as numpy raises)."""
 
 
 def _gather(pop, rows) -> dict:
     """Copies of the classifiers ``rows``' linear models (``np.take``: 3x faster than indexing)."""
     return {"weights": np.take(pop.weights, rows, axis=0), "numerosity": np.take(pop.numerosity, rows),
             "fitness": np.take(pop.fitness, rows), "error": np.take(pop.error, rows)}
-
-
-def _as_2d(name: str, a, n_cols: Optional[int] = None, allow_1d: bool = False) -> np.ndarray:
-    """A finite float64 2-D array, or a ValueError that names ``name`` and the problem.
-
-    ``allow_1d``: a 1-D array is one column (targets); otherwise 1-D input is refused, as
-    scikit-learn does (a single feature and a single sample would be ambiguous).
-    """
-    if a is None:
-        if name == "y":
-            raise ValueError("XCSF requires y to be passed, but the target y is None")
-        raise ValueError(f"{name} is required")
-    if _is_sparse(a):
-        raise ValueError(f"{name} is a sparse matrix: sparse input is not supported, pass a dense "
-                         f"array ({name}.toarray())")
-    try:
-        raw = np.asarray(a)
-    except (TypeError, ValueError) as exc:   # ragged nested lists
-        raise NonNumericInputError(f"{name} must be a numeric array: {exc}") from None
-    if np.iscomplexobj(raw):
-        raise ValueError(f"{name} has complex values: Complex data not supported")
-    try:
-        arr = raw.astype(np.float64)
-    except (TypeError, ValueError) as exc:
-        raise NonNumericInputError(f"{name} must be numeric: {exc}") from None
-    if arr.ndim == 1 and allow_1d:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2:
-        if arr.ndim < 2 and not allow_1d:
-            raise ValueError(f"{name} must be a 2-D array (n_samples, n_features), got a {arr.ndim}-D "
-                             f"array of shape {arr.shape}: Reshape your data either using "
-                             f"{name}.reshape(-1, 1) if it has a single feature or "
-                             f"{name}.reshape(1, -1) if it is a single sample")
-        allowed = "a 1-D or 2-D array" if allow_1d else "a 2-D array (n_samples, n_features)"
-        raise ValueError(f"{name} must be {allowed}, got a {arr.ndim}-D array of shape {arr.shape}")
-    if arr.shape[0] == 0:
-        raise ValueError(f"{name} is empty: 0 sample(s) (shape={arr.shape}) while a minimum of 1 "
-                         "is required.")
-    if arr.shape[1] == 0:
-        raise ValueError(f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is "
-                         "required.")
-    magnitude = np.abs(arr)
-    if not np.all(magnitude <= MAX_ABS_VALUE):   # False for NaN too: one pass for both checks
-        if not np.all(np.isfinite(arr)):
-            bad = np.argwhere(~np.isfinite(arr))[0]
-            raise ValueError(f"{name} contains NaN or infinity (first at row {bad[0]}, column {bad[1]})")
-        bad = np.argwhere(magnitude > MAX_ABS_VALUE)[0]
-        raise ValueError(f"{name} has a value too large for XCSF's arithmetic ({arr[bad[0], bad[1]]:g} at "
-                         f"row {bad[0]}, column {bad[1]}; the limit is |value| <= {MAX_ABS_VALUE:g}): "
-                         "scale the data")
-    if n_cols is not None and arr.shape[1] != n_cols:
-        raise ValueError(f"{name} has {arr.shape[1]} features, but XCSF is expecting {n_cols} "
-                         f"features as input (called with {arr.shape[1]} features, but the model "
-                         f"was fitted with {n_cols})")
-    return np.ascontiguousarray(arr)
-
-
-def _is_sparse(a) -> bool:
-    try:
-        from scipy import sparse
-    except ImportError:  # pragma: no cover - scipy comes with scikit-learn
-        return False
-    return sparse.issparse(a)
 
 
 class XCSF(RegressorMixin, BaseEstimator):
@@ -129,6 +67,14 @@ class XCSF(RegressorMixin, BaseEstimator):
     (the same, after one greedy compaction pass at the switch). ``condition_range`` maps the
     condition input onto [0, 1]: a ``(low, high)`` pair of scalars or per-dimension arrays, or
     ``'data'`` for the minimum and maximum of the data of the first ``fit``/``partial_fit``.
+
+    Run options (what ``clone`` and ``GridSearchCV`` set like any other parameter; ``fit`` takes
+    each as a keyword override for one call): ``n_iter``, the number of learning iterations of
+    ``fit`` (None: one per sample), and ``progress``, whether ``fit`` shows a progress bar.
+
+    As in scikit-learn, the constructor and ``set_params`` only store the values given; ``fit``
+    and ``partial_fit`` check them all before they learn anything and raise ValueError naming the
+    first one out of range.
     """
 
     def __init__(self, n_max: int = 6400, beta: float = 0.1, alpha: float = 1.0, nu: float = 5.0,
@@ -140,7 +86,8 @@ class XCSF(RegressorMixin, BaseEstimator):
                  angle_step: float = math.pi / 4, condition: str = "ellipsoid",
                  compaction_iteration: Optional[int] = None, compaction: str = "closest",
                  n_closest: int = 20, condition_range: ConditionRange = (0.0, 1.0),
-                 random_state: RandomState = None):
+                 random_state: RandomState = None, n_iter: Optional[int] = None,
+                 progress: bool = False):
         self.n_max = n_max
         self.beta = beta
         self.alpha = alpha
@@ -167,76 +114,32 @@ class XCSF(RegressorMixin, BaseEstimator):
         self.n_closest = n_closest
         self.condition_range = condition_range
         self.random_state = random_state
-        self._validate_params()
+        self.n_iter = n_iter
+        self.progress = progress
 
     # ------------------------------------------------------------------ parameters
-    def _validate_params(self):
-        def check(name, ok, what):
-            if not ok:
-                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: {what}")
-
-        def real(name):
-            v = getattr(self, name)
-            return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
-
-        def integer(name):
-            v = getattr(self, name)
-            return isinstance(v, numbers.Integral) and not isinstance(v, bool)
-
-        check("n_max", integer("n_max") and self.n_max >= 1, "must be an integer >= 1")
-        check("beta", real("beta") and 0 < self.beta <= 1, "must be in (0, 1]")
-        check("alpha", real("alpha") and 0 < self.alpha <= 1, "must be in (0, 1]")
-        check("nu", real("nu") and self.nu > 0, "must be > 0")
-        check("eps0", real("eps0") and self.eps0 > 0, "must be > 0")
-        check("theta_ga", real("theta_ga") and self.theta_ga >= 0, "must be >= 0")
-        check("tau", real("tau") and 0 < self.tau <= 1, "must be in (0, 1]")
-        check("chi", real("chi") and 0 <= self.chi <= 1, "must be in [0, 1]")
-        check("mu", self.mu is None or (real("mu") and 0 <= self.mu <= 1), "must be None or in [0, 1]")
-        check("theta_del", real("theta_del") and self.theta_del >= 0, "must be >= 0")
-        check("delta", real("delta") and 0 <= self.delta <= 1, "must be in [0, 1]")
-        check("theta_sub", real("theta_sub") and self.theta_sub >= 0, "must be >= 0")
-        check("subsumption", isinstance(self.subsumption, (bool, np.bool_)), "must be True or False")
-        check("r0", real("r0") and self.r0 > 0, "must be > 0")
-        check("rls_delta", real("rls_delta") and self.rls_delta > 0, "must be > 0")
-        check("rls_lambda", real("rls_lambda") and 0 < self.rls_lambda <= 1, "must be in (0, 1]")
-        check("x0", real("x0") and abs(self.x0) <= MAX_ABS_VALUE,
-              f"must be a finite number with |x0| <= {MAX_ABS_VALUE:g}")
-        check("init_fitness", real("init_fitness") and self.init_fitness > 0, "must be > 0")
-        check("fitness_reduction", real("fitness_reduction") and 0 < self.fitness_reduction <= 1,
-              "must be in (0, 1]")
-        check("angle_step", real("angle_step") and self.angle_step >= 0, "must be >= 0")
-        check("condition", self.condition in KINDS, f"must be one of {sorted(KINDS)}")
-        check("compaction_iteration", self.compaction_iteration is None
-              or (integer("compaction_iteration") and self.compaction_iteration >= 0),
-              "must be None or an integer >= 0")
-        check("compaction", self.compaction in COMPACTION_KINDS, f"must be one of {COMPACTION_KINDS}")
-        check("n_closest", integer("n_closest") and self.n_closest >= 1, "must be an integer >= 1")
-        rs = self.random_state
-        check("random_state", rs is None or isinstance(rs, np.random.Generator)
-              or (isinstance(rs, numbers.Integral) and not isinstance(rs, bool) and rs >= 0),
-              "must be None, a non-negative int or a numpy Generator")
-        cr = self.condition_range
-        if not (isinstance(cr, str) and cr == "data"):
-            try:
-                low, high = (np.asarray(v, dtype=float) for v in cr)
-            except (TypeError, ValueError):
-                raise ValueError(f"condition_range={cr!r} is invalid: must be 'data' or a "
-                                 "(low, high) pair") from None
-            check("condition_range", np.all(np.isfinite(low)) and np.all(np.isfinite(high))
-                  and np.all(high > low), "needs finite bounds with high > low")
+    def _validate_params(self) -> None:
+        """Raises ValueError naming the first parameter out of range (``fit`` and ``partial_fit``
+        call it before learning). Replaces scikit-learn's ``_parameter_constraints`` check: the
+        messages say ``name=value is invalid: what is valid``."""
+        check_params(self.get_params(deep=False))
 
     def set_params(self, **params) -> "XCSF":
-        """scikit-learn's ``set_params``; a value out of range raises ValueError and leaves every
-        parameter as it was."""
-        before = dict(self.__dict__)
-        try:
-            super().set_params(**params)
-            self._validate_params()
-        except ValueError:
-            self.__dict__.clear()
-            self.__dict__.update(before)
-            raise
-        return self
+        """scikit-learn's ``set_params``: stores the values; ``fit``/``partial_fit`` check them
+        (a value out of range raises ValueError there, before any learning)."""
+        return super().set_params(**params)
+
+    def _learning_params(self) -> dict:
+        """The constructor parameters that define what is learned (not ``RUN_OPTIONS``), as JSON
+        values: what a model file's ``params`` and a checkpoint's run check hold. A Generator
+        ``random_state`` is stored as None (its state is stored separately)."""
+        params = {k: v for k, v in self.get_params(deep=False).items() if k not in RUN_OPTIONS}
+        if isinstance(params["random_state"], np.random.Generator):
+            params["random_state"] = None
+        cr = params["condition_range"]
+        if not isinstance(cr, str):
+            params["condition_range"] = [np.asarray(v, float).tolist() for v in cr]
+        return params
 
     def _params(self, k):
         kind = KINDS[self.condition]
@@ -337,15 +240,18 @@ class XCSF(RegressorMixin, BaseEstimator):
         return errors
 
     def fit(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
-            n_iter: Optional[int] = None, progress: bool = False,
+            n_iter: Optional[int] = None, progress: Optional[bool] = None,
             callback: Optional[Callable] = None, callback_every: int = 1000,
             checkpoint: Union[str, os.PathLike, None] = None, checkpoint_every: int = 10_000,
             resume: bool = False) -> "XCSF":
-        """Learn from scratch for ``n_iter`` iterations (default: one per sample).
+        """Learn from scratch for ``n_iter`` iterations (the constructor's ``n_iter``; None: one
+        per sample).
 
-        ``callback(model, iteration, train_errors)`` runs every ``callback_every`` iterations
-        (and at the end) with the training errors of that stretch: this is how the experiment
-        runner records learning curves. ``progress=True`` shows a progress bar.
+        Run options given here override the constructor's for this call only (the parameters stay
+        as they are): ``n_iter``, and ``progress=True`` for a progress bar (None: the
+        constructor's). ``callback(model, iteration, train_errors)`` runs every ``callback_every``
+        iterations (and at the end) with the training errors of that stretch: this is how the
+        experiment runner records learning curves.
 
         ``checkpoint``: a file that receives a checkpoint (:mod:`xcsf.checkpoint`: the model plus
         the position in the sample order) every ``checkpoint_every`` iterations and at the end,
@@ -355,22 +261,21 @@ class XCSF(RegressorMixin, BaseEstimator):
         final model is then bit for bit the model of an uninterrupted fit. Callbacks of the
         stretches finished before the checkpoint are not called again. Without a checkpoint file
         ``resume=True`` starts from scratch.
+
+        Every parameter and option is checked before anything is learned: ValueError naming it.
         """
         for attr in ("population_", "params_", "n_iter_", "rng_", "train_errors_"):
             self.__dict__.pop(attr, None)
         self._validate_params()
-        if not isinstance(callback_every, numbers.Integral) or isinstance(callback_every, bool) \
-                or callback_every < 1:
-            raise ValueError(f"callback_every={callback_every!r} is invalid: must be an integer >= 1")
+        n_iter = self.n_iter if n_iter is None else n_iter
+        progress = self.progress if progress is None else progress
+        check_n_iter(n_iter)
+        check_flag(progress, "progress")
+        check_every(callback_every, "callback_every")
         if checkpoint is None and resume:
             raise ValueError("resume=True needs checkpoint=<file>")
-        if checkpoint is not None and (not isinstance(checkpoint_every, numbers.Integral)
-                                       or isinstance(checkpoint_every, bool) or checkpoint_every < 1):
-            raise ValueError(f"checkpoint_every={checkpoint_every!r} is invalid: must be an integer >= 1")
-        if n_iter is not None and (not isinstance(n_iter, numbers.Integral)
-                                   or isinstance(n_iter, bool) or n_iter < 1):
-            raise ValueError(f"n_iter={n_iter!r} is invalid: must be an integer >= 1")
         if checkpoint is not None:
+            check_every(checkpoint_every, "checkpoint_every")
             folder = os.path.dirname(os.fspath(checkpoint)) or "."
             if not os.path.isdir(folder):
                 raise FileNotFoundError(f"cannot write checkpoints: folder {folder} does not exist")
@@ -379,7 +284,6 @@ class XCSF(RegressorMixin, BaseEstimator):
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
         n = cond.shape[0]
         n_iter = n if n_iter is None else int(n_iter)
-        from .checkpoint import rng_state
         start_rng = rng_state(self.rng_) if checkpoint is not None else None
         if n_iter <= n:
             order = self.rng_.permutation(n)[:n_iter]
@@ -389,8 +293,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         position, pending = 0, []
         run = None
         if checkpoint is not None:
-            from .checkpoint import data_digest
-            run = {"kind": "XCSF.fit", "params": _params_json(self), "n_iter": n_iter,
+            run = {"kind": "XCSF.fit", "params": self._learning_params(), "n_iter": n_iter,
                    "n_samples": n, "data": data_digest(cond, phi, targets),
                    "order_rng": start_rng}
             if resume and os.path.exists(checkpoint):
@@ -424,7 +327,6 @@ class XCSF(RegressorMixin, BaseEstimator):
         return self
 
     def _write_checkpoint(self, path, run, position, step, pending):
-        from .checkpoint import save_checkpoint
         arrays = {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)}
         if hasattr(self, "train_errors_"):
             arrays["train_errors"] = self.train_errors_
@@ -432,8 +334,7 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def _resume(self, path, run, step):
         """Takes over the state of the checkpoint at ``path``; returns (position, pending errors)."""
-        from .checkpoint import check_same_run, load_checkpoint
-        saved = load_checkpoint(path)
+        saved = load_checkpoint(path, type(self))
         check_same_run(path, saved.state, run)
         position = saved.state.get("position")
         loaded = saved.model
@@ -459,9 +360,10 @@ class XCSF(RegressorMixin, BaseEstimator):
 
         Afterwards ``train_errors_`` holds, per row, the mean absolute error of the system
         prediction before learning from that row (XCSF's online error, what learning curves plot).
+        The parameters are checked first, as in ``fit``; the run options do not apply here. A
+        fitted model keeps learning with the parameters it was fitted (or loaded) with.
         """
-        if not hasattr(self, "population_"):
-            self._validate_params()
+        self._validate_params()
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
         self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))
         return self
@@ -575,13 +477,80 @@ class XCSF(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ persistence
     def save(self, path: PathLike) -> None:
         """Write the model to ``path`` (atomically; see :mod:`xcsf.io` for the format)."""
-        from .io import save_model
-        save_model(self, path)
+        header, arrays = self._to_file_state()
+        write_model_file(path, header, arrays)
 
     @classmethod
     def load(cls, path: PathLike) -> "XCSF":
-        from .io import load_model
-        return load_model(path)
+        """The model saved at ``path`` (a checkpoint reads as the model it holds).
+
+        FileNotFoundError if there is none; ``ModelFileError`` (a ValueError) naming the file and
+        the problem if it is truncated, corrupt, foreign, of a newer version or inconsistent."""
+        return cls._from_file_state(read_model_file(path))
+
+    def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]:
+        """The model as a model file's header entries and arrays (:mod:`xcsf.io`): the learning
+        parameters, the fitted dimensions, the generator state, run options that differ from
+        their defaults; the population arrays and the condition normalisation."""
+        self._check_fitted()
+        header = {
+            "params": self._learning_params(),
+            "fitted": {"separated": bool(self.separated_), "n_features_in": int(self.n_features_in_),
+                       "n_context": int(self.n_context_), "n_outputs": int(self.n_outputs_),
+                       "single_output": bool(self.single_output_), "n_iter": int(self.n_iter_)},
+            "rng_state": self.rng_.bit_generator.state,
+            "rng_class": type(self.rng_.bit_generator).__name__,
+        }
+        run = {k: getattr(self, k) for k, default in RUN_OPTIONS.items() if getattr(self, k) != default}
+        if run:
+            header["run"] = jsonable(run)
+        arrays = {f"pop_{f}": getattr(self.population_, f) for f in Population._fields}
+        arrays["condition_low"] = self.condition_low_
+        arrays["condition_scale"] = self.condition_scale_
+        return header, arrays
+
+    @classmethod
+    def _from_file_state(cls, file: ModelFile) -> "XCSF":
+        """The model whose state ``file`` holds (``_to_file_state`` read back), after checking
+        every entry and array; ``ModelFileError`` naming ``file.path`` and the problem."""
+        header, data, path = file.header, file.arrays, file.path
+        try:
+            params = dict(header["params"])
+            if isinstance(params["condition_range"], list):
+                params["condition_range"] = tuple(   # scalars stay scalars: get_params round-trips
+                    float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                    else np.asarray(v, dtype=float) for v in params["condition_range"])
+            run = header.get("run", {})
+            if not isinstance(run, dict) or not set(run) <= set(RUN_OPTIONS):
+                raise ValueError(f"run must be an object with entries of {sorted(RUN_OPTIONS)}")
+            model = cls(**params, **run)
+            model._validate_params()
+            fitted = header["fitted"]
+            model.separated_ = flag(fitted["separated"], "separated")
+            model.n_features_in_ = count(fitted["n_features_in"], "n_features_in", 1)
+            model.n_context_ = count(fitted["n_context"], "n_context", 1)
+            model.n_outputs_ = count(fitted["n_outputs"], "n_outputs", 1)
+            model.single_output_ = flag(fitted["single_output"], "single_output")
+            model.n_iter_ = count(fitted["n_iter"], "n_iter", 0)
+            model.condition_low_ = float_array(data["condition_low"], "condition_low",
+                                                (model.n_context_,))
+            model.condition_scale_ = float_array(data["condition_scale"], "condition_scale",
+                                                  (model.n_context_,))
+            if not np.all(model.condition_scale_ > 0):
+                raise ValueError("condition_scale must be positive")
+            if header["rng_class"] not in BIT_GENERATORS:
+                raise ValueError(f"unknown random generator {header['rng_class']!r}")
+            bitgen = getattr(np.random, header["rng_class"])()
+            bitgen.state = header["rng_state"]
+            model.rng_ = np.random.Generator(bitgen)
+            pop = Population(**{f: in_layout(f, data[f"pop_{f}"]) for f in Population._fields})
+            model.params_ = model._params(model.n_context_)
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+            raise ModelFileError(f"{path} is an XCSF model file with missing or invalid content: "
+                                 f"{type(exc).__name__}: {exc}") from None
+        check_population(path, pop, model)
+        model.population_ = pop
+        return model
 
     def __getstate__(self):
         state = dict(super().__getstate__())
@@ -594,3 +563,4 @@ class XCSF(RegressorMixin, BaseEstimator):
         tags.target_tags.single_output = False
         tags.target_tags.multi_output = True
         return tags
+
