@@ -1,7 +1,8 @@
 """The layering of ../shared/DESIGN.md, checked on the source: every import statement (module level
 and inside functions) of xcsf/, control/ and tasks/ is read with ``ast``, and
 
-- ``xcsf`` imports nothing of the project outside ``xcsf``;
+- ``xcsf`` imports nothing of the project outside ``xcsf``, and its file format (``io``) and
+  checkpoints (``checkpoint``) do not build on the estimator;
 - ``control`` imports neither ``xcsf`` nor MuJoCo / dm_control, nor ``tasks``;
 - ``tasks.plots`` imports no MuJoCo, no XCSF estimator and nothing of ``tasks`` outside itself (the
   one file writer ``xcsf._files`` is allowed);
@@ -83,6 +84,25 @@ def test_plots_draw_only_what_they_are_given():
                                          or (_top(m) == "tasks" and not m.startswith("tasks.plots"))))
            for n, imps in _all_imports().items() if n.startswith("tasks.plots")}
     assert {n: v for n, v in bad.items() if v} == {}
+
+
+def reachable(g: dict[str, set[str]], start: str) -> set[str]:
+    """The project modules that importing ``start`` imports, directly or not."""
+    seen, todo = set(), [start]
+    while todo:
+        for m in g.get(todo.pop(), ()):
+            if m not in seen:
+                seen.add(m)
+                todo.append(m)
+    return seen
+
+
+def test_the_file_format_and_the_checkpoints_do_not_build_on_the_estimator():
+    g = graph()
+    assert "xcsf.estimator" in reachable(g, "xcsf")  # the analysis sees the real edges
+    assert "xcsf.io" in reachable(g, "xcsf.checkpoint")
+    assert not reachable(g, "xcsf.io") & {"xcsf", "xcsf.estimator", "xcsf.checkpoint"}
+    assert not reachable(g, "xcsf.checkpoint") & {"xcsf", "xcsf.estimator"}
 
 
 def find_cycle(g: dict[str, set[str]]):

@@ -15,7 +15,7 @@ from control import (
 )
 from tasks.metrics import path_efficiency
 
-from tests.reference_control import reference_pinv, reference_zero
+from tests.control.reference_control import reference_pinv, reference_zero
 
 LIMBS = np.array([1.4, 1.4, 0.8])
 
@@ -425,7 +425,7 @@ def test_batched_commands_equal_one_call_per_episode_bit_for_bit(name):
 
 
 def test_batched_commands_refuse_bad_input_and_custom_controllers():
-    from tests.reference_control import ReferencePinv
+    from tests.control.reference_control import ReferencePinv
 
     J, num, fit = match_set(Q)
     args = dict(jacobians=J, numerosity=num, fitness=fit, offsets=[0, 4], postures_deg=Q[None], hands=fk(Q)[None],

@@ -13,7 +13,7 @@ import tasks.experiments.function_runs as ex
 from tasks.experiments.function_runs import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
 from tasks.cli.experiments import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def tiny(**kw):

@@ -14,7 +14,7 @@ from tasks.cli.main import main
 from tasks.forward_model import sidecar_path, train_arm_model
 from tasks.reaching import random_tests, save_tests
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -246,7 +246,7 @@ def test_compiled_loop_reproduces_the_numpy_reference_loop(learned_model, method
     """The fast path (compiled controllers, the plant's direct kinematic step) against the slow one
     (numpy / LAPACK controllers, ``set_posture``): same outcomes and step counts on every test, the
     same trajectories to rounding."""
-    from tests.reference_control import REFERENCE_CONTROLLERS
+    from tests.control.reference_control import REFERENCE_CONTROLLERS
 
     tests = suite_tests(0.1)[::7] + suite_tests(0.3)[::5]
     fast_physics, slow_physics = arm.load_physics(), ReferencePhysics.from_xml_path(str(arm.MODEL_PATH))
@@ -294,7 +294,7 @@ def test_engine_choice_and_errors(learned_model, tests03):
     with pytest.raises(TypeError, match="ReachTest"):
         reach_lockstep(learned_model, [object()], make_controller("pinv"), arm.Plant())
     # a custom controller (its own _raw) runs test after test, with the same records as its parent's
-    from tests.reference_control import ReferencePinv
+    from tests.control.reference_control import ReferencePinv
     assert not ReferencePinv().batched and make_controller("pinv").batched
 
 

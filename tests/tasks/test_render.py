@@ -18,7 +18,7 @@ import pytest
 
 from tasks import render
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INSTALL = "apt-get install libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri"
 
 
