@@ -53,7 +53,8 @@ def installed(tmp_path_factory):
 
 def test_wheel_ships_the_models_and_the_packages(installed):
     names = zipfile.ZipFile(installed["wheel"]).namelist()
-    assert "tasks/models/planar_arm.xml" in names
+    for model in ("planar_arm.xml", "arm_4dof.xml", "arm_7dof.xml", "scene_3d.xml"):
+        assert f"tasks/models/{model}" in names, model
     for pkg in ("xcsf", "control", "tasks", "tasks/cli", "tasks/experiments", "tasks/render", "tasks/plots"):
         assert f"{pkg}/__init__.py" in names, pkg
     assert not any(n.startswith(("tests/", "benchmarks/", "models/")) for n in names)

@@ -1,0 +1,97 @@
+"""Arms as MJCF files (tasks.arm_spec): what is read from a file, the convention it must follow, and
+the two 3-D arms shipped beside the paper's."""
+import numpy as np
+import pytest
+
+from tasks import arm
+from tasks.arm_spec import ArmFileError, ArmSpec
+
+
+def _write(tmp_path, body, name="a.xml", compiler='angle="degree"'):
+    p = tmp_path / name
+    p.write_text(f'<mujoco><compiler {compiler} autolimits="true"/><worldbody>{body}</worldbody></mujoco>')
+    return p
+
+
+CHAIN = ('<body name="l1"><joint name="j1" type="hinge" axis="0 0 1" range="-30 60"/>'
+         '<geom type="capsule" fromto="0 0 0 1 0 0" size="0.05"/>'
+         '<body name="l2" pos="1 0 0"><joint name="j2" type="hinge" axis="0 0 1" range="0 90"/>'
+         '<geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.05"/>{tip}</body></body>')
+HAND = '<site name="hand" pos="0.5 0 0"/>'
+
+
+def test_the_paper_arm_is_read_from_its_file():
+    spec = ArmSpec.from_mjcf(arm.MODEL_PATH)
+    assert spec.joint_names == arm.JOINT_NAMES and spec.n_joints == 3 and spec.hand_dims == 2
+    np.testing.assert_allclose(spec.ranges_deg, arm.JOINT_RANGES_DEG, atol=1e-12)
+    np.testing.assert_allclose(spec.limb_lengths, arm.LIMB_LENGTHS, atol=1e-12)
+    assert spec.reach == pytest.approx(arm.REACH)
+
+
+@pytest.mark.parametrize("name, n", [("arm_4dof.xml", 4), ("arm_7dof.xml", 7)])
+def test_the_3d_arms_follow_the_convention(name, n):
+    spec = ArmSpec.from_mjcf(arm.model_path(name))
+    assert spec.n_joints == n and spec.hand_dims == 3
+    assert spec.reach == pytest.approx(0.30 + 0.27 + 0.09)
+    assert np.all(spec.ranges_deg[:, 1] > spec.ranges_deg[:, 0])
+
+
+def test_4dof_arm_hand_is_the_yaw_and_pitch_chain():
+    """MuJoCo's hand site against the KI 2009 kinematics written out: yaw about z, then three pitch
+    joints in the vertical plane that the yaw turns (limbs 0.30, 0.27, 0.09 from (0, 0, 0.40))."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(arm.model_path("arm_4dof.xml")))
+    d = mujoco.MjData(m)
+    spec = ArmSpec.from_model(m)
+    rng = np.random.default_rng(0)
+    hand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "hand")
+    for q in rng.uniform(spec.ranges_deg[:, 0], spec.ranges_deg[:, 1], size=(50, 4)):
+        d.qpos[:] = np.radians(q)
+        mujoco.mj_kinematics(m, d)
+        yaw, pitch = np.radians(q[0]), np.cumsum(np.radians(q[1:]))
+        r = np.array([0.30, 0.27, 0.09]) @ np.cos(pitch)
+        z = 0.40 + np.array([0.30, 0.27, 0.09]) @ np.sin(pitch)
+        np.testing.assert_allclose(d.site_xpos[hand], [r * np.cos(yaw), r * np.sin(yaw), z], atol=1e-12)
+
+
+def test_ranges_in_radians_read_as_degrees(tmp_path):
+    p = _write(tmp_path, CHAIN.format(tip=HAND).replace('range="-30 60"', 'range="-0.5 1"')
+               .replace('range="0 90"', 'range="0 1.5"'), compiler='angle="radian"')
+    spec = ArmSpec.from_mjcf(p)
+    np.testing.assert_allclose(spec.ranges_deg, np.degrees([[-0.5, 1.0], [0.0, 1.5]]))
+    assert spec.hand_dims == 2 and spec.limb_lengths.tolist() == pytest.approx([1.0, 0.5])
+
+
+def test_a_tilted_axis_makes_the_hand_space_3d(tmp_path):
+    spec = ArmSpec.from_mjcf(_write(tmp_path, CHAIN.format(tip=HAND).replace('axis="0 0 1" range="0 90"',
+                                                                          'axis="0 1 0" range="0 90"')))
+    assert spec.hand_dims == 3
+
+
+@pytest.mark.parametrize("body, problem", [
+    (CHAIN.format(tip=""), "no site named 'hand'"),
+    (CHAIN.format(tip=HAND).replace('type="hinge" axis="0 0 1" range="0 90"', 'type="slide" axis="1 0 0" range="0 1"'),
+     "'j2' is a slide joint"),
+    ('<body name="b"><freejoint name="float"/><geom size="0.1"/>' + HAND + '</body>', "'float' is a free joint"),
+    (CHAIN.format(tip=HAND).replace(' range="0 90"', ' limited="false"'), "hinge 'j2' has no range"),
+    (CHAIN.format(tip=HAND) + '<body name="other"><joint name="j3" type="hinge" range="0 10"/><geom size="0.1"/></body>',
+     "'j3' is not on the body of 'j2'"),
+    ('<site name="hand"/>' + CHAIN.format(tip=""), "not on the last joint's body"),
+    ('<geom size="0.1"/><site name="hand"/>', "no joints"),
+])
+def test_files_that_break_the_convention_are_refused_in_one_line(tmp_path, body, problem):
+    p = _write(tmp_path, body)
+    with pytest.raises(ArmFileError) as e:
+        ArmSpec.from_mjcf(p)
+    msg = str(e.value)
+    assert problem in msg and str(p) in msg and "\n" not in msg
+
+
+def test_missing_and_malformed_files_are_refused(tmp_path):
+    with pytest.raises(ArmFileError, match="not found"):
+        ArmSpec.from_mjcf(tmp_path / "none.xml")
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body>")
+    with pytest.raises(ArmFileError, match="cannot load the arm model"):
+        ArmSpec.from_mjcf(bad)
