@@ -8,6 +8,11 @@ statement of the same method (``np.linalg.solve``, ``np.linalg.pinv``, the liter
 
 Conventions: ``J`` (M, 2, 3) C-contiguous float64, ``w`` (M,) non-negative weights with a positive
 sum, ``d`` (2,) the wanted hand change. Commands come back as new (3,) arrays.
+
+Any other arm (``J`` (M, d, n): d = 2 or 3 hand dimensions, n joints) takes the ``*_nd`` kernels at
+the end: the same methods written for any shape with numba's linear algebra (``np.linalg.solve``,
+``np.linalg.pinv``) and the transpose iteration as the paper writes it. The paper's 2x3 shape keeps
+its closed forms, so its results do not change.
 """
 
 import math
@@ -69,16 +74,18 @@ def first_bad_input(J, num, fit, posture, hand, goal):
 
 @_njit
 def rescale(u, step, l1):
-    """``u`` scaled to total movement ``step`` (L1 norm if ``l1``, else L2); zeros if degenerate."""
-    if l1:
-        size = abs(u[0]) + abs(u[1]) + abs(u[2])
-    else:
-        size = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
-    out = np.zeros(3)
+    """``u`` scaled to total movement ``step`` (L1 norm if ``l1``, else L2); zeros if degenerate.
+    (Sums run from the first joint on, so for 3 joints this is |u0| + |u1| + |u2| to the bit.)"""
+    size = 0.0
+    for v in u:
+        size += abs(v) if l1 else v * v
+    if not l1:
+        size = math.sqrt(size)
+    out = np.zeros(u.shape[0])
     if not math.isfinite(size) or size < 1e-12:
         return out
     f = step / size
-    for j in range(3):
+    for j in range(u.shape[0]):
         out[j] = u[j] * f
     return out
 
@@ -325,3 +332,87 @@ def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi,
             u = pseudo_inverse(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi)
             out[a] = rescale(u * _DEGREES, step, l1)
     return out, status
+
+
+# --------------------------------------------------------------------------------------------------
+# any arm: J (M, d, n)
+
+
+@_njit
+def zero_joint_nd(J, num, d, zero, singular_tol):
+    """Method (a) for n = d + 1 joints: freeze joint ``zero``, solve each classifier's d x d system
+    of the other joints; numerosity-weighted mean over the non-singular ones (radians). Singular:
+    |det| <= ``singular_tol`` times the block's size to the power d (its sum of squares ^ d/2)."""
+    M, dh, n = J.shape
+    free = np.empty(n - 1, np.int64)
+    k = 0
+    for j in range(n):
+        if j != zero:
+            free[k] = j
+            k += 1
+    u = np.zeros(n)
+    sols = np.zeros((M, n - 1))
+    ok = np.zeros(M, np.bool_)
+    total = 0.0
+    for i in range(M):
+        A = np.empty((dh, n - 1))
+        size = 0.0
+        for r in range(dh):
+            for c in range(n - 1):
+                A[r, c] = J[i, r, free[c]]
+                size += A[r, c] * A[r, c]
+        if abs(np.linalg.det(A)) > singular_tol * max(size ** (dh / 2), 1e-300):
+            sols[i] = np.linalg.solve(A, d)
+            ok[i] = True
+            total += num[i]
+    if not total > 0.0:
+        return u
+    for i in range(M):
+        if ok[i]:
+            for c in range(n - 1):
+                u[free[c]] += (num[i] / total) * sols[i, c]
+    return u
+
+
+@_njit
+def transpose_nd(J, num, scale, d, rate, iterations):
+    """Method (b): per classifier ``iterations`` steps of ``u += rate W^T (d - W u)`` from 0 with
+    W = scale J_i, as written; numerosity-weighted mean (units of ``scale * J``)."""
+    M, dh, n = J.shape
+    total = 0.0
+    for v in num:
+        total += v
+    out = np.zeros(n)
+    for i in range(M):
+        W = scale * J[i]
+        u = np.zeros(n)
+        for _ in range(iterations):
+            u = u + rate * (W.T @ (d - W @ u))
+        out += (num[i] / total) * u
+    return out
+
+
+@_njit
+def pseudo_inverse_nd(J, w, posture, d, damping, null_gain, lo, hi):
+    """``PseudoInverse`` for any shape: damped least squares on the weighted mean map
+    ``Jm^T (Jm Jm^T + damping^2 I)^-1 d`` (``pinv(Jm) d`` without damping), plus the scaled
+    null-space limit term ``gain |u| (I - pinv(Jm) Jm) z``, radians."""
+    M, dh, n = J.shape
+    total = 0.0
+    for v in w:
+        total += v
+    Jm = np.zeros((dh, n))
+    for i in range(M):
+        Jm += (w[i] / total) * J[i]
+    if damping > 0.0:
+        u = Jm.T @ np.linalg.solve(Jm @ Jm.T + damping * damping * np.eye(dh), d)
+    else:
+        u = np.linalg.pinv(Jm) @ d
+    size = math.sqrt(np.sum(u * u))
+    if null_gain > 0.0 and size > 0.0:
+        z = np.empty(n)
+        for j in range(n):
+            s = (posture[j] - (lo[j] + hi[j]) / 2) / ((hi[j] - lo[j]) / 2)
+            z[j] = -(s * s * s)
+        u = u + (null_gain * size) * (z - np.linalg.pinv(Jm) @ (Jm @ z))
+    return u

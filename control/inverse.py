@@ -2,15 +2,17 @@
 
 Each step the caller hands over the match set of the current posture as arrays:
 
-- ``jacobians`` (M, 2, 3): per classifier, the local linear map from joint change to hand change,
-  in hand units per RADIAN of joint change (the caller converts from the model's input scaling);
+- ``jacobians`` (M, d, n): per classifier, the local linear map from the n joints' change to the
+  hand's change in d = 2 (planar) or 3 dimensions, in hand units per RADIAN of joint change (the
+  caller converts from the model's input scaling); the paper's arm is (M, 2, 3);
 - ``numerosity`` (M,): micro-classifier counts, the weights of the paper's "average over micro-classifiers";
 - ``fitness`` (M,): classifier fitness, the weights XCSF uses for its own system prediction.
 
 A controller turns them, with the current posture, hand and goal, into a joint command in DEGREES whose
 norm is ``step_deg`` (1.8 degrees: "normalized to a total angular movement of 1.8°"), or zeros where no
 usable direction exists. The arithmetic runs as one compiled loop over the M classifiers per call
-(``control._kernels``); nothing here knows about XCSF or MuJoCo.
+(``control._kernels``: closed forms for the paper's 2x3 maps, numba's linear algebra for any other
+shape); nothing here knows about XCSF or MuJoCo.
 """
 
 from __future__ import annotations
@@ -68,15 +70,15 @@ def _checked(jacobians, numerosity, fitness, posture_deg, hand, goal):
     J = np.ascontiguousarray(jacobians, dtype=float)
     if J.size == 0:
         raise NoLocalModel("no classifier for this posture: the match set is empty (M=0)")
-    if J.ndim != 3 or J.shape[1:] != (2, 3):
-        raise ValueError(f"jacobians must have shape (M, 2, 3), got {J.shape}")
-    m = J.shape[0]
+    _check_map_shape(J, "M")
+    m, dh, nj = J.shape
     arrays = [J]
-    for x, n, name in ((numerosity, m, "numerosity"), (fitness, m, "fitness"), (posture_deg, 3, "posture_deg"),
-                       (hand, 2, "hand"), (goal, 2, "goal")):
+    for x, n, name in ((numerosity, m, "numerosity"), (fitness, m, "fitness"), (posture_deg, nj, "posture_deg"),
+                       (hand, dh, "hand"), (goal, dh, "goal")):
         a = np.ascontiguousarray(x, dtype=float)
         if a.shape != (n,):
-            raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
+            raise ValueError(f"{name} must have shape ({n},) to go with jacobians of shape {J.shape} ({dh} hand "
+                             f"dimensions, {nj} joints), got {a.shape}")
         arrays.append(a)
     code = _k.first_bad_input(*arrays)
     if code != _k.OK:
@@ -89,6 +91,17 @@ def _checked(jacobians, numerosity, fitness, posture_deg, hand, goal):
     return arrays
 
 
+def _check_map_shape(J, rows):
+    if J.ndim != 3 or J.shape[1] not in (2, 3) or J.shape[2] < 1:
+        raise ValueError(f"jacobians must have shape ({rows}, d, n) with d = 2 or 3 hand dimensions and n >= 1 "
+                         f"joints (the paper's arm: ({rows}, 2, 3)), got {J.shape}")
+
+
+def _paper_shape(J) -> bool:
+    """The paper's 2x3 maps, which have closed-form kernels; every other shape takes the ``_nd`` ones."""
+    return J.shape[1] == 2 and J.shape[2] == 3
+
+
 def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
     """Wanted hand change: the full error vector ``goal - hand`` (hand units).
 
@@ -97,20 +110,22 @@ def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
     positively homogeneous in this vector (that term is scaled by the task term's size), and the command
     is rescaled to ``step_deg`` afterwards. Only its direction counts; a zero vector gives a zero command.
     """
-    return _vector(goal, 2, "goal") - _vector(hand, 2, "hand")
+    h = np.asarray(hand, dtype=float)
+    n = h.shape[0] if h.ndim == 1 and h.shape[0] in (2, 3) else 2
+    return _vector(goal, n, "goal") - _vector(hand, n, "hand")
 
 
 def rescale(u_deg: ArrayLike, step_deg: float = 1.8, norm: str = "l2") -> np.ndarray:
     """Scale a joint command (degrees) to a total movement of ``step_deg``; zeros if it is degenerate.
 
-    ``norm='l2'`` (default) makes the Euclidean length of the 3-vector equal ``step_deg``; ``'l1'``
+    ``norm='l2'`` (default) makes the Euclidean length of the n-vector equal ``step_deg``; ``'l1'``
     makes the sum of absolute joint changes equal it (the other reading of "total angular movement").
     """
     if norm not in _NORMS:
         raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")
     u = np.ascontiguousarray(u_deg, dtype=float)
-    if u.shape != (3,):
-        raise ValueError(f"u_deg must have shape (3,), got {u.shape}")
+    if u.ndim != 1 or u.shape[0] < 1:
+        raise ValueError(f"u_deg must have shape (n,), got {u.shape}")
     return _k.rescale(u, float(step_deg), norm == "l1")
 
 
@@ -161,27 +176,28 @@ class Controller:
 
     def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals):
         """One step of n episodes side by side: episode a's match set is rows
-        ``offsets[a]:offsets[a + 1]`` of ``jacobians`` (S, 2, 3), ``numerosity``, ``fitness`` (S,);
-        ``postures_deg`` (n, 3), ``hands``, ``goals`` (n, 2). Returns (commands (n, 3) in degrees,
+        ``offsets[a]:offsets[a + 1]`` of ``jacobians`` (S, d, k), ``numerosity``, ``fitness`` (S,);
+        ``postures_deg`` (n, k), ``hands``, ``goals`` (n, d). Returns (commands (n, k) in degrees,
         each what ``__call__`` gives for that episode; has_model (n,) bool, False where the match set
         is empty, whose command is zeros). Advances per-episode state once, as one call per episode
         does when the episodes run in step (the zero-joint turn)."""
         if not self.batched:
             raise NotImplementedError(f"{type(self).__name__} has no batched commands (its _raw is its own)")
         J = np.ascontiguousarray(jacobians, dtype=float)
-        if J.ndim != 3 or J.shape[1:] != (2, 3):
-            raise ValueError(f"jacobians must have shape (S, 2, 3), got {J.shape}")
+        _check_map_shape(J, "S")
+        dh, nj = J.shape[1], J.shape[2]
         off = np.ascontiguousarray(offsets, dtype=np.int64)
         n = off.shape[0] - 1 if off.ndim == 1 else -1
         if n < 0 or off[0] != 0 or off[-1] != J.shape[0] or np.any(np.diff(off) < 0):
             raise ValueError(f"offsets must rise from 0 to {J.shape[0]} (the number of rows), got {off}")
         arrays = [J]
         for x, shape, name in ((numerosity, (J.shape[0],), "numerosity"), (fitness, (J.shape[0],), "fitness"),
-                               (postures_deg, (n, 3), "postures_deg"), (hands, (n, 2), "hands"),
-                               (goals, (n, 2), "goals")):
+                               (postures_deg, (n, nj), "postures_deg"), (hands, (n, dh), "hands"),
+                               (goals, (n, dh), "goals")):
             a = np.ascontiguousarray(x, dtype=float)
             if a.shape != shape:
-                raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+                raise ValueError(f"{name} must have shape {shape} to go with jacobians of shape {J.shape}, "
+                                 f"got {a.shape}")
             arrays.append(a)
         names = ("jacobians", "numerosity", "fitness", "postures_deg", "hands", "goals")
         for name, a in zip(names, arrays):
@@ -190,13 +206,38 @@ class Controller:
         J, num, fit, P, H, G = arrays
         if np.any(num < 0) or np.any(fit < 0):
             raise ValueError("numerosity and fitness must be non-negative")
-        u, status = self._commands(J, num, fit, off, P, G - H)
+        if _paper_shape(J):
+            u, status = self._commands(J, num, fit, off, P, G - H)
+        else:
+            u, status = self._commands_nd(J, num, fit, off, P, G - H)
         if np.any(status == _k.BAD_WEIGHTS):
             a = int(np.flatnonzero(status == _k.BAD_WEIGHTS)[0])
             raise ValueError(f"numerosity of episode {a}'s match set must have a positive sum")
         return u, status == _k.HAS_MODEL
 
     def _commands(self, J, num, fit, offsets, P, D):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _commands_nd(self, J, num, fit, offsets, P, D):
+        """``commands`` for shapes other than the paper's: each episode through ``_raw_nd`` (the state
+        that a step advances, the zero-joint turn, is advanced once, by ``_begin_step``)."""
+        ctx = self._begin_step(J.shape[2])
+        out = np.zeros((D.shape[0], J.shape[2]))
+        status = np.zeros(D.shape[0], np.int64)
+        for a in range(D.shape[0]):
+            o0, o1 = offsets[a], offsets[a + 1]
+            w = num[o0:o1]
+            status[a] = _k.NO_MODEL if o1 == o0 else (_k.HAS_MODEL if w.sum() > 0 else _k.BAD_WEIGHTS)
+            if status[a] == _k.HAS_MODEL:
+                u = self._raw_nd(J[o0:o1], w, fit[o0:o1], P[a], D[a], ctx)
+                out[a] = _k.rescale(u, self.step_deg, self.norm == "l1")
+        return out, status
+
+    def _begin_step(self, n_joints):
+        """Advances per-step state; returns what ``_raw_nd`` needs of it (nothing by default)."""
+        return None
+
+    def _raw_nd(self, J, num, fit, posture, d, ctx):  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -208,6 +249,12 @@ class ZeroJointInverse(Controller):
     with numerosity weights (micro-classifiers). Classifiers whose 2x2 system is singular
     (|det| <= ``singular_tol`` times the squared size of the 2x2 block) are skipped; if all are, the
     command is zero.
+
+    Other arms: the method is defined where freezing one joint leaves a square system, n = d + 1
+    joints for d hand dimensions (3 joints in the plane, 4 in space): call k freezes joint ``k % n``
+    and solves the d x d system (``np.linalg.solve``; singular: |det| <= ``singular_tol`` times the
+    block's size to the power d). Any other n is refused with a ValueError that names the methods
+    that work there (transpose, pinv).
     """
 
     def __init__(self, step_deg=1.8, norm="l2", singular_tol=1e-9):
@@ -220,13 +267,28 @@ class ZeroJointInverse(Controller):
 
     @property
     def next_zero_joint(self):
-        """Index of the joint the next call will hold still."""
+        """Index of the joint the next call on the paper's arm will hold still."""
         return self.turn % 3
 
     def _raw(self, J, num, fit, posture, d):
+        if not _paper_shape(J):
+            return self._raw_nd(J, num, fit, posture, d, self._begin_step(J.shape[2]))
         zero = self.next_zero_joint
         self.turn += 1
         return _k.zero_joint(J, num, d, zero, self.singular_tol) * _DEGREES
+
+    def _begin_step(self, n_joints):
+        zero = self.turn % n_joints
+        self.turn += 1
+        return zero
+
+    def _raw_nd(self, J, num, fit, posture, d, zero):
+        dh, n = J.shape[1], J.shape[2]
+        if n != dh + 1:
+            raise ValueError(f"the zero-joint method needs one joint more than hand dimensions (n = d + 1, "
+                             f"so that freezing one joint leaves a square system); this arm has n={n} joints "
+                             f"and d={dh}: use 'transpose' or 'pinv'")
+        return _k.zero_joint_nd(J, num, d, zero, self.singular_tol) * _DEGREES
 
     def _commands(self, J, num, fit, offsets, P, D):
         zero = self.next_zero_joint
@@ -261,7 +323,13 @@ class TransposeInverse(Controller):
         self._scale = 1.0 if units == "radian" else np.pi / 180.0  # W = scale * J: hand change per unit of u
 
     def _raw(self, J, num, fit, posture, d):
+        if not _paper_shape(J):
+            return self._raw_nd(J, num, fit, posture, d, None)
         u = _k.transpose(J, num, self._scale, d, self.rate, self._bits)
+        return u * _DEGREES if self.units == "radian" else u
+
+    def _raw_nd(self, J, num, fit, posture, d, ctx):
+        u = _k.transpose_nd(J, num, self._scale, d, self.rate, self.iterations)
         return u * _DEGREES if self.units == "radian" else u
 
     def _commands(self, J, num, fit, offsets, P, D):
@@ -325,8 +393,10 @@ class PseudoInverse(Controller):
                  joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG):
         super().__init__(step_deg, norm)
         ranges = np.asarray(joint_ranges_deg, dtype=float)
-        if ranges.shape != (3, 2) or not np.all(np.isfinite(ranges)) or np.any(ranges[:, 1] <= ranges[:, 0]):
-            raise ValueError(f"joint_ranges_deg must be a (3, 2) array of finite [low, high] with low < high, got {ranges!r}")
+        if (ranges.ndim != 2 or ranges.shape[1] != 2 or len(ranges) < 1 or not np.all(np.isfinite(ranges))
+                or np.any(ranges[:, 1] <= ranges[:, 0])):
+            raise ValueError(f"joint_ranges_deg must be an (n, 2) array of finite [low, high] with low < high, "
+                             f"got {ranges!r}")
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be >= 0, got {damping!r}")
         if not (np.isfinite(null_gain) and null_gain >= 0):
@@ -344,11 +414,26 @@ class PseudoInverse(Controller):
         return -(s ** 3)
 
     def _raw(self, J, num, fit, posture, d):
+        if not _paper_shape(J):
+            return self._raw_nd(J, num, fit, posture, d, None)
+        self._check_joints(3)
         weights = fit if fit.sum() > 0 else num
         u = _k.pseudo_inverse(J, weights, posture, d, self.damping, self.null_gain, self._lo, self._hi)
         return u * _DEGREES
 
+    def _check_joints(self, n):
+        if len(self._lo) != n:
+            raise ValueError(f"the match set maps {n} joints but joint_ranges_deg has {len(self._lo)}: give "
+                             f"the arm's ranges (PseudoInverse(joint_ranges_deg=...))")
+
+    def _raw_nd(self, J, num, fit, posture, d, ctx):
+        self._check_joints(J.shape[2])
+        weights = fit if fit.sum() > 0 else num
+        u = _k.pseudo_inverse_nd(J, weights, posture, d, self.damping, self.null_gain, self._lo, self._hi)
+        return u * _DEGREES
+
     def _commands(self, J, num, fit, offsets, P, D):
+        self._check_joints(3)
         return _k.pseudo_inverse_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, self._lo,
                                        self._hi, self.step_deg, self.norm == "l1")
 

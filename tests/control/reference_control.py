@@ -9,15 +9,16 @@ from control import PseudoInverse, TransposeInverse, ZeroJointInverse
 
 
 def reference_zero(J, num, d, zero, tol=1e-9):
-    """Method (a) with np.linalg.solve per classifier (radians)."""
-    free = [j for j in range(3) if j != zero]
+    """Method (a) with np.linalg.solve per classifier (radians), for n = d + 1 joints."""
+    n, dh = J.shape[2], J.shape[1]
+    free = [j for j in range(n) if j != zero]
     sols, weights = [], []
     for Ji, ni in zip(J, num):
         A = Ji[:, free]
-        if abs(np.linalg.det(A)) > tol * max(np.sum(A * A), 1e-300):
+        if abs(np.linalg.det(A)) > tol * max(np.sum(A * A) ** (dh / 2), 1e-300):
             sols.append(np.linalg.solve(A, d))
             weights.append(ni)
-    u = np.zeros(3)
+    u = np.zeros(n)
     if weights and sum(weights) > 0:
         u[free] = np.average(sols, axis=0, weights=weights)
     return u
@@ -27,12 +28,12 @@ def reference_pinv(J, w, posture, d, damping, null_gain, ranges=RANGES):
     """Damped least squares with np.linalg.solve, null space from np.linalg.pinv (radians)."""
     Jm = np.tensordot(w / w.sum(), J, axes=(0, 0))
     if damping > 0:
-        u = Jm.T @ np.linalg.solve(Jm @ Jm.T + damping**2 * np.eye(2), d)
+        u = Jm.T @ np.linalg.solve(Jm @ Jm.T + damping**2 * np.eye(len(Jm)), d)
     else:
         u = np.linalg.pinv(Jm) @ d
     s = (posture - ranges.mean(axis=1)) / (np.ptp(ranges, axis=1) / 2)
     if null_gain > 0 and np.linalg.norm(u) > 0:
-        u = u + null_gain * np.linalg.norm(u) * (np.eye(3) - np.linalg.pinv(Jm) @ Jm) @ -(s**3)
+        u = u + null_gain * np.linalg.norm(u) * (np.eye(Jm.shape[1]) - np.linalg.pinv(Jm) @ Jm) @ -(s**3)
     return u
 
 
