@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
+from tasks.arm_spec import HAND_SITE, ArmSpec
 from tasks.modes import PLANT_MODES
 
 __all__ = [
@@ -83,7 +84,6 @@ def model_path(name: str = "planar_arm.xml") -> Path:
 #: The paper's arm.
 MODEL_PATH = model_path()
 
-HAND_SITE = "hand"
 TARGET_SITE = "target"
 TARGET_BODY = "target"
 
@@ -124,19 +124,23 @@ def denormalise_posture(unit, ranges=JOINT_RANGES_DEG) -> np.ndarray:
     return r[:, 0] + np.asarray(unit, dtype=float) * (r[:, 1] - r[:, 0])
 
 
-def validate_posture(posture_deg, ranges=JOINT_RANGES_DEG, name: str = "posture") -> np.ndarray:
-    """Returns the posture as a float array (3,) in degrees, or raises ValueError saying what is wrong.
+def validate_posture(posture_deg, ranges=JOINT_RANGES_DEG, name: str = "posture",
+                     joint_names=JOINT_NAMES) -> np.ndarray:
+    """Returns the posture as a float array (n,) in degrees (n: the rows of ``ranges``), or raises
+    ValueError saying what is wrong.
 
     Values within 1e-9 degrees outside a range (round-off) are clipped onto it rather than refused.
     """
+    r = np.asarray(ranges, dtype=float)
+    joints = ", ".join(joint_names) if len(joint_names) == len(r) else f"{len(r)} joints"
     try:
         p = np.asarray(posture_deg, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be 3 numbers (shoulder, elbow, wrist in degrees), got {posture_deg!r}") from None
-    if p.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,) (shoulder, elbow, wrist in degrees), got shape {p.shape}")
-    r = np.asarray(ranges, dtype=float)
-    for joint, value, (lo, hi) in zip(JOINT_NAMES, p, r):
+        raise ValueError(f"{name} must be {len(r)} numbers ({joints} in degrees), got {posture_deg!r}") from None
+    if p.shape != (len(r),):
+        raise ValueError(f"{name} must have shape ({len(r)},) ({joints} in degrees), got shape {p.shape}")
+    names = joint_names if len(joint_names) == len(r) else [f"joint {j}" for j in range(len(r))]
+    for joint, value, (lo, hi) in zip(names, p, r):
         if not np.isfinite(value):
             raise ValueError(f"{name}: {joint} angle is {value}, not a finite number")
         if not lo - _RANGE_SLACK_DEG <= value <= hi + _RANGE_SLACK_DEG:
@@ -217,39 +221,35 @@ class ArmPhysics(dm_mujoco.Physics):
     def _reload_from_data(self, data):
         super()._reload_from_data(data)
         m = self.model.ptr
-
-        def find(kind, name):
-            i = mujoco.mj_name2id(m, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name)
-            if i < 0:
-                raise ValueError(f"the model has no {kind} named {name!r}")
-            return i
-
-        self._joint_ids = np.array([find("joint", n) for n in JOINT_NAMES])
-        if np.any(m.jnt_type[self._joint_ids] != mujoco.mjtJoint.mjJNT_HINGE):
-            raise ValueError(f"joints {JOINT_NAMES} must all be hinges")
-        self._qadr = m.jnt_qposadr[self._joint_ids].copy()
-        self._dofadr = m.jnt_dofadr[self._joint_ids].copy()
-        # the position servo driving each joint, in JOINT_NAMES order
+        #: what the file says the arm is (joints, ranges, hand space), the convention checked
+        self.spec = ArmSpec.from_model(m)
+        self._joint_ids = np.arange(m.njnt)
+        self._qadr = m.jnt_qposadr.copy()
+        self._dofadr = m.jnt_dofadr.copy()
+        self._dims = self.spec.hand_dims
+        # the position servo driving each joint, in joint order
         by_joint = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)
                     if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
-        missing = [n for n, j in zip(JOINT_NAMES, self._joint_ids) if j not in by_joint]
+        missing = [n for n, j in zip(self.spec.joint_names, self._joint_ids) if j not in by_joint]
         if missing:
             raise ValueError(f"no actuator drives joint(s) {missing}")
         self._actuator_ids = np.array([by_joint[j] for j in self._joint_ids])
-        self._hand_id = find("site", HAND_SITE)
-        self._target_id = find("site", TARGET_SITE)
-        self._mocap_id = int(m.body_mocapid[find("body", TARGET_BODY)])
-        if self._mocap_id < 0:
-            raise ValueError(f"body {TARGET_BODY!r} must be a mocap body")
+        self._hand_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, HAND_SITE)
+        self._target_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, TARGET_SITE)
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TARGET_BODY)
+        self._mocap_id = int(m.body_mocapid[body]) if body >= 0 else -1
+        if self._target_id < 0 or self._mocap_id < 0:
+            raise ValueError(f"the model needs a mocap body {TARGET_BODY!r} with a site {TARGET_SITE!r} (the goal "
+                             f"marker the tasks move)")
 
     # -- state
     def posture(self) -> np.ndarray:
-        """Joint angles (shoulder, elbow, wrist) in degrees, shape (3,)."""
+        """Joint angles in degrees, shape (n,) (the paper's arm: shoulder, elbow, wrist)."""
         return np.degrees(self.data.qpos[self._qadr])
 
     def set_posture(self, posture_deg) -> None:
         """Puts the arm at rest at a posture (degrees), the servos holding it, and updates positions."""
-        q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg()))
+        q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg(), joint_names=self.spec.joint_names))
         self.data.qpos[self._qadr] = q
         self.data.qvel[self._dofadr] = 0.0
         self.data.ctrl[self._actuator_ids] = q
@@ -257,49 +257,49 @@ class ArmPhysics(dm_mujoco.Physics):
 
     def command_posture(self, posture_deg) -> None:
         """Sets the position servos' set points (degrees); the arm moves there when simulated."""
-        q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg()))
+        q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg(), joint_names=self.spec.joint_names))
         self.data.ctrl[self._actuator_ids] = q
 
     def hand_position(self) -> np.ndarray:
-        """xy of the ``hand`` site, shape (2,)."""
-        return self.data.site_xpos[self._hand_id, :2].copy()
+        """The ``hand`` site in the hand space, shape (d,): xy for a planar arm, xyz otherwise."""
+        return self.data.site_xpos[self._hand_id, :self._dims].copy()
 
     def target_position(self) -> np.ndarray:
-        """xy of the ``target`` site, shape (2,)."""
-        return self.data.site_xpos[self._target_id, :2].copy()
+        """The ``target`` site in the hand space, shape (d,)."""
+        return self.data.site_xpos[self._target_id, :self._dims].copy()
 
-    def set_target(self, xy) -> None:
-        """Moves the goal marker to xy and updates positions."""
-        xy = finite_vector(xy, 2, "target")
-        self.data.mocap_pos[self._mocap_id, :2] = xy
+    def set_target(self, goal) -> None:
+        """Moves the goal marker to ``goal`` (d,) and updates positions."""
+        goal = finite_vector(goal, self._dims, "target")
+        self.data.mocap_pos[self._mocap_id, :self._dims] = goal
         mujoco.mj_kinematics(self.model.ptr, self.data.ptr)
 
     def hand_to_target(self) -> np.ndarray:
-        """target - hand, shape (2,)."""
+        """target - hand, shape (d,)."""
         return self.target_position() - self.hand_position()
 
     def hand_jacobian(self) -> np.ndarray:
-        """(2, 3) d hand xy / d (shoulder, elbow, wrist), per RADIAN, at the current posture (mj_jacSite)."""
+        """(d, n) d hand / d joint angles, per RADIAN, at the current posture (mj_jacSite)."""
         m, d = self.model.ptr, self.data.ptr
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         jacp = np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, None, self._hand_id)
-        return jacp[:2, self._dofadr]
+        return jacp[:self._dims, self._dofadr]
 
     def joint_ranges_deg(self) -> np.ndarray:
-        """(3, 2) joint ranges in degrees, read from the model."""
+        """(n, 2) joint ranges in degrees, read from the model."""
         return np.degrees(self.model.jnt_range[self._joint_ids])
 
     def _fast_views(self):
-        """Views into MjData for tight loops: (the 3 joint angles in qpos, the hand site's xy).
+        """Views into MjData for tight loops: (the n joint angles in qpos, the hand site in the hand space).
 
         Writing to / reading from them skips the per-call indexing cost (about 2x faster loops).
         """
-        q0 = int(self._qadr[0])
-        if not np.array_equal(self._qadr, np.arange(q0, q0 + 3)):
+        q0, n = int(self._qadr[0]), len(self._qadr)
+        if not np.array_equal(self._qadr, np.arange(q0, q0 + n)):
             raise ValueError("the arm's joints must be consecutive in qpos")
-        return self.data.ptr.qpos[q0:q0 + 3], self.data.ptr.site_xpos[self._hand_id, :2]
+        return self.data.ptr.qpos[q0:q0 + n], self.data.ptr.site_xpos[self._hand_id, :self._dims]
 
     def step(self, nstep: int = 1) -> None:
         if not self.moved_by_task:
@@ -310,7 +310,7 @@ class ArmPhysics(dm_mujoco.Physics):
 
     # -- the control step
     def move(self, joint_change_deg, plant_mode: str) -> int:
-        """One control step by ``joint_change_deg`` (3,) in ``plant_mode`` (see the class docstring);
+        """One control step by ``joint_change_deg`` (n,) in ``plant_mode`` (see the class docstring);
         returns the physics steps it simulated (0 when kinematic)."""
         if plant_mode == "kinematic":
             self._place(joint_change_deg)
@@ -339,15 +339,15 @@ class ArmPhysics(dm_mujoco.Physics):
         mujoco.mj_kinematics(self.model.ptr, d)
 
     def place_many(self, postures_deg, joint_changes_deg):
-        """The kinematic step from each of n postures (n, 3) by its change (n, 3), one after the other;
-        returns (postures (n, 3), hands (n, 2)). Each row is what ``move(change, 'kinematic')`` gives
+        """The kinematic step from each of k postures (k, n) by its change (k, n), one after the other;
+        returns (postures (k, n), hands (k, d)). Each row is what ``move(change, 'kinematic')`` gives
         from that posture, to the last bit (the physics is left at the last one). For episodes run
         side by side (``tasks.closed_loop``)."""
         m, d = self.model.ptr, self.data.ptr
         qpos, hand = self._fast_views()
         ranges = self.joint_ranges_deg()
         Q = np.radians(np.minimum(np.maximum(postures_deg + joint_changes_deg, ranges[:, 0]), ranges[:, 1]))
-        hands = np.empty((len(Q), 2))
+        hands = np.empty((len(Q), self._dims))
         for a, q in enumerate(Q):
             qpos[:] = q
             mujoco.mj_kinematics(m, d)
@@ -393,19 +393,18 @@ def _utility_physics() -> ArmPhysics:
 
 
 def hand_positions(postures_deg, physics: ArmPhysics | None = None) -> np.ndarray:
-    """MuJoCo's hand positions (n, 2) for postures (n, 3) in degrees (kinematics only).
-
-    With ``physics`` given, its state is restored afterwards.
+    """MuJoCo's hand positions (k, d) for postures (k, n) in degrees (kinematics only); by default
+    the paper's arm. With ``physics`` given, its state is restored afterwards.
     """
     physics = physics if physics is not None else _utility_physics()
-    postures = np.asarray(postures_deg, dtype=float).reshape(-1, 3)
     ranges = physics.joint_ranges_deg()
+    postures = np.asarray(postures_deg, dtype=float).reshape(-1, len(ranges))
     for i, p in enumerate(postures):
-        validate_posture(p, ranges, name=f"posture {i}")
+        validate_posture(p, ranges, name=f"posture {i}", joint_names=physics.spec.joint_names)
     m, d = physics.model.ptr, physics.data.ptr
     saved = d.qpos.copy()
     qpos, hand = physics._fast_views()
-    out = np.empty((len(postures), 2))
+    out = np.empty((len(postures), physics.spec.hand_dims))
     for i, q in enumerate(np.radians(postures)):
         qpos[:] = q
         mujoco.mj_kinematics(m, d)
@@ -501,8 +500,8 @@ class Plant:
         return self.posture(), self.hand_position()
 
     def step(self, joint_change_deg):
-        """Moves by ``joint_change_deg`` (3,), clipped to the ranges; returns (posture_deg, hand_xy) reached."""
-        change = finite_vector(joint_change_deg, 3, "joint_change_deg")
+        """Moves by ``joint_change_deg`` (n,), clipped to the ranges; returns (posture_deg, hand) reached."""
+        change = finite_vector(joint_change_deg, len(self.ranges_deg), "joint_change_deg")
         self.last_settle_steps = self.physics.move(change, self.mode)
         return self.posture(), self.hand_position()
 
@@ -513,8 +512,10 @@ class Plant:
             raise ValueError("step_many needs a kinematic plant (a dynamic arm has a state beyond its posture)")
         P = np.asarray(postures_deg, dtype=float)
         U = np.asarray(joint_changes_deg, dtype=float)
-        if P.ndim != 2 or P.shape[1] != 3 or U.shape != P.shape:
-            raise ValueError(f"postures_deg and joint_changes_deg must both have shape (n, 3), got {P.shape} and {U.shape}")
+        n = len(self.ranges_deg)
+        if P.ndim != 2 or P.shape[1] != n or U.shape != P.shape:
+            raise ValueError(f"postures_deg and joint_changes_deg must both have shape (k, {n}), got {P.shape} and "
+                             f"{U.shape}")
         if not (np.isfinite(P).all() and np.isfinite(U).all()):
             raise ValueError("postures_deg and joint_changes_deg must be finite")
         return self.physics.place_many(P, U)
@@ -522,10 +523,11 @@ class Plant:
 
 def sample_training_data(n: int, train_border: float, rng: np.random.Generator,
                          max_change_deg: float = MAX_TRAINING_CHANGE_DEG, plant: Plant | None = None):
-    """n training samples of SPEC section 3: (context (n,3), joint_change_deg (n,3), hand_change (n,2)).
+    """n training samples of SPEC section 3: (context (n, J), joint_change_deg (n, J), hand_change (n, d))
+    for an arm of J joints and d hand dimensions (the paper's: 3 and 2).
 
     - posture uniform inside the ranges shrunk by ``train_border`` (fraction of each range, each side);
-      ``context`` is that posture normalised to [0, 1]^3 over the full ranges (``normalise_posture``);
+      ``context`` is that posture normalised to [0, 1]^J over the full ranges (``normalise_posture``);
     - one joint picked at random moved by U(-max_change_deg, max_change_deg) degrees, the others 0;
       the change returned is the one actually made: clipped at a joint limit (only possible with
       border 0), and with a dynamic plant the posture actually reached minus the start (so there the
@@ -545,19 +547,20 @@ def sample_training_data(n: int, train_border: float, rng: np.random.Generator,
     plant = plant if plant is not None else Plant("kinematic", physics=_utility_physics())
     ranges = plant.ranges_deg
     lo, hi = shrink_ranges(train_border, ranges).T
-    start = rng.uniform(lo, hi, size=(n, 3))
-    joint = rng.integers(0, 3, size=n)
+    n_joints, dims = len(ranges), plant.physics.spec.hand_dims
+    start = rng.uniform(lo, hi, size=(n, n_joints))
+    joint = rng.integers(0, n_joints, size=n)
     amount = rng.uniform(-max_change_deg, max_change_deg, size=n)
-    change = np.zeros((n, 3))
+    change = np.zeros((n, n_joints))
     change[np.arange(n), joint] = amount
     change = np.clip(start + change, ranges[:, 0], ranges[:, 1]) - start  # exact zeros stay zeros
 
     physics = plant.physics
     m, d = physics.model.ptr, physics.data.ptr
     saved = (d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), d.time)
+    hand_before = np.empty((n, dims))
+    hand_after = np.empty((n, dims))
     if plant.mode == "kinematic":
-        hand_before = np.empty((n, 2))
-        hand_after = np.empty((n, 2))
         qpos, hand = physics._fast_views()
         for i, (q0, q1) in enumerate(zip(np.radians(start), np.radians(start + change))):
             qpos[:] = q0
@@ -567,8 +570,6 @@ def sample_training_data(n: int, train_border: float, rng: np.random.Generator,
             mujoco.mj_kinematics(m, d)
             hand_after[i] = hand
     else:
-        hand_before = np.empty((n, 2))
-        hand_after = np.empty((n, 2))
         for i in range(n):
             _, hand_before[i] = plant.reset(start[i])
             reached, hand_after[i] = plant.step(change[i])

@@ -139,3 +139,47 @@ def test_pinv_on_the_true_jacobian_steers_the_3d_arms(name):
             mujoco.mj_jacSite(m, d, jac, None, hand)
             q = np.clip(q + ctl(jac[None], np.ones(1), np.ones(1), q, h, goal), lo, hi)
     assert reached >= (19 if name == "arm_7dof.xml" else 14), reached
+
+
+@pytest.mark.parametrize("name, n", [("arm_4dof.xml", 4), ("arm_7dof.xml", 7)])
+def test_the_physics_and_the_plant_take_any_arm(name, n):
+    """ArmPhysics, Plant and the training samples on a 3-D arm: shapes from the file, hand positions
+    from MuJoCo's site, the hand Jacobian against finite differences, one plant step as place_many
+    gives it, hand changes to first order J * change."""
+    physics = arm.load_physics(arm.model_path(name))
+    assert physics.spec.n_joints == n
+    rng = np.random.default_rng(1)
+    lo, hi = physics.spec.ranges_deg.T
+    q = rng.uniform(lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo))
+    physics.set_posture(q)
+    assert physics.posture().shape == (n,) and physics.hand_position().shape == (3,)
+    np.testing.assert_allclose(physics.hand_position(), physics.named.data.site_xpos["hand"], atol=1e-15)
+    J = physics.hand_jacobian()
+    assert J.shape == (3, n)
+    eps = 1e-6
+    for j in range(n):
+        dq = np.zeros(n)
+        dq[j] = np.degrees(eps)
+        up, down = arm.hand_positions(np.array([q + dq, q - dq]), physics=physics)
+        np.testing.assert_allclose((up - down) / (2 * eps), J[:, j], atol=1e-7)
+    plant = arm.Plant("kinematic", physics)
+    change = rng.uniform(-1, 1, n)
+    posture, hand = plant.step(change)
+    P, H = plant.step_many(q[None], change[None])
+    assert np.array_equal(P[0], posture) and np.array_equal(H[0], hand)
+    ctx, dq, dh = arm.sample_training_data(200, 0.1, np.random.default_rng(2), plant=arm.Plant("kinematic", physics))
+    assert ctx.shape == (200, n) and dq.shape == (200, n) and dh.shape == (200, 3)
+    assert np.all((ctx >= 0) & (ctx <= 1)) and np.all(np.count_nonzero(dq, axis=1) == 1)
+    postures = arm.denormalise_posture(ctx, physics.spec.ranges_deg)
+    for p, c, h in zip(postures[:20], dq[:20], dh[:20]):
+        physics.set_posture(p)
+        np.testing.assert_allclose(h, physics.hand_jacobian() @ np.radians(c), atol=1e-5)
+
+
+def test_a_dynamic_step_reaches_the_command_on_the_7dof_arm():
+    plant = arm.Plant("dynamic", arm.load_physics(arm.model_path("arm_7dof.xml")))
+    start = np.array([30.0, 20.0, 10.0, 60.0, 0.0, 10.0, 5.0])
+    plant.reset(start)
+    posture, _ = plant.step(np.full(7, 1.8 / np.sqrt(7)))
+    np.testing.assert_allclose(posture, start + 1.8 / np.sqrt(7), atol=2e-3)
+    assert plant.last_settle_steps < arm.MAX_SETTLE_STEPS
