@@ -1,12 +1,16 @@
-"""The fast kernels give exactly (bit for bit) what the generic code gives.
+"""The compiled kernels give exactly (bit for bit) what the plain formulation gives.
 
-The written-out kernels (``xcsf/_unrolled.py``, generated for fixed condition dimension ``k`` and
-prediction input length ``p``), the array-only prediction and update loops and the allocation-free
-integer draw must reproduce the reference operations: any difference would change a fixed-seed
-run. ``test_xcsf_estimator.py::test_compiled_kernels_equal_the_plain_python_path`` compares whole
+The kernels are compiled for the model's condition dimension ``k`` and prediction input length
+``p`` as compile-time constants (``xcsf._jit.static`` / ``size``): LLVM then unrolls and
+vectorises their loops, which must not change a single bit (no reassociation, no fused
+multiply-add). The blocked RLS update of the match set must equal one ``rls_update`` per member,
+the array-only prediction and update loops and the allocation-free integer draw must reproduce
+the reference operations: any difference would change a fixed-seed run.
+``test_xcsf_estimator.py::test_compiled_kernels_equal_the_plain_python_path`` compares whole
 runs, compiled against plain Python.
 """
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,26 +19,23 @@ import numba
 import numpy as np
 import pytest
 
-from xcsf import XCSF, _unrolled_gen, learning
-from xcsf._unrolled import lane_size, match_ellipsoid, update_members
+from xcsf import XCSF, learning
+from xcsf._jit import dependency_digest, size, static
 from xcsf.conditions import ELLIPSOID, distance2, write_transform
 from xcsf.evolution import draw_below
 from xcsf.population import find_same_condition
-from xcsf.rls import reset_gain, rls_update
+from xcsf.rls import rls_update
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_generated_kernels_are_up_to_date():
-    assert _unrolled_gen.TARGET.read_text() == _unrolled_gen.source(), \
-        "run: python -m xcsf._unrolled_gen"
-
-
 @numba.njit
-def _generic_match(center, stretch, transform, x, mset, d2buf, n):
+def _runtime_k_match(center, stretch, transform, x, mset, d2buf, n):
+    """Matching with ``k`` a run-time value (``x.shape[0]``): loops LLVM cannot unroll."""
+    k = x.shape[0]
     count = 0
     for i in range(n):
-        d2 = distance2(x, center, stretch, transform, i, ELLIPSOID)
+        d2 = distance2(x, center, stretch, transform, i, ELLIPSOID, k)
         d2buf[i] = d2
         if d2 < 1.0:
             mset[count] = i
@@ -49,37 +50,99 @@ def _conditions(rng, n, k):
     transform = np.empty((n, k, k))
     for i in range(n):
         write_transform(transform[i], stretch[i], angle[i], ELLIPSOID)
-    return center, stretch, transform
+    return center, stretch, angle, transform
 
 
 @pytest.mark.parametrize("k", range(1, 10))
-def test_written_out_matching_equals_the_generic_distance(k):
+def test_matching_with_constant_k_equals_the_run_time_k_distance(k):
+    """``learning.match`` (k a compile-time constant, vectorised across classifiers, centres and
+    transforms classifier-fastest) against the per-classifier loop with a run-time ``k``."""
+    from xcsf.population import Params, allocate
     rng = np.random.default_rng(k)
     n = 3000
-    center, stretch, transform = _conditions(rng, n, k)
+    center, stretch, angle, transform = _conditions(rng, n, k)
+    prm = Params(**{f: 0 for f in Params._fields})._replace(kind=ELLIPSOID)
+    pop = allocate(n - 3, k, angle.shape[1], 1, k + 1)
+    pop.center[:] = center
+    pop.stretch[:] = stretch
+    pop.angle[:] = angle
+    pop.transform[:] = transform
+    pop.meta[0] = n
     matched = 0
     for _ in range(20):
         x = rng.random(k)
         m1, d1 = np.zeros(n, np.int64), np.zeros(n)
-        m2, d2 = np.zeros(n, np.int64), np.zeros(n)
-        c1 = _generic_match(center, stretch, transform, x, m1, d1, n)
-        c2 = match_ellipsoid(center, transform, x, m2, d2, n)
-        if k > _unrolled_gen.MAX_K:
-            assert c2 == -1
-            continue
-        assert c1 == c2
-        matched += c1
-        np.testing.assert_array_equal(m1[:c1], m2[:c2])
+        c1 = _runtime_k_match(center, stretch, transform, x, m1, d1, n)
+        d2 = np.zeros(n)
+        learning.distances(pop, prm, x, d2)
         np.testing.assert_array_equal(d1, d2)
-    assert matched > 0 or k > _unrolled_gen.MAX_K
+        wi, wf = np.zeros(2 * n, np.int64), np.full(2 * n, np.nan)
+        members = learning.match_set(pop, prm, x, wi, wf)   # wf[:n]: the distances of match()
+        np.testing.assert_array_equal(d1, wf[:n])
+        if c1:
+            np.testing.assert_array_equal(m1[:c1], members)
+        matched += c1
+    assert matched > 0
+
+
+@numba.njit
+def _plain_rls_update(weights, gains, c, phi, target, lam, delta):
+    """One RLS step in Joseph form, one classifier, the loops as the formulas read (the form
+    ``rls.rls_update`` had before the blocked kernels), with its own order of operations."""
+    m, p = weights.shape[1], weights.shape[2]
+    g_phi, k, phi_g, left_phi = np.empty(p), np.empty(p), np.empty(p), np.empty(p)
+    left = np.empty((p, p))
+    denom = lam
+    for i in range(p):
+        acc = 0.0
+        acc2 = 0.0
+        for j in range(p):
+            acc += gains[c, i, j] * phi[j]
+            acc2 += phi[j] * gains[c, j, i]
+        g_phi[i] = acc
+        phi_g[i] = acc2
+        denom += phi[i] * acc
+    for i in range(p):
+        k[i] = g_phi[i] / denom
+    for o in range(m):
+        err = target[o]
+        for j in range(p):
+            err -= weights[c, o, j] * phi[j]
+        for j in range(p):
+            weights[c, o, j] += k[j] * err
+    for i in range(p):
+        for j in range(p):
+            left[i, j] = gains[c, i, j] - k[i] * phi_g[j]
+    for i in range(p):
+        acc = 0.0
+        for r in range(p):
+            acc += left[i, r] * phi[r]
+        left_phi[i] = acc
+    healthy = True
+    for i in range(p):
+        for j in range(i, p):
+            a = left[i, j] - left_phi[i] * k[j]
+            b = left[j, i] - left_phi[j] * k[i]
+            v = 0.5 * (a + b) / lam + k[i] * k[j]
+            if not np.isfinite(v):
+                healthy = False
+            gains[c, i, j] = v
+            gains[c, j, i] = v
+        if not gains[c, i, i] > 0.0:
+            healthy = False
+    if not healthy:
+        for i in range(p):
+            for j in range(p):
+                gains[c, i, j] = 0.0
+            gains[c, i, i] = delta
 
 
 @numba.njit
 def _reference_members(weights, gain, center, error, set_size, experience, mset, n_match, x, inp,
                        target, classic, x0, beta, lam, delta, micro_total, pv):
-    """The member loop of ``learning.update_kernel`` written with ``rls.rls_update``."""
+    """The update of the match-set members as the algorithm reads: one plain RLS step per member
+    (``p`` a run-time value)."""
     m, p = weights.shape[1], weights.shape[2]
-    scratch = np.empty(4 * p + p * p)
     for a in range(n_match):
         i = mset[a]
         experience[i] += 1
@@ -93,7 +156,7 @@ def _reference_members(weights, gain, center, error, set_size, experience, mset,
             for j in range(p):
                 v += weights[i, o, j] * inp[j]
             pv[a * m + o] = v
-        rls_update(weights, gain, i, inp, target, lam, delta, scratch)
+        _plain_rls_update(weights, gain, i, inp, target, lam, delta)
         err = 0.0
         for o in range(m):
             v = 0.0
@@ -105,13 +168,21 @@ def _reference_members(weights, gain, center, error, set_size, experience, mset,
         set_size[i] += rate * (micro_total - set_size[i])
 
 
+@numba.njit
+def _blocked_members(weights, gain, center, error, set_size, experience, mset, n_match, x, inp,
+                     target, classic, x0, beta, lam, delta, micro_total, pv, kdim, pdim):
+    return learning.update_members(weights, gain, center, error, set_size, experience, mset,
+                                   n_match, x, inp, target, classic, x0, beta, lam, delta,
+                                   micro_total, pv, size(kdim), size(pdim))
+
+
 @pytest.mark.parametrize("p", range(2, 11))
 @pytest.mark.parametrize("m", [1, 3])
 @pytest.mark.parametrize("classic", [True, False])
-def test_written_out_update_equals_rls_update(p, m, classic):
+def test_blocked_update_equals_one_rls_update_per_member(p, m, classic):
     rng = np.random.default_rng(100 * p + m)
     n = 100
-    n_match = 75   # more than two blocks of _unrolled_gen.LANE members, the last one partial
+    n_match = 75   # more than two blocks of learning.BLOCK members, the last one partial
     k = p - 1 if classic else 3
     weights = rng.normal(size=(n, m, p))
     gain = np.empty((n, p, p))
@@ -135,19 +206,54 @@ def test_written_out_update_equals_rls_update(p, m, classic):
         pv_r, pv_n = np.zeros(n_match * m), np.zeros(n_match * m)
         _reference_members(ref[0], ref[1], center, ref[2], ref[3], ref[4], mset, n_match, x, inp_r,
                            target, classic, 1.0, 0.1, lam, 1000.0, 55, pv_r)
-        lane = np.full(lane_size(p), np.nan)
-        done = update_members(new[0], new[1], center, new[2], new[3], new[4], mset, n_match, x,
-                              inp_n, target, classic, 1.0, 0.1, lam, 1000.0, 55, lane, pv_n)
-        assert done == (p <= _unrolled_gen.MAX_P and lam == 1.0)
-        if done:
-            for r, a in zip(ref, new):
-                np.testing.assert_array_equal(r, a)
-            np.testing.assert_array_equal(pv_r, pv_n)
-            assert np.array_equal(ref[1][7], np.eye(p) * 1000.0)
+        all_ok = _blocked_members(new[0], new[1], center, new[2], new[3], new[4], mset, n_match,
+                                  x, inp_n, target, classic, 1.0, 0.1, lam, 1000.0, 55, pv_n,
+                                  static(k), static(p))
+        assert not all_ok   # member 7's gain was reset
+        for r, a in zip(ref, new):
+            np.testing.assert_array_equal(r, a)
+        np.testing.assert_array_equal(pv_r, pv_n)
+        assert np.array_equal(ref[1][7], np.eye(p) * 1000.0)
+
+
+def test_rls_update_of_one_classifier_equals_the_plain_step():
+    rng = np.random.default_rng(9)
+    for p, lam in ((2, 1.0), (4, 0.97), (7, 1.0)):
+        a = rng.normal(size=(p, p))
+        gain = (a @ a.T + np.eye(p))[None]
+        gain = 0.5 * (gain + np.swapaxes(gain, 1, 2))
+        weights = rng.normal(size=(1, 3, p))
+        ref_w, ref_g = weights.copy(), gain.copy()
+        for _ in range(50):
+            phi, target = rng.normal(size=p), rng.normal(size=3)
+            rls_update(weights, gain, 0, phi, target, lam, 1000.0, np.empty(4 * p + p * p))
+            _plain_rls_update(ref_w, ref_g, 0, phi, target, lam, 1000.0)
+        np.testing.assert_array_equal(weights, ref_w)
+        np.testing.assert_array_equal(gain, ref_g)
+
+
+def test_rls_update_is_the_joseph_form_formula():
+    """``rls_update`` (a block of one) against the Joseph-form RLS written with numpy matrices."""
+    rng = np.random.default_rng(8)
+    for p, lam in ((3, 1.0), (5, 0.98)):
+        a = rng.normal(size=(p, p))
+        gain = (a @ a.T + np.eye(p))[None]
+        gain = 0.5 * (gain + np.swapaxes(gain, 1, 2))
+        weights = rng.normal(size=(1, 2, p))
+        phi, target = rng.normal(size=p), rng.normal(size=2)
+        P, W = gain[0].copy(), weights[0].copy()
+        kv = P @ phi / (lam + phi @ P @ phi)
+        W += np.outer(target - W @ phi, kv)
+        left = (np.eye(p) - np.outer(kv, phi)) @ P
+        P_new = (left @ (np.eye(p) - np.outer(phi, kv))) / lam + np.outer(kv, kv)
+        rls_update(weights, gain, 0, phi, target, lam, 1000.0, np.empty(4 * p + p * p))
+        np.testing.assert_allclose(weights[0], W, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(gain[0], 0.5 * (P_new + P_new.T), rtol=1e-10, atol=1e-12)
+        assert np.array_equal(gain[0], gain[0].T)
 
 
 def test_gain_matrices_stay_exactly_symmetric():
-    """The written-out update reads only the upper triangle of each gain matrix: every writer must
+    """The blocked update reads only the upper triangle of each gain matrix: every writer must
     keep them symmetric bit for bit (RLS steps, resets, offspring, compaction)."""
     rng = np.random.default_rng(5)
     x = rng.random((3000, 3))
@@ -236,6 +342,17 @@ def test_array_kernels_equal_the_population_kernels_on_a_trained_model():
         np.testing.assert_allclose(pred[r], (f * v).sum() / f.sum(), rtol=1e-12, atol=1e-12)
 
 
+@numba.njit
+def _system_prediction(pop, prm, mset, n_match, x, phi, out, inp, kdim, pdim):
+    learning.system_prediction(pop, prm, mset, n_match, x, phi, out, inp, size(kdim), size(pdim))
+
+
+@numba.njit
+def _update_set(pop, prm, mset, n_match, x, phi, target, out, inp, kappa, pv, kdim, pdim):
+    learning.update_set(pop, prm, mset, n_match, x, phi, target, out, inp, kappa, pv,
+                        size(kdim), size(pdim))
+
+
 @pytest.mark.parametrize("separated", [False, True])
 def test_the_update_gives_the_system_prediction_of_prediction_kernel(separated):
     """Learning takes the system prediction from the update (members' predictions on the way,
@@ -258,10 +375,10 @@ def test_the_update_gives_the_system_prediction_of_prediction_kernel(separated):
         if r % 10 == 0:
             pop.fitness[:] = 0.0
         expected, got = np.empty(m), np.empty(m)
-        learning.system_prediction(pop, prm, mset, len(mset), cond, phi, expected, np.empty(p))
-        learning.update_set(pop, prm, mset, len(mset), cond, phi, y[r], got, np.empty(p),
-                            np.empty(4 * p + p * p), np.empty(cap), np.empty(lane_size(p)),
-                            np.empty(cap * m))
+        kd, pd = static(len(cond)), static(p)
+        _system_prediction(pop, prm, mset, len(mset), cond, phi, expected, np.empty(p), kd, pd)
+        _update_set(pop, prm, mset, len(mset), cond, phi, y[r], got, np.empty(p), np.empty(cap),
+                    np.empty(cap * m), kd, pd)
         np.testing.assert_array_equal(expected, got)
 
 
@@ -285,3 +402,58 @@ def test_compiled_equals_plain_python_in_classic_mode(problem):
         out[jit] = dict(np.load(path))
     for f in out["0"]:
         np.testing.assert_array_equal(out["0"][f], out["1"][f], err_msg=f)
+
+
+_DISTANCE_SCRIPT = """
+import logging, sys
+import numpy as np
+logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
+from xcsf import learning
+from xcsf.population import Params, allocate
+pop = allocate(10, 2, 1, 1, 3)
+pop.meta[0] = 1
+pop.transform[0] = 2.0 * np.eye(2)
+prm = Params(**{f: 0 for f in Params._fields})
+out = np.zeros(13)
+learning.distances(pop, prm, np.array([0.25, 0.0]), out)
+print("d2", out[0])
+"""
+
+
+def test_the_numba_cache_follows_edits_of_imported_modules(tmp_path):
+    """A cached kernel is recompiled when a module it imports changes (here ``learning``'s
+    kernel after an edit of ``conditions.distance2``): numba alone keys a cache entry on the
+    function's own file and would run the old code. An edit elsewhere (``io.py``, which no kernel
+    imports) keeps the cache."""
+    pkg = tmp_path / "xcsf"
+    shutil.copytree(ROOT / "xcsf", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["PYTHONPATH"] = str(tmp_path)
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", _DISTANCE_SCRIPT], env=env, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=600, check=True).stdout
+        return "compiling" in out, float(out.split("d2")[-1])
+
+    assert run() == (True, 0.25)
+    assert run() == (False, 0.25)          # from the cache
+    src = (pkg / "conditions.py").read_text()
+    edited = src.replace("        return d2\n    d2 = 0.0\n", "        return 2.0 * d2\n    d2 = 0.0\n")
+    assert edited != src
+    (pkg / "conditions.py").write_text(edited)
+    assert run() == (True, 0.5)            # recompiled with the new distance2
+    with open(pkg / "io.py", "a") as f:
+        f.write("\n# an edit no kernel depends on\n")
+    assert run() == (False, 0.5)
+
+
+def test_dependency_digest_covers_the_imported_modules(tmp_path):
+    pkg = tmp_path / "xcsf"
+    shutil.copytree(ROOT / "xcsf", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    before = {m: dependency_digest(pkg / f"{m}.py") for m in ("learning", "evolution", "rls")}
+    with open(pkg / "population.py", "a") as f:
+        f.write("\n# edited\n")
+    after = {m: dependency_digest(pkg / f"{m}.py") for m in before}
+    assert after["learning"] != before["learning"]     # learning imports population
+    assert after["evolution"] != before["evolution"]   # so does evolution
+    assert after["rls"] == before["rls"]               # rls does not

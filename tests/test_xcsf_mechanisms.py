@@ -141,7 +141,7 @@ def test_ellipsoid_distance_matches_brute_force_mahalanobis(k):
         cov_inv = rot @ np.diag(1 / stretch ** 2) @ rot.T
         expected = (x - center) @ cov_inv @ (x - center)
         c, s, t = one_condition(center, stretch, angles, ELLIPSOID)
-        assert distance2(x, c, s, t, 0, ELLIPSOID) == pytest.approx(expected, rel=1e-10)
+        assert distance2(x, c, s, t, 0, ELLIPSOID, len(x)) == pytest.approx(expected, rel=1e-10)
 
 
 def test_zero_angle_ellipsoids_match_oracle_vectors(oracle_dir):
@@ -151,7 +151,7 @@ def test_zero_angle_ellipsoids_match_oracle_vectors(oracle_dir):
         for kind in (ELLIPSOID, AXIS_ELLIPSOID):
             c, s, t = one_condition(case["center"], case["spread"], np.zeros(k * (k - 1) // 2 if
                                     kind == ELLIPSOID else 0), kind)
-            d2 = distance2(np.array(case["x"]), c, s, t, 0, kind)
+            d2 = distance2(np.array(case["x"]), c, s, t, 0, kind, len(case["x"]))
             assert d2 == pytest.approx(case["dist"], rel=1e-9)
             assert (d2 < 1) == case["expected_match"]
     g = d["general_case"]
@@ -166,8 +166,8 @@ def test_zero_angle_ellipsoids_match_oracle_vectors(oracle_dir):
 
 def test_interval_distance_is_the_largest_scaled_offset():
     c, s, t = one_condition([0.5, 0.5], [0.1, 0.4], [], INTERVAL)
-    assert distance2(np.array([0.55, 0.9]), c, s, t, 0, INTERVAL) == pytest.approx(1.0)
-    assert distance2(np.array([0.58, 0.6]), c, s, t, 0, INTERVAL) == pytest.approx(0.64)
+    assert distance2(np.array([0.55, 0.9]), c, s, t, 0, INTERVAL, 2) == pytest.approx(1.0)
+    assert distance2(np.array([0.58, 0.6]), c, s, t, 0, INTERVAL, 2) == pytest.approx(0.64)
 
 
 @pytest.mark.parametrize("k", [2, 3])
@@ -192,7 +192,7 @@ def test_containment_is_sound_and_exact_for_copies(k):
             u /= np.linalg.norm(u, axis=1, keepdims=True)
             points = ci + (u * si) @ givens_product(ai, k).T
             for pt in points:
-                assert distance2(pt, c_out, s_out, t_out, 0, ELLIPSOID) <= 1 + 1e-9
+                assert distance2(pt, c_out, s_out, t_out, 0, ELLIPSOID, len(pt)) <= 1 + 1e-9
     assert said_yes > 5
 
 

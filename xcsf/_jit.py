@@ -4,53 +4,216 @@ The kernels are plain Python over numpy arrays. Numba compiles them (``cache=Tru
 machine code between runs); with ``NUMBA_DISABLE_JIT=1`` the very same code runs as ordinary
 Python, which is the slow reference path the tests compare the fast one against.
 
-``njit_inline`` is for the tiny per-classifier helpers called thousands of times per iteration
-(distance, linear output): a real call passes every array as a struct, which costs more than the
-arithmetic, so they are inlined into their callers.
+**Small dimensions as compile-time constants.** The condition dimension ``k`` and the prediction
+input length ``p`` are tiny (2 to 9), and a loop over a run-time ``k`` costs more in counters and
+reloads than its few multiply-adds. The entry points (``learning.learn``, ``predict``, ...) pass
+them as ``static(k)``, a value whose numba *type* carries the number; a kernel turns it back into
+an int with ``size(...)``, which numba types as a literal (``Literal[int](3)``). Every function
+that receives it is then compiled for that value: its loops have constant trip counts, which
+LLVM unrolls and vectorises, and ``local_array`` can put work arrays of that size on the stack.
+Only the ``k`` and ``p`` of the model at hand are compiled, and each is cached separately.
 
-Numba keys a cached function on its own source file only: ``learning.learn`` compiled with an old
-``evolution.run_ga`` stays cached when only ``evolution.py`` changes (an edit, or an upgrade that
-leaves ``learning.py`` alone), and silently runs the old code. So the cache in this package's
-``__pycache__`` is stamped with a hash of every module here and emptied when the hash changes.
+``njit_inline`` is for the tiny per-classifier helpers called thousands of times per iteration;
+``njit_vec`` for loops meant to vectorise (numpy's error model: a division by zero gives inf or
+nan instead of raising, which would stop the vectorisation).
+
+**Cache validity.** Numba keys a cached function on its own source file only: ``learning.learn``
+compiled with an old ``evolution.run_ga`` would stay cached when only ``evolution.py`` changed,
+and silently run the old code. The locator below (used for this package's files only) stamps
+each cached function with a digest of its own module *and of every module of this package it
+imports, transitively* (read from the ``import`` statements). A kernel can only call code it can
+reach through those imports, so an edit invalidates exactly the kernels that may have inlined or
+linked the edited code, and nothing else; numba then recompiles and overwrites them. No cache
+file is ever deleted.
 """
+import ast
 import hashlib
+import logging
+import math
 import os
 from pathlib import Path
 
 import numba
+import numpy as np
+from numba.core import caching, cgutils, types
+from numba.core.extending import intrinsic, overload
 
+log = logging.getLogger("xcsf")
 _HERE = Path(__file__).resolve().parent
-_STAMP = "numba-sources.sha256"
 
 
-def _sources_digest() -> str:
-    h = hashlib.sha256(numba.__version__.encode())
-    for path in sorted(_HERE.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
+# ---------------------------------------------------------------------------------- cache stamps
+def _package_imports(path: Path):
+    """Modules of ``path``'s package that ``path`` imports (relative or absolute imports)."""
+    here = path.parent
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 1 and node.module:
+                found.add(node.module.split(".")[0])
+            elif node.level == 1:
+                found.update(a.name for a in node.names)
+            elif node.level == 0 and node.module and node.module.split(".")[0] == here.name:
+                parts = node.module.split(".")
+                found.update([parts[1]] if len(parts) > 1 else [a.name for a in node.names])
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                parts = a.name.split(".")
+                if parts[0] == here.name and len(parts) > 1:
+                    found.add(parts[1])
+    return {here / f"{name}.py" for name in found if (here / f"{name}.py").exists()}
+
+
+def dependency_digest(path) -> str:
+    """sha256 over ``path`` and every module of this package it imports, transitively."""
+    path = Path(path).resolve()
+    seen, todo = set(), [path]
+    while todo:
+        p = todo.pop()
+        if p not in seen:
+            seen.add(p)
+            todo.extend(_package_imports(p) - seen)
+    h = hashlib.sha256()
+    for p in sorted(seen):
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 
 
-def _drop_stale_cache() -> None:
-    """Deletes this package's numba cache files if any module changed since they were written."""
-    cache = _HERE / "__pycache__"
-    digest = _sources_digest()
-    try:
-        if (cache / _STAMP).read_text() == digest:
-            return
-    except OSError:
-        pass
-    try:
-        cache.mkdir(exist_ok=True)
-        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            f.unlink(missing_ok=True)
-        tmp = cache / f".{_STAMP}.{os.getpid()}"
-        tmp.write_text(digest)
-        os.replace(tmp, cache / _STAMP)
-    except OSError:   # a read-only install: numba then caches elsewhere or not at all
-        pass
+class _DependencyStampLocator:
+    """Numba's own locator for a function of this package (same cache folder, same files), with
+    the source stamp replaced by ``dependency_digest`` of the function's module."""
+
+    def __init__(self, inner, py_file):
+        self._inner = inner
+        self._py_file = py_file
+
+    def ensure_cache_path(self):
+        self._inner.ensure_cache_path()
+
+    def get_cache_path(self):
+        return self._inner.get_cache_path()
+
+    def get_disambiguator(self):
+        return self._inner.get_disambiguator()
+
+    def get_source_stamp(self):
+        st = os.stat(self._py_file)
+        return ("xcsf-deps", _digest_cached(self._py_file, st.st_mtime_ns, st.st_size))
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            if Path(py_file).resolve().parent != _HERE:
+                return None
+        except OSError:
+            return None
+        for other in caching.CacheImpl._locator_classes:
+            if other is cls:
+                continue
+            inner = other.from_function(py_func, py_file)
+            if inner is not None:
+                return cls(inner, py_file)
+        return None
 
 
-_drop_stale_cache()
+_digests = {}
+
+
+def _digest_cached(py_file, mtime, size):
+    key = (py_file, mtime, size)
+    if key not in _digests:
+        _digests[key] = dependency_digest(py_file)
+    return _digests[key]
+
+
+if _DependencyStampLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, _DependencyStampLocator)
+
 njit = numba.njit(cache=True, nogil=True)
 njit_inline = numba.njit(cache=True, nogil=True, inline="always")
+njit_vec = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+# --------------------------------------------------------------------- compile-time dimensions
+def static(n: int):
+    """``n`` in a form whose numba type carries the value (a tuple of ``n`` zeros), for the
+    entry points' ``k`` and ``p``; ``size`` turns it back into an int inside a kernel."""
+    return (0,) * int(n)
+
+
+def size(dim):
+    """The int that ``static`` encoded; in compiled code a literal (a compile-time constant)."""
+    return len(dim)
+
+
+@intrinsic
+def _size(typingctx, dim):
+    n = len(dim)
+
+    def codegen(context, builder, signature, args):
+        return context.get_constant(types.intp, n)
+    return types.IntegerLiteral(n)(dim), codegen
+
+
+@overload(size, jit_options={"cache": True, "nogil": True})
+def _size_compiled(dim):
+    return lambda dim: _size(dim)
+
+
+def local_array(*shape):
+    """A float64 work array of a fixed ``shape`` (compile-time constants, e.g. ``p`` from
+    ``size``). Compiled, it lives on the stack: no allocation, and LLVM knows that it overlaps no
+    other array, so loops over it vectorise without run-time overlap checks. Its contents start
+    undefined; plain Python gives ``np.empty(shape)``."""
+    return np.empty(shape)
+
+
+@intrinsic
+def _local_array(typingctx, shape):
+    if not all(isinstance(n, types.IntegerLiteral) for n in shape):
+        return None
+    dims = [max(0, n.literal_value) for n in shape]
+    arrty = types.Array(types.float64, len(dims), "C")
+
+    def codegen(context, builder, signature, args):
+        intp = context.get_value_type(types.intp)
+        data = cgutils.alloca_once(builder, context.get_value_type(types.float64),
+                                   size=max(1, math.prod(dims)))
+        strides, step = [], 8
+        for n in reversed(dims):
+            strides.insert(0, step)
+            step *= n
+        ary = context.make_array(arrty)(context, builder)
+        context.populate_array(ary, data=data, shape=[intp(n) for n in dims],
+                               strides=[intp(s) for s in strides], itemsize=intp(8), meminfo=None)
+        return ary._getvalue()
+    return arrty(shape), codegen
+
+
+@overload(local_array, jit_options={"cache": True, "nogil": True})
+def _local_array_compiled(*shape):
+    if not all(isinstance(n, types.IntegerLiteral) for n in shape):
+        raise numba.errors.TypingError("local_array needs compile-time sizes (from size(...))")
+    return lambda *shape: _local_array(shape)
+
+
+# ---------------------------------------------------------------------------- compile progress
+class _CompileNote(numba.core.event.Listener):
+    """Logs once when numba starts compiling (not when it loads from the cache) ``what``."""
+
+    def __init__(self, what):
+        self.what, self.said = what, False
+
+    def on_start(self, event):
+        if not self.said:
+            self.said = True
+            log.warning("compiling %s, once (cached for later runs) ...", self.what)
+
+    def on_end(self, event):
+        pass
+
+
+def noting_compilation(what):
+    """Context manager: a log line if anything is compiled inside it (the first call of a kernel
+    for a new ``k`` and ``p``)."""
+    return numba.core.event.install_listener("numba:compile", _CompileNote(what))

@@ -63,21 +63,24 @@ def write_transform(transform, stretch, angles, kind):
 
 
 @njit_inline
-def distance2(x, center, stretch, transform, i, kind):
-    """Squared scaled distance of ``x`` from the centre of condition row ``i`` (< 1: matches).
+def distance2(x, center, stretch, transform, i, kind, k):
+    """Squared scaled distance of ``x`` (k,) from the centre of condition row ``i`` (< 1: matches).
 
     Takes the population's whole arrays and a row index: slicing out row views in the hot loop
-    costs more than the arithmetic.
+    costs more than the arithmetic. Each sum starts with its first term rather than with 0.0:
+    ``0.0 + t`` is ``t`` but for the sign of a zero, which the squares drop, so the result is
+    the same bit for bit, with one addition fewer (``k >= 1``).
     """
-    k = x.shape[0]
-    d2 = 0.0
     if kind == ELLIPSOID:
+        d2 = 0.0
         for a in range(k):
-            z = 0.0
-            for b in range(k):
+            z = transform[i, a, 0] * (x[0] - center[i, 0])
+            for b in range(1, k):
                 z += transform[i, a, b] * (x[b] - center[i, b])
-            d2 += z * z
-    elif kind == AXIS_ELLIPSOID:
+            d2 = z * z if a == 0 else d2 + z * z
+        return d2
+    d2 = 0.0
+    if kind == AXIS_ELLIPSOID:
         for a in range(k):
             z = (x[a] - center[i, a]) / stretch[i, a]
             d2 += z * z

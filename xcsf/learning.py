@@ -7,6 +7,11 @@ the match set's average time stamp is more than ``theta_ga`` iterations old.
 
 Inputs: ``cond`` is the condition input, already normalised to [0, 1]; ``phi`` is the prediction
 input ``[x0, y]``. In classic XCSF (``prm.classic``) each classifier predicts from ``[x0, x - c]``.
+
+The entry points (``learn``, ``predict``, ``match_set``, ``match_sets``, ``distances``) are plain
+Python: they pass the condition dimension ``k`` and the prediction input length ``p`` of the
+population to the compiled kernels as compile-time constants (``_jit.static``), so that the first
+call for a model compiles (or loads from numba's cache) the kernels for its ``k`` and ``p`` only.
 """
 import numpy as np
 from llvmlite import ir
@@ -14,12 +19,11 @@ from numba import types
 from numba.core import cgutils
 from numba.core.extending import intrinsic, overload
 
-from ._jit import njit
-from ._unrolled import lane_size, match_ellipsoid, update_members
-from .conditions import ELLIPSOID, distance2
+from ._jit import local_array, njit, njit_inline, njit_vec, noting_compilation, size, static
+from .conditions import distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
-from .rls import rls_update
+from .rls import gain_step, reset_gain, weights_step
 
 
 def prefetch_row(arr, i):
@@ -59,18 +63,17 @@ def _prefetch_row_compiled(arr, i):
 
 
 @njit
-def match(pop, prm, x, mset, d2buf):
-    """Indices of the classifiers whose condition matches ``x``; ``d2buf`` gets every distance."""
+def match(pop, prm, x, k, mset, d2buf):
+    """Indices of the classifiers whose condition matches ``x``; ``d2buf`` gets every distance.
+    Two passes: the distances (no data-dependent store, so this loop vectorises across
+    classifiers: centres and transforms are stored classifier-fastest), then the matches."""
     n = pop.meta[N_MACRO]
-    if prm.kind == ELLIPSOID:
-        count = match_ellipsoid(pop.center, pop.transform, x, mset, d2buf, n)
-        if count >= 0:
-            return count
+    center, stretch, transform, kind = pop.center, pop.stretch, pop.transform, prm.kind
+    for i in range(n):
+        d2buf[i] = distance2(x, center, stretch, transform, i, kind, k)
     count = 0
     for i in range(n):
-        d2 = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)
-        d2buf[i] = d2
-        if d2 < 1.0:
+        if d2buf[i] < 1.0:
             mset[count] = i
             count += 1
     return count
@@ -106,21 +109,28 @@ def closest(pop, prm, mset, d2buf):
 
 
 @njit
-def system_prediction(pop, prm, mset, n_match, x, phi, out, inp):
+def system_prediction(pop, prm, mset, n_match, x, phi, out, inp, k, p):
     """Fitness-weighted mean of the match set's predictions, written into ``out`` (m,); the plain
     mean if every fitness is zero."""
     prediction_kernel(pop.weights, pop.center, pop.fitness, mset, n_match, x, phi, out, inp,
-                      prm.classic, prm.x0)
+                      prm.classic, prm.x0, k, p)
+
+
+@njit_inline
+def prediction_input(inp, x, center, i, classic, x0, k):
+    """Classifier ``i``'s prediction input: ``[x0, x - c_i]`` in classic XCSF, else ``inp`` as
+    it is (the sample's ``[x0, y]``)."""
+    if classic:
+        inp[0] = x0
+        for j in range(k):
+            inp[j + 1] = x[j] - center[i, j]
 
 
 @njit
-def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0):
-    """``system_prediction`` on single arrays. The per-member loops are written out here: an
-    inlined helper that takes arrays costs reference counting per call, far more than the
-    arithmetic (tens of ns per member). Learning takes the same numbers from the update
-    (``update_kernel``, ``combine_predictions``)."""
-    m, p = weights.shape[1], weights.shape[2]
-    k = x.shape[0]
+def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0, k, p):
+    """``system_prediction`` on single arrays. Learning takes the same numbers from the update
+    (``update_members``, ``combine_predictions``)."""
+    m = weights.shape[1]
     for o in range(m):
         out[o] = 0.0
     if not classic:
@@ -129,10 +139,7 @@ def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp,
     total = 0.0
     for a in range(n_match):
         i = mset[a]
-        if classic:
-            inp[0] = x0
-            for j in range(k):
-                inp[j + 1] = x[j] - center[i, j]
+        prediction_input(inp, x, center, i, classic, x0, k)
         f = fitness[i]
         total += f
         for o in range(m):
@@ -146,10 +153,7 @@ def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp,
         return
     for a in range(n_match):
         i = mset[a]
-        if classic:
-            inp[0] = x0
-            for j in range(k):
-                inp[j + 1] = x[j] - center[i, j]
+        prediction_input(inp, x, center, i, classic, x0, k)
         for o in range(m):
             v = 0.0
             for j in range(p):
@@ -179,72 +183,97 @@ def combine_predictions(fitness, mset, n_match, pv, out):
             out[o] += pv[a * m + o] / n_match
 
 
+#: members per block of ``update_members``
+BLOCK = 32
+
+
+@njit_vec
+def update_members(weights, gain, center, error, set_size, experience, mset, n_match, x, inp,
+                   target, classic, x0, beta, lam, delta, micro_total, pv, k, p):
+    """Experience, RLS weights and gain, error and set-size estimates of every match-set member,
+    ``BLOCK`` members at a time: gather their inputs and gain matrices, run the RLS gain step
+    for the whole block (``rls.gain_step``: its inner loops run across members and vectorise),
+    then per member its prediction from before the update (into ``pv[a * m + o]``), the weights
+    step, the error of the updated prediction, the gain matrix (reset if it degenerated) and
+    the estimates. ``inp`` holds ``[x0, y]`` (not classic). Returns False if a gain was reset."""
+    m = weights.shape[1]
+    h = local_array(p, BLOCK)
+    g = local_array(p, p, BLOCK)
+    gp = local_array(p, BLOCK)
+    kv = local_array(p, BLOCK)
+    lp = local_array(p, BLOCK)
+    denom = local_array(BLOCK)
+    ok = local_array(BLOCK)
+    all_ok = True
+    for start in range(0, n_match, BLOCK):
+        cnt = min(BLOCK, n_match - start)
+        for a in range(cnt):
+            i = mset[start + a]
+            prediction_input(inp, x, center, i, classic, x0, k)
+            for j in range(p):
+                h[j, a] = inp[j]
+            for r in range(p):          # gain matrices are exactly symmetric
+                for j in range(r, p):
+                    g[r, j, a] = gain[i, r, j]
+                    g[j, r, a] = g[r, j, a]
+        gain_step(g, h, gp, kv, lp, denom, ok, cnt, lam, p)
+        for a in range(cnt):
+            i = mset[start + a]
+            for o in range(m):
+                v = 0.0
+                for j in range(p):
+                    v += weights[i, o, j] * h[j, a]
+                pv[(start + a) * m + o] = v
+            weights_step(weights, i, h, kv, a, target, p)
+            err = 0.0
+            for o in range(m):
+                v = 0.0
+                for j in range(p):
+                    v += weights[i, o, j] * h[j, a]
+                err += abs(target[o] - v)
+            for r in range(p):
+                for j in range(r, p):
+                    gain[i, r, j] = g[r, j, a]
+                    gain[i, j, r] = g[r, j, a]
+            if ok[a] == 0.0:
+                reset_gain(gain[i], delta)
+                all_ok = False
+            experience[i] += 1
+            rate = max(1.0 / experience[i], beta)
+            error[i] += rate * (err / m - error[i])
+            set_size[i] += rate * (micro_total - set_size[i])
+    return all_ok
+
+
 @njit
-def update_set(pop, prm, mset, n_match, x, phi, target, out, inp, scratch, kappa, lane, pv):
+def update_set(pop, prm, mset, n_match, x, phi, target, out, inp, kappa, pv, k, p):
     """The system prediction for the match set (into ``out``, from the classifiers as they are
     before this update), then experience, RLS weights, error, set-size estimate and fitness of
-    every member. Work arrays: ``lane`` of ``_unrolled.lane_size(p)`` floats, ``pv`` of at least
-    ``n_match * m``."""
-    update_kernel(pop.weights, pop.gain, pop.center, pop.error, pop.set_size, pop.fitness,
-                  pop.experience, pop.numerosity, mset, n_match, x, phi, target, out, inp,
-                  scratch, kappa, lane, pv, prm.classic, prm.x0, prm.beta,
-                  prm.rls_lambda, prm.rls_delta, prm.eps0, prm.alpha, prm.nu)
-
-
-@njit
-def update_kernel(weights, gain, center, error, set_size, fitness, experience, numerosity,
-                  mset, n_match, x, phi, target, out, inp, scratch, kappa, lane, pv,
-                  classic, x0, beta, lam, delta, eps0, alpha, nu):
-    """``update_set`` on single arrays. The member loop runs in ``_unrolled.update_members``
-    where ``p`` has a written-out version (and ``lam`` is 1), else here with ``rls.rls_update``:
-    the same operations in the same order. Each member's prediction is taken on the way (``pv``),
-    before its update; the fitness values it is weighted with are the ones from before this
-    update too."""
-    m, p = weights.shape[1], weights.shape[2]
-    k = x.shape[0]
+    every member. Work arrays: ``inp`` (p,), ``kappa`` and ``pv`` of at least ``n_match`` and
+    ``n_match * m`` floats."""
+    weights, gain, numerosity, fitness = pop.weights, pop.gain, pop.numerosity, pop.fitness
     # the members' rows lie all over the population: ask for their gain matrices and weights
     # first, so that the loads overlap instead of waiting for one another
     for a in range(n_match):
         prefetch_row(gain, mset[a])
         prefetch_row(weights, mset[a])
-    if not classic:
+    if not prm.classic:
         for j in range(p):
             inp[j] = phi[j]
     micro_total = 0
     for a in range(n_match):
         micro_total += numerosity[mset[a]]
-    if not update_members(weights, gain, center, error, set_size, experience, mset, n_match, x,
-                          inp, target, classic, x0, beta, lam, delta, micro_total, lane, pv):
-        for a in range(n_match):
-            i = mset[a]
-            experience[i] += 1
-            rate = max(1.0 / experience[i], beta)
-            if classic:
-                inp[0] = x0
-                for j in range(k):
-                    inp[j + 1] = x[j] - center[i, j]
-            for o in range(m):
-                v = 0.0
-                for j in range(p):
-                    v += weights[i, o, j] * inp[j]
-                pv[a * m + o] = v
-            rls_update(weights, gain, i, inp, target, lam, delta, scratch)
-            # ---- error and set-size estimates
-            err = 0.0
-            for o in range(m):
-                v = 0.0
-                for j in range(p):
-                    v += weights[i, o, j] * inp[j]
-                err += abs(target[o] - v)
-            err /= m
-            error[i] += rate * (err - error[i])
-            set_size[i] += rate * (micro_total - set_size[i])
+    update_members(weights, gain, pop.center, pop.error, pop.set_size, pop.experience, mset,
+                   n_match, x, inp, target, prm.classic, prm.x0, prm.beta, prm.rls_lambda,
+                   prm.rls_delta, micro_total, pv, k, p)
+    # the members' predictions are weighted with the fitness values from before this update
     combine_predictions(fitness, mset, n_match, pv, out)
     # fitness from the relative accuracy within the match set
+    eps0, alpha, nu, beta = prm.eps0, prm.alpha, prm.nu, prm.beta
     acc_sum = 0.0
     for a in range(n_match):
         i = mset[a]
-        e = error[i]
+        e = pop.error[i]
         kap = 1.0 if e <= eps0 else alpha * (eps0 / e) ** nu
         kappa[a] = kap * numerosity[i]
         acc_sum += kappa[a]
@@ -267,7 +296,7 @@ def ga_due(pop, prm, mset, n_match, t):
 
 
 @njit
-def start_compaction(pop, prm):
+def start_compaction(pop, prm, k):
     """Switch to compaction: closest matching, no crossover or mutation, gains get delta*I added."""
     pop.meta[COMPACTING] = 1
     n = pop.meta[N_MACRO]
@@ -276,11 +305,11 @@ def start_compaction(pop, prm):
         for j in range(p):
             pop.gain[i, j, j] += prm.rls_delta
     if prm.greedy_compaction:
-        greedy_compact(pop, prm)
+        greedy_compact(pop, prm, k)
 
 
 @njit
-def greedy_compact(pop, prm):
+def greedy_compact(pop, prm, k):
     """Greedy compaction: in order of rising error, each classifier absorbs the numerosity of every
     later classifier whose condition matches its centre; absorbed classifiers are removed."""
     n = pop.meta[N_MACRO]
@@ -293,7 +322,7 @@ def greedy_compact(pop, prm):
         for b in range(a + 1, n):
             j = order[b]
             if alive[j] and distance2(pop.center[i], pop.center, pop.stretch,
-                                      pop.transform, j, prm.kind) < 1.0:
+                                      pop.transform, j, prm.kind, k) < 1.0:
                 pop.numerosity[i] += pop.numerosity[j]
                 alive[j] = False
     # Remove absorbed rows from the highest index down: remove_row moves the last row into the
@@ -307,44 +336,41 @@ def greedy_compact(pop, prm):
 
 
 @njit
-def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out):
-    """Learn from the samples ``order[0], order[1], ...`` (one per iteration) starting at iteration
-    ``t``; returns the iteration count afterwards. ``err_out[s]`` gets the mean absolute error of the
-    system prediction for sample ``s`` before learning from it."""
+def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out, kdim, pdim):
+    """``learn`` with ``k`` and ``p`` as compile-time constants (``_jit.static``)."""
+    k, p = size(kdim), size(pdim)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
     micro_buf = work_i[n_cap:]
     d2buf = work_f[:n_cap]
     votes = work_f[n_cap:]
     m = targets.shape[1]
-    p = pop.weights.shape[2]
     pred = np.empty(m)
-    inp = np.empty(p)
-    phi = np.empty(p)
-    scratch = np.empty(4 * p + p * p)
+    inp = local_array(p)
+    phi = local_array(p)
     kappa = np.empty(n_cap)
-    lane = np.empty(lane_size(p))
     pv = np.empty(n_cap * m)
     for s in range(order.shape[0]):
         if 0 <= prm.compaction_at <= t and pop.meta[COMPACTING] == 0:
-            start_compaction(pop, prm)
+            start_compaction(pop, prm, k)
         row = order[s]
         x = cond[row]
         y = targets[row]
         phi[0] = prm.x0
         if not prm.classic:
-            phi[1:] = phis[row]
-        n_match = match(pop, prm, x, mset, d2buf)
+            for j in range(1, p):
+                phi[j] = phis[row, j - 1]
+        n_match = match(pop, prm, x, k, mset, d2buf)
         if pop.meta[COMPACTING] != 0 and pop.meta[N_MACRO] > 0:
             n_match = closest(pop, prm, mset, d2buf)
         if n_match == 0:
             cover(pop, prm, x, t, rng)
             delete_excess(pop, prm, rng, votes)
-            n_match = match(pop, prm, x, mset, d2buf)
+            n_match = match(pop, prm, x, k, mset, d2buf)
             if n_match == 0:   # deletion took the new classifier: cover again without deleting
                 mset[0] = cover(pop, prm, x, t, rng)
                 n_match = 1
-        update_set(pop, prm, mset, n_match, x, phi, y, pred, inp, scratch, kappa, lane, pv)
+        update_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, k, p)
         e = 0.0
         for o in range(m):
             e += abs(y[o] - pred[o])
@@ -356,45 +382,44 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
 
 
 @njit
-def predict(pop, prm, cond, phis, out, work_i, work_f):
-    """System predictions for every row; falls back to closest matching where nothing matches."""
+def predict_kernel(pop, prm, cond, phis, out, work_i, work_f, kdim, pdim):
+    k, p = size(kdim), size(pdim)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
-    p = pop.weights.shape[2]
-    inp = np.empty(p)
-    phi = np.empty(p)
+    inp = local_array(p)
+    phi = local_array(p)
     for r in range(cond.shape[0]):
         x = cond[r]
         phi[0] = prm.x0
         if not prm.classic:
-            phi[1:] = phis[r]
-        n_match = match(pop, prm, x, mset, work_f)
+            for j in range(1, p):
+                phi[j] = phis[r, j - 1]
+        n_match = match(pop, prm, x, k, mset, work_f)
         if pop.meta[COMPACTING] != 0 or n_match == 0:
             n_match = closest(pop, prm, mset, work_f)
-        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp)
+        system_prediction(pop, prm, mset, n_match, x, phi, out[r], inp, k, p)
 
 
 @njit
-def match_set(pop, prm, x, work_i, work_f):
-    """The match set the learner would use for ``x`` (closest matching if compacting or empty)."""
+def match_set_kernel(pop, prm, x, work_i, work_f, kdim):
+    k = size(kdim)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
-    n_match = match(pop, prm, x, mset, work_f)
+    n_match = match(pop, prm, x, k, mset, work_f)
     if pop.meta[COMPACTING] != 0 or n_match == 0:
         n_match = closest(pop, prm, mset, work_f)
     return mset[:n_match].copy()
 
 
 @njit
-def match_sets(pop, prm, xs, work_i, work_f):
-    """``match_set`` for every row of ``xs`` in one call: (rows, offsets), row r's match set being
-    ``rows[offsets[r]:offsets[r + 1]]``. For control loops that run many episodes side by side."""
+def match_sets_kernel(pop, prm, xs, work_i, work_f, kdim):
+    k = size(kdim)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
     offsets = np.zeros(xs.shape[0] + 1, np.int64)
     rows = np.empty(max(64, 32 * xs.shape[0]), np.int64)
     for r in range(xs.shape[0]):
-        n_match = match(pop, prm, xs[r], mset, work_f)
+        n_match = match(pop, prm, xs[r], k, mset, work_f)
         if pop.meta[COMPACTING] != 0 or n_match == 0:
             n_match = closest(pop, prm, mset, work_f)
         start = offsets[r]
@@ -408,6 +433,63 @@ def match_sets(pop, prm, xs, work_i, work_f):
 
 
 @njit
-def distances(pop, prm, x, out):
+def distances_kernel(pop, prm, x, out, kdim):
+    k = size(kdim)
     for i in range(pop.meta[N_MACRO]):
-        out[i] = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind)
+        out[i] = distance2(x, pop.center, pop.stretch, pop.transform, i, prm.kind, k)
+
+
+# ------------------------------------------------------------------------------ entry points
+_noted = set()
+
+
+def _dims(pop):
+    k, p = pop.center.shape[1], pop.weights.shape[2]
+    return static(k), static(p), k, p
+
+
+def _first_call(kernel, k, p, *args):
+    """A kernel's first call in this process for this ``k`` and ``p``: with a log line if numba
+    has to compile it (not when it loads it from its cache)."""
+    key = (kernel.__name__, k, p)
+    if key in _noted:
+        return kernel(*args)
+    with noting_compilation(f"the XCSF kernels ({kernel.__name__.replace('_kernel', '')}) "
+                            f"for k={k}, p={p}"):
+        out = kernel(*args)
+    _noted.add(key)
+    return out
+
+
+def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out):
+    """Learn from the samples ``order[0], order[1], ...`` (one per iteration) starting at iteration
+    ``t``; returns the iteration count afterwards. ``err_out[s]`` gets the mean absolute error of the
+    system prediction for sample ``s`` before learning from it."""
+    kd, pd, k, p = _dims(pop)
+    return _first_call(learn_kernel, k, p, pop, prm, cond, phis, targets, order, t, rng, work_i,
+                       work_f, err_out, kd, pd)
+
+
+def predict(pop, prm, cond, phis, out, work_i, work_f):
+    """System predictions for every row; falls back to closest matching where nothing matches."""
+    kd, pd, k, p = _dims(pop)
+    return _first_call(predict_kernel, k, p, pop, prm, cond, phis, out, work_i, work_f, kd, pd)
+
+
+def match_set(pop, prm, x, work_i, work_f):
+    """The match set the learner would use for ``x`` (closest matching if compacting or empty)."""
+    kd, _, k, p = _dims(pop)
+    return _first_call(match_set_kernel, k, p, pop, prm, x, work_i, work_f, kd)
+
+
+def match_sets(pop, prm, xs, work_i, work_f):
+    """``match_set`` for every row of ``xs`` in one call: (rows, offsets), row r's match set being
+    ``rows[offsets[r]:offsets[r + 1]]``. For control loops that run many episodes side by side."""
+    kd, _, k, p = _dims(pop)
+    return _first_call(match_sets_kernel, k, p, pop, prm, xs, work_i, work_f, kd)
+
+
+def distances(pop, prm, x, out):
+    """``d2`` of ``x`` for every classifier (``conditions.distance2``) into ``out``."""
+    kd, _, k, p = _dims(pop)
+    return _first_call(distances_kernel, k, p, pop, prm, x, out, kd)
