@@ -27,12 +27,14 @@ linked the edited code, and nothing else; numba then recompiles and overwrites t
 file is ever deleted.
 """
 import ast
+import contextlib
 import hashlib
 import logging
 import math
 import os
 from pathlib import Path
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
 from numba.core import caching, cgutils, types
@@ -213,7 +215,21 @@ class _CompileNote(numba.core.event.Listener):
         pass
 
 
-def noting_compilation(what):
-    """Context manager: a log line if anything is compiled inside it (the first call of a kernel
-    for a new ``k`` and ``p``)."""
-    return numba.core.event.install_listener("numba:compile", _CompileNote(what))
+#: LLVM's threshold for unrolling a loop fully, while the kernels compile (its default at numba's
+#: -O3 is 300, too low for the RLS step at p >= 6 once it sits in the loop over the members: that
+#: loop then does not vectorise, and the update costs twice as much)
+UNROLL_THRESHOLD = 1000
+_LLVM_DEFAULT_UNROLL_THRESHOLD = 300
+
+
+@contextlib.contextmanager
+def compiling(what):
+    """Context for a kernel's first call: a log line if numba compiles anything inside it (not
+    when it loads from its cache), and LLVM's ``UNROLL_THRESHOLD`` while it does; the setting
+    goes back to LLVM's default afterwards, for other numba code of the process."""
+    llvm.set_option("", f"-unroll-threshold={UNROLL_THRESHOLD}")
+    try:
+        with numba.core.event.install_listener("numba:compile", _CompileNote(what)):
+            yield
+    finally:
+        llvm.set_option("", f"-unroll-threshold={_LLVM_DEFAULT_UNROLL_THRESHOLD}")

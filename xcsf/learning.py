@@ -19,7 +19,7 @@ from numba import types
 from numba.core import cgutils
 from numba.core.extending import intrinsic, overload
 
-from ._jit import local_array, njit, njit_inline, njit_vec, noting_compilation, size, static
+from ._jit import local_array, njit, njit_inline, njit_vec, compiling, size, static
 from .conditions import distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
@@ -190,20 +190,25 @@ BLOCK = 32
 @njit_vec
 def update_members(weights, gain, center, error, set_size, experience, mset, n_match, x, inp,
                    target, classic, x0, beta, lam, delta, micro_total, pv, k, p):
-    """Experience, RLS weights and gain, error and set-size estimates of every match-set member,
-    ``BLOCK`` members at a time: gather their inputs and gain matrices, run the RLS gain step
-    for the whole block (``rls.gain_step``: its inner loops run across members and vectorise),
-    then per member its prediction from before the update (into ``pv[a * m + o]``), the weights
-    step, the error of the updated prediction, the gain matrix (reset if it degenerated) and
-    the estimates. ``inp`` holds ``[x0, y]`` (not classic). Returns False if a gain was reset."""
+    """Experience, RLS weights and gain, error and set-size estimates of every match-set member.
+    ``inp`` holds ``[x0, y]`` (not classic). Returns False if a gain matrix was reset.
+
+    The members are taken ``BLOCK`` at a time: their inputs and gain matrices are gathered into
+    stack arrays (member index last); the RLS gain step (``rls.gain_step``) runs member by member
+    over these alone, with every intermediate in a fixed-size local, so that (``p`` a constant)
+    LLVM unrolls it and vectorises the loop across members; then, member by member, the
+    prediction from before the update (into ``pv[a * m + o]``), the weights step, the error of the
+    updated prediction, the gain matrix (reset if it degenerated) and the estimates."""
     m = weights.shape[1]
-    h = local_array(p, BLOCK)
-    g = local_array(p, p, BLOCK)
-    gp = local_array(p, BLOCK)
-    kv = local_array(p, BLOCK)
-    lp = local_array(p, BLOCK)
-    denom = local_array(BLOCK)
-    ok = local_array(BLOCK)
+    hb = local_array(p, BLOCK)         # the block's inputs phi
+    gb = local_array(p, p, BLOCK)      # their gain matrices (upper triangle), then the new ones
+    kb = local_array(p, BLOCK)         # their gain vectors
+    okb = local_array(BLOCK)           # 0.0 where the new gain matrix degenerated
+    h = local_array(p)
+    g = local_array(p, p)
+    gp = local_array(p)
+    kv = local_array(p)
+    lp = local_array(p)
     all_ok = True
     for start in range(0, n_match, BLOCK):
         cnt = min(BLOCK, n_match - start)
@@ -211,31 +216,45 @@ def update_members(weights, gain, center, error, set_size, experience, mset, n_m
             i = mset[start + a]
             prediction_input(inp, x, center, i, classic, x0, k)
             for j in range(p):
-                h[j, a] = inp[j]
+                hb[j, a] = inp[j]
             for r in range(p):          # gain matrices are exactly symmetric
                 for j in range(r, p):
-                    g[r, j, a] = gain[i, r, j]
-                    g[j, r, a] = g[r, j, a]
-        gain_step(g, h, gp, kv, lp, denom, ok, cnt, lam, p)
+                    gb[r, j, a] = gain[i, r, j]
+        for a in range(cnt):
+            for j in range(p):
+                h[j] = hb[j, a]
+            for r in range(p):
+                for j in range(r, p):
+                    g[r, j] = gb[r, j, a]
+                    g[j, r] = gb[r, j, a]
+            ok = gain_step(g, h, gp, kv, lp, lam, p)
+            for r in range(p):
+                kb[r, a] = kv[r]
+                for j in range(r, p):
+                    gb[r, j, a] = g[r, j]
+            okb[a] = 1.0 if ok else 0.0
         for a in range(cnt):
             i = mset[start + a]
+            for j in range(p):
+                h[j] = hb[j, a]
+                kv[j] = kb[j, a]
             for o in range(m):
                 v = 0.0
                 for j in range(p):
-                    v += weights[i, o, j] * h[j, a]
+                    v += weights[i, o, j] * h[j]
                 pv[(start + a) * m + o] = v
-            weights_step(weights, i, h, kv, a, target, p)
+            weights_step(weights, i, h, kv, target, p)
             err = 0.0
             for o in range(m):
                 v = 0.0
                 for j in range(p):
-                    v += weights[i, o, j] * h[j, a]
+                    v += weights[i, o, j] * h[j]
                 err += abs(target[o] - v)
             for r in range(p):
                 for j in range(r, p):
-                    gain[i, r, j] = g[r, j, a]
-                    gain[i, j, r] = g[r, j, a]
-            if ok[a] == 0.0:
+                    gain[i, r, j] = gb[r, j, a]
+                    gain[i, j, r] = gb[r, j, a]
+            if okb[a] == 0.0:
                 reset_gain(gain[i], delta)
                 all_ok = False
             experience[i] += 1
@@ -454,7 +473,7 @@ def _first_call(kernel, k, p, *args):
     key = (kernel.__name__, k, p)
     if key in _noted:
         return kernel(*args)
-    with noting_compilation(f"the XCSF kernels ({kernel.__name__.replace('_kernel', '')}) "
+    with compiling(f"the XCSF kernels ({kernel.__name__.replace('_kernel', '')}) "
                             f"for k={k}, p={p}"):
         out = kernel(*args)
     _noted.add(key)

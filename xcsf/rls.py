@@ -6,17 +6,17 @@ symmetrised afterwards: the textbook form ``P - k (P phi)^T`` loses symmetry and
 definiteness over long runs on narrow classifiers (whose inputs barely vary). A gain matrix that
 still degenerates (non-finite or a non-positive diagonal) is reset to ``delta * I``.
 
-The gain step runs for a *block* of classifiers at once, the classifier being the last (fastest)
-index of every work array: each line below is one step of the RLS update applied to the whole
-block, so the innermost loops run across classifiers and vectorise (the match set's update,
-``learning.update_members``). ``rls_update`` is the same step for one classifier.
+``gain_step`` and ``weights_step`` are the update of one classifier, written as the formulas
+read; ``learning.update_members`` runs them for the whole match set (compiled for the model's
+``p``, so that LLVM unrolls them and vectorises the loop over the members), ``rls_update`` for one
+classifier.
 
 Gain matrices are kept exactly symmetric (the update writes both halves with one value, and every
 other writer keeps that), so ``phi^T P`` is ``P phi`` bit for bit and is computed once.
 """
 import math
 
-from ._jit import local_array, njit, njit_inline
+from ._jit import njit, njit_inline
 
 
 @njit
@@ -29,91 +29,77 @@ def reset_gain(gain, delta):
 
 
 @njit_inline
-def gain_step(g, h, gp, kv, lp, denom, ok, cnt, lam, p):
-    """The RLS gain vectors and new gain matrices of the block's classifiers ``a < cnt``, in place.
+def gain_step(g, h, gp, kv, lp, lam, p):
+    """The RLS gain vector and the new gain matrix of one classifier; False if it degenerated.
 
-    In: ``g[:, :, a]`` the gain matrix ``P`` (p, p), ``h[:, a]`` the input ``phi``. Out:
-    ``g[:, :, a]`` the new ``P``, ``kv[:, a]`` the gain vector ``k``, ``ok[a]`` 0.0 if the new
-    ``P`` degenerated. ``gp``, ``lp`` (p, block) and ``denom`` (block) are work arrays.
+    In: ``g`` the gain matrix ``P`` (p, p), ``h`` the input ``phi`` (p,). Out: ``g`` the new
+    ``P``, ``kv`` the gain vector ``k``. ``gp``, ``lp`` (p,) are work arrays.
     """
-    for a in range(cnt):
-        denom[a] = lam
-        ok[a] = 1.0
     # P phi, and the denominator lam + phi^T P phi
+    denom = lam
     for r in range(p):
-        for a in range(cnt):
-            gp[r, a] = 0.0
+        acc = 0.0
         for j in range(p):
-            for a in range(cnt):
-                gp[r, a] += g[r, j, a] * h[j, a]
-        for a in range(cnt):
-            denom[a] += h[r, a] * gp[r, a]
-    # the gain vector k = P phi / denominator
+            acc += g[r, j] * h[j]
+        gp[r] = acc
+        denom += h[r] * acc
     for r in range(p):
-        for a in range(cnt):
-            kv[r, a] = gp[r, a] / denom[a]
+        kv[r] = gp[r] / denom
     # Joseph form: P' = [(I - k phi^T) P (I - phi k^T) + lam k k^T] / lam, symmetrised.
-    # First left = (I - k phi^T) P (into g), then (left phi)
+    # First left = (I - k phi^T) P (into g), then left phi
     for r in range(p):
         for j in range(p):
-            for a in range(cnt):
-                g[r, j, a] -= kv[r, a] * gp[j, a]
+            g[r, j] -= kv[r] * gp[j]
     for r in range(p):
-        for a in range(cnt):
-            lp[r, a] = 0.0
+        acc = 0.0
         for j in range(p):
-            for a in range(cnt):
-                lp[r, a] += g[r, j, a] * h[j, a]
+            acc += g[r, j] * h[j]
+        lp[r] = acc
     # P'[r, j] = 0.5 (left[r, j] - lp[r] k[j] + left[j, r] - lp[j] k[r]) / lam + k[r] k[j]; the
     # entries (r, j) and (j, r) read here are not yet overwritten (both indices >= r)
+    ok = True
     for r in range(p):
         for j in range(r, p):
-            for a in range(cnt):
-                v = 0.5 * ((g[r, j, a] - lp[r, a] * kv[j, a]) + (g[j, r, a] - lp[j, a] * kv[r, a]))
-                if lam != 1.0:
-                    v /= lam
-                v += kv[r, a] * kv[j, a]
-                if not math.isfinite(v) or (j == r and not v > 0.0):
-                    ok[a] = 0.0
-                g[r, j, a] = v
-                g[j, r, a] = v
+            v = 0.5 * ((g[r, j] - lp[r] * kv[j]) + (g[j, r] - lp[j] * kv[r]))
+            if lam != 1.0:
+                v /= lam
+            v += kv[r] * kv[j]
+            ok = ok and math.isfinite(v) and (j != r or v > 0.0)
+            g[r, j] = v
+            g[j, r] = v
+    return ok
 
 
 @njit_inline
-def weights_step(weights, i, h, kv, a, target, p):
-    """``W += k (y - W phi)^T`` for classifier ``i`` (block column ``a`` of ``h`` and ``kv``)."""
+def weights_step(weights, i, h, kv, target, p):
+    """``W += k (y - W phi)^T`` for classifier ``i``."""
     for o in range(weights.shape[1]):
         err = target[o]
         for j in range(p):
-            err -= weights[i, o, j] * h[j, a]
+            err -= weights[i, o, j] * h[j]
         for j in range(p):
-            weights[i, o, j] += kv[j, a] * err
+            weights[i, o, j] += kv[j] * err
 
 
 @njit
 def rls_update(weights, gains, c, phi, target, lam, delta, scratch):
-    """One RLS step on classifier ``c``'s ``weights[c]`` (m, p) and ``gains[c]`` (p, p), in place:
-    ``gain_step`` and ``weights_step`` for a block of one.
+    """One RLS step on classifier ``c``'s ``weights[c]`` (m, p) and ``gains[c]`` (p, p), in place
+    (``gain_step`` and ``weights_step``).
 
     ``scratch`` is a work array of at least ``4 p + p p`` floats.
     """
     p = weights.shape[2]
-    h = scratch[:p].reshape((p, 1))
-    g = scratch[p:p + p * p].reshape((p, p, 1))
-    gp = scratch[p + p * p:2 * p + p * p].reshape((p, 1))
-    kv = scratch[2 * p + p * p:3 * p + p * p].reshape((p, 1))
-    lp = scratch[3 * p + p * p:4 * p + p * p].reshape((p, 1))
-    denom = local_array(1)
-    ok = local_array(1)
-    for j in range(p):
-        h[j, 0] = phi[j]
-        for r in range(p):
-            g[r, j, 0] = gains[c, r, j]
-    gain_step(g, h, gp, kv, lp, denom, ok, 1, lam, p)
-    weights_step(weights, c, h, kv, 0, target, p)
+    g = scratch[:p * p].reshape((p, p))
+    gp = scratch[p * p:p * p + p]
+    kv = scratch[p * p + p:p * p + 2 * p]
+    lp = scratch[p * p + 2 * p:p * p + 3 * p]
     for r in range(p):
         for j in range(p):
-            gains[c, r, j] = g[r, j, 0]
-    if ok[0] == 0.0:
+            g[r, j] = gains[c, r, j]
+    ok = gain_step(g, phi, gp, kv, lp, lam, p)
+    weights_step(weights, c, phi, kv, target, p)
+    for r in range(p):
+        for j in range(p):
+            gains[c, r, j] = g[r, j]
+    if not ok:
         reset_gain(gains[c], delta)
-
