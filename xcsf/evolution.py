@@ -182,9 +182,11 @@ def run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng):
     crossed = (not compacting) and rng.random() < prm.chi
     if crossed:
         crossover(pop, c1, c2, rng)
-        mean_w = 0.5 * (pop.weights[p1] + pop.weights[p2])
-        pop.weights[c1] = mean_w
-        pop.weights[c2] = mean_w
+        for o in range(pop.weights.shape[1]):
+            for j in range(pop.weights.shape[2]):
+                mean_w = 0.5 * (pop.weights[p1, o, j] + pop.weights[p2, o, j])
+                pop.weights[c1, o, j] = mean_w
+                pop.weights[c2, o, j] = mean_w
         mean_e = 0.5 * (pop.error[p1] + pop.error[p2])
         mean_f = 0.5 * (pop.fitness[p1] / pop.numerosity[p1] + pop.fitness[p2] / pop.numerosity[p2])
         mean_as = 0.5 * (pop.set_size[p1] + pop.set_size[p2])

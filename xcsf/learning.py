@@ -315,8 +315,15 @@ def ga_due(pop, prm, mset, n_match, t):
 
 
 @njit
+def compaction_kernel(pop, prm, kdim):
+    start_compaction(pop, prm, size(kdim))
+
+
+@njit
 def start_compaction(pop, prm, k):
-    """Switch to compaction: closest matching, no crossover or mutation, gains get delta*I added."""
+    """Switch to compaction: closest matching, no crossover or mutation, gains get delta*I added.
+    A kernel of its own, called by ``learn`` between two runs of ``learn_kernel``: a run without
+    compaction never compiles it."""
     pop.meta[COMPACTING] = 1
     n = pop.meta[N_MACRO]
     p = pop.gain.shape[1]
@@ -356,7 +363,9 @@ def greedy_compact(pop, prm, k):
 
 @njit
 def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out, kdim, pdim):
-    """``learn`` with ``k`` and ``p`` as compile-time constants (``_jit.static``)."""
+    """``learn`` with ``k`` and ``p`` as compile-time constants (``_jit.static``), up to the
+    compaction switch: returns the number of samples learnt from (all of ``order`` unless
+    compaction is due before its end) and the iteration count."""
     k, p = size(kdim), size(pdim)
     n_cap = pop.center.shape[0]
     mset = work_i[:n_cap]
@@ -371,7 +380,7 @@ def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, e
     pv = np.empty(n_cap * m)
     for s in range(order.shape[0]):
         if 0 <= prm.compaction_at <= t and pop.meta[COMPACTING] == 0:
-            start_compaction(pop, prm, k)
+            return s, t
         row = order[s]
         x = cond[row]
         y = targets[row]
@@ -397,7 +406,7 @@ def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, e
         if ga_due(pop, prm, mset, n_match, t):
             run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
         t += 1
-    return t
+    return order.shape[0], t
 
 
 @njit
@@ -485,8 +494,14 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     ``t``; returns the iteration count afterwards. ``err_out[s]`` gets the mean absolute error of the
     system prediction for sample ``s`` before learning from it."""
     kd, pd, k, p = _dims(pop)
-    return _first_call(learn_kernel, k, p, pop, prm, cond, phis, targets, order, t, rng, work_i,
-                       work_f, err_out, kd, pd)
+    done = 0
+    while True:
+        n, t = _first_call(learn_kernel, k, p, pop, prm, cond, phis, targets, order[done:], t,
+                           rng, work_i, work_f, err_out[done:], kd, pd)
+        done += n
+        if done == order.shape[0]:
+            return t
+        _first_call(compaction_kernel, k, p, pop, prm, kd)
 
 
 def predict(pop, prm, cond, phis, out, work_i, work_f):

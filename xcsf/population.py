@@ -86,18 +86,33 @@ def allocate(n_max, k, n_ang, m, p):
 
 @njit
 def copy_row(pop, src, dst):
-    pop.center[dst] = pop.center[src]
-    pop.stretch[dst] = pop.stretch[src]
-    pop.angle[dst] = pop.angle[src]
-    pop.transform[dst] = pop.transform[src]
-    pop.weights[dst] = pop.weights[src]
-    pop.gain[dst] = pop.gain[src]
+    """Row ``src`` of every array into row ``dst`` (element by element: a row assignment would
+    compile numba's shape-mismatch error path, strings and all)."""
+    _copy_row2(pop.center, src, dst)
+    _copy_row2(pop.stretch, src, dst)
+    _copy_row2(pop.angle, src, dst)
+    _copy_row3(pop.transform, src, dst)
+    _copy_row3(pop.weights, src, dst)
+    _copy_row3(pop.gain, src, dst)
     pop.error[dst] = pop.error[src]
     pop.fitness[dst] = pop.fitness[src]
     pop.set_size[dst] = pop.set_size[src]
     pop.timestamp[dst] = pop.timestamp[src]
     pop.experience[dst] = pop.experience[src]
     pop.numerosity[dst] = pop.numerosity[src]
+
+
+@njit_inline
+def _copy_row2(a, src, dst):
+    for j in range(a.shape[1]):
+        a[dst, j] = a[src, j]
+
+
+@njit_inline
+def _copy_row3(a, src, dst):
+    for j in range(a.shape[1]):
+        for l in range(a.shape[2]):
+            a[dst, j, l] = a[src, j, l]
 
 
 @njit
