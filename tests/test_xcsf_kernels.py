@@ -422,7 +422,7 @@ print("d2", out[0])
 
 def test_the_numba_cache_follows_edits_of_imported_modules(tmp_path):
     """A cached kernel is recompiled when a module it imports changes (here ``learning``'s
-    kernel after an edit of ``conditions.distance2``): numba alone keys a cache entry on the
+    kernel after an edit of ``conditions.ellipsoid_distance2``): numba alone keys a cache entry on the
     function's own file and would run the old code. An edit elsewhere (``io.py``, which no kernel
     imports) keeps the cache."""
     pkg = tmp_path / "xcsf"
@@ -438,7 +438,8 @@ def test_the_numba_cache_follows_edits_of_imported_modules(tmp_path):
     assert run() == (True, 0.25)
     assert run() == (False, 0.25)          # from the cache
     src = (pkg / "conditions.py").read_text()
-    edited = src.replace("        return d2\n    d2 = 0.0\n", "        return 2.0 * d2\n    d2 = 0.0\n")
+    edited = src.replace("        d2 += z * z\n    return d2\n", "        d2 += z * z\n    return 2.0 * d2\n")
+    assert edited.count("2.0 * d2") == 1
     assert edited != src
     (pkg / "conditions.py").write_text(edited)
     assert run() == (True, 0.5)            # recompiled with the new distance2

@@ -67,18 +67,10 @@ def distance2(x, center, stretch, transform, i, kind, k):
     """Squared scaled distance of ``x`` (k,) from the centre of condition row ``i`` (< 1: matches).
 
     Takes the population's whole arrays and a row index: slicing out row views in the hot loop
-    costs more than the arithmetic. Each sum starts with its first term rather than with 0.0:
-    ``0.0 + t`` is ``t`` but for the sign of a zero, which the squares drop, so the result is
-    the same bit for bit, with one addition fewer (``k >= 1``).
+    costs more than the arithmetic.
     """
     if kind == ELLIPSOID:
-        d2 = 0.0
-        for a in range(k):
-            z = transform[i, a, 0] * (x[0] - center[i, 0])
-            for b in range(1, k):
-                z += transform[i, a, b] * (x[b] - center[i, b])
-            d2 = z * z if a == 0 else d2 + z * z
-        return d2
+        return ellipsoid_distance2(x, center, transform, i, k)
     d2 = 0.0
     if kind == AXIS_ELLIPSOID:
         for a in range(k):
@@ -90,6 +82,23 @@ def distance2(x, center, stretch, transform, i, kind, k):
             z = z * z
             if z > d2:
                 d2 = z
+    return d2
+
+
+@njit_inline
+def ellipsoid_distance2(x, center, transform, i, k):
+    """``|A_i (x - c_i)|^2`` for the rotating ellipsoid of row ``i``. Each sum starts with its first
+    term rather than with 0.0: ``0.0 + t`` is ``t`` but for the sign of a zero, which the squares
+    drop, so the result is the same bit for bit, with one addition fewer (``k >= 1``)."""
+    z = transform[i, 0, 0] * (x[0] - center[i, 0])
+    for b in range(1, k):
+        z += transform[i, 0, b] * (x[b] - center[i, b])
+    d2 = z * z
+    for a in range(1, k):
+        z = transform[i, a, 0] * (x[0] - center[i, 0])
+        for b in range(1, k):
+            z += transform[i, a, b] * (x[b] - center[i, b])
+        d2 += z * z
     return d2
 
 

@@ -20,7 +20,7 @@ from numba.core import cgutils
 from numba.core.extending import intrinsic, overload
 
 from ._jit import local_array, njit, njit_inline, njit_vec, compiling, size, static
-from .conditions import distance2
+from .conditions import ELLIPSOID, distance2, ellipsoid_distance2
 from .evolution import run_ga
 from .population import COMPACTING, N_MACRO, N_MICRO, cover, delete_excess, remove_row
 from .rls import gain_step, reset_gain, weights_step
@@ -69,8 +69,12 @@ def match(pop, prm, x, k, mset, d2buf):
     classifiers: centres and transforms are stored classifier-fastest), then the matches."""
     n = pop.meta[N_MACRO]
     center, stretch, transform, kind = pop.center, pop.stretch, pop.transform, prm.kind
-    for i in range(n):
-        d2buf[i] = distance2(x, center, stretch, transform, i, kind, k)
+    if kind == ELLIPSOID:   # the common case, in a loop of its own that LLVM vectorises
+        for i in range(n):
+            d2buf[i] = ellipsoid_distance2(x, center, transform, i, k)
+    else:
+        for i in range(n):
+            d2buf[i] = distance2(x, center, stretch, transform, i, kind, k)
     count = 0
     for i in range(n):
         if d2buf[i] < 1.0:
@@ -126,6 +130,15 @@ def prediction_input(inp, x, center, i, classic, x0, k):
             inp[j + 1] = x[j] - center[i, j]
 
 
+@njit_inline
+def linear_output(weights, i, o, inp, p):
+    """Output ``o`` of classifier ``i``'s linear prediction: ``weights[i, o] . inp``."""
+    v = 0.0
+    for j in range(p):
+        v += weights[i, o, j] * inp[j]
+    return v
+
+
 @njit
 def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp, classic, x0, k, p):
     """``system_prediction`` on single arrays. Learning takes the same numbers from the update
@@ -143,10 +156,7 @@ def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp,
         f = fitness[i]
         total += f
         for o in range(m):
-            v = 0.0
-            for j in range(p):
-                v += weights[i, o, j] * inp[j]
-            out[o] += f * v
+            out[o] += f * linear_output(weights, i, o, inp, p)
     if total > 0.0:
         for o in range(m):
             out[o] /= total
@@ -155,10 +165,7 @@ def prediction_kernel(weights, center, fitness, mset, n_match, x, phi, out, inp,
         i = mset[a]
         prediction_input(inp, x, center, i, classic, x0, k)
         for o in range(m):
-            v = 0.0
-            for j in range(p):
-                v += weights[i, o, j] * inp[j]
-            out[o] += v / n_match
+            out[o] += linear_output(weights, i, o, inp, p) / n_match
 
 
 @njit
@@ -239,17 +246,11 @@ def update_members(weights, gain, center, error, set_size, experience, mset, n_m
                 h[j] = hb[j, a]
                 kv[j] = kb[j, a]
             for o in range(m):
-                v = 0.0
-                for j in range(p):
-                    v += weights[i, o, j] * h[j]
-                pv[(start + a) * m + o] = v
+                pv[(start + a) * m + o] = linear_output(weights, i, o, h, p)
             weights_step(weights, i, h, kv, target, p)
             err = 0.0
             for o in range(m):
-                v = 0.0
-                for j in range(p):
-                    v += weights[i, o, j] * h[j]
-                err += abs(target[o] - v)
+                err += abs(target[o] - linear_output(weights, i, o, h, p))
             for r in range(p):
                 for j in range(r, p):
                     gain[i, r, j] = gb[r, j, a]
