@@ -9,7 +9,7 @@ samples, seed 0), then, on the trained model:
   before and after, the estimates), from the mean match-set size over 2,000 fresh samples;
   the GA (a few hundred flops per event, every ``theta_ga`` iterations at most) is left out;
 * measures the CPU time per iteration (``partial_fit`` on 20,000 fresh samples) and of the
-  matching alone (``learning.match_set`` on 2,000 samples);
+  matching alone (``learning.match_sets``: 2,000 samples in one compiled call);
 * measures the core's peak: a numba loop of 32 independent multiply-add chains over 4 doubles
   (the kernels are compiled without fast-math, so LLVM does not fuse ``a * b + c``: the relevant
   peak is separate multiplies and adds; the FMA peak is printed too).
@@ -79,12 +79,13 @@ def row(problem, n_max, iterations, seed=0):
     pop, prm = model.population_, model.params_
     work_i, work_f = model._work()
     cond = (xt[:2000] - model.condition_low_) / model.condition_scale_
-    sizes = [len(learning.match_set(pop, prm, c, work_i, work_f)) for c in cond[:50]]
+    cond = np.ascontiguousarray(cond)
+    learning.match_sets(pop, prm, cond[:10], work_i, work_f)
     t = time.process_time()
-    sizes = [len(learning.match_set(pop, prm, c, work_i, work_f)) for c in cond]
+    rows, offsets = learning.match_sets(pop, prm, cond, work_i, work_f)   # one call: no Python
     match_s = (time.process_time() - t) / len(cond)
     n_macro = model.n_macro_
-    n_match = float(np.mean(sizes))
+    n_match = len(rows) / len(cond)
     t = time.process_time()
     model.partial_fit(x[iterations:], y[iterations:])
     iter_s = (time.process_time() - t) / 20_000
