@@ -7,7 +7,7 @@ and inside functions) of xcsf/, control/ and tasks/ is read with ``ast``, and
 - ``tasks.plots`` imports no MuJoCo, no XCSF estimator and nothing of ``tasks`` outside itself (the
   one file writer ``xcsf._files`` is allowed);
 - nothing imports in a circle: the graph of project modules is acyclic;
-- no source file of those packages is over 600 lines.
+- no source file of those packages is over 600 lines (none is generated).
 """
 import ast
 from pathlib import Path
@@ -153,4 +153,4 @@ def test_cycle_finder_finds_a_planted_circle():
 @pytest.mark.parametrize("name, path", list(_sources()), ids=[n for n, _ in _sources()])
 def test_source_files_stay_short(name, path):
     n = len(path.read_text().splitlines())
-    assert n <= MAX_LINES or "generated" in path.read_text()[:400].lower(), f"{path.name}: {n} lines"
+    assert n <= MAX_LINES, f"{path.name}: {n} lines"

@@ -74,7 +74,7 @@ def allocate(n_max, k, n_ang, m, p):
     """An empty population with room for ``n_max`` classifiers plus the GA's and covering's slack."""
     cap = n_max + 3
     # Centres and transforms are stored classifier-fastest (Fortran order): matching reads them for
-    # every classifier, and this way its loop vectorises across classifiers (``_unrolled``). Any
+    # every classifier, and this way its loop vectorises across classifiers (``learning``). Any
     # layout gives the same numbers; ``in_layout`` gives loaded populations this one.
     return Population(
         center=np.zeros((cap, k), order="F"), stretch=np.ones((cap, k)),
