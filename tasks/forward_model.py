@@ -19,9 +19,14 @@ classifier's weights ``W[:, 1:]`` are hand change per 0.18 degrees of joint chan
 ``J = W[:, 1:] / radians(0.18)``; the offset column ``W[:, 0]`` (ideally 0: no movement, no change)
 is not part of the Jacobian.
 
-Model files: the XCSF's own ``.npz`` (``xcsf.io``) with a JSON sidecar ``<file>.arm.json`` holding
-the scale and how the model was trained. Loading refuses a missing or corrupt file or sidecar with
-a ``ModelLoadError`` that says what is wrong.
+Model files: one file, the XCSF's own ``.npz`` (``xcsf.io``), whose header's ``metadata`` holds an
+``arm`` entry (format ``xcsf-arm-forward-model``, version 1: the joint scale, the iteration count and
+how the model was trained) covered by the file's digest, so scale, record and population are
+written in one atomic rename and cannot come from different runs or be edited unnoticed. Models
+of the earlier two-file layout (``<file>`` plus a JSON sidecar ``<file>.arm.json``) still load, after
+checking that the sidecar belongs to its model (iteration count and the recorded XCSF parameters):
+a sidecar of another run is refused by name. Loading refuses a missing or corrupt file or sidecar
+with a ``ModelLoadError`` that says what is wrong.
 """
 
 from __future__ import annotations
@@ -70,6 +75,16 @@ RANGE_SLACK_DEG = 0.01
 
 SIDECAR_FORMAT = "xcsf-arm-forward-model"
 SIDECAR_VERSION = 1
+#: The key of the arm's entry in the model file's metadata.
+METADATA_KEY = "arm"
+#: The suffix of the two-file layout's sidecar (read, never written); ``save`` refuses model
+#: names ending in it.
+SIDECAR_SUFFIX = ".arm.json"
+#: Joint scales (degrees) a model file may hold: the training change is 0.18; values outside
+#: these bounds are an edited or damaged file (1e-300 would make every command stall).
+JOINT_SCALE_BOUNDS = (1e-6, 180.0)
+#: The sidecar's ``info`` entries that must agree with the XCSF parameters of its model.
+_CHECKED_INFO = ("n_max", "eps0", "compaction_iteration")
 
 
 class ModelLoadError(ValueError):
@@ -79,7 +94,29 @@ class ModelLoadError(ValueError):
 def sidecar_path(path: str | os.PathLike) -> Path:
     """Where the JSON sidecar of the model file ``path`` lives: ``<path>.arm.json``."""
     path = Path(path)
-    return path.with_name(path.name + ".arm.json")
+    return path.with_name(path.name + SIDECAR_SUFFIX)
+
+
+def _check_scale(scale, where: str) -> float:
+    lo, hi = JOINT_SCALE_BOUNDS
+    if not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
+            and math.isfinite(scale) and lo <= scale <= hi):
+        raise ModelLoadError(f"{where}: joint_scale_deg must be a positive number of degrees in "
+                             f"[{lo:g}, {hi:g}], got {scale!r}")
+    return float(scale)
+
+
+def _check_arm_meta(meta, where: str) -> tuple[float, dict]:
+    """(joint scale, info) of an arm entry or sidecar, or ModelLoadError naming ``where``."""
+    if not isinstance(meta, dict) or meta.get("format") != SIDECAR_FORMAT:
+        raise ModelLoadError(f"{where}: not an arm forward-model record")
+    version = meta.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version > SIDECAR_VERSION:
+        raise ModelLoadError(f"{where}: unsupported sidecar version {version!r} (this program reads "
+                             f"up to {SIDECAR_VERSION})")
+    scale = _check_scale(meta.get("joint_scale_deg"), where)
+    info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
+    return scale, info
 
 
 class ArmForwardModel:
@@ -195,42 +232,41 @@ class ArmForwardModel:
         return {**self.xcsf.summary(), "joint_scale_deg": self.joint_scale_deg}
 
     # -- files
-    def save(self, path: str | os.PathLike) -> None:
-        """Writes the XCSF to ``path`` and the sidecar ``<path>.arm.json`` (each atomically)."""
-        path = Path(path)
-        directory = path.parent if str(path.parent) else Path(".")
-        if not directory.is_dir():
-            raise FileNotFoundError(f"cannot save model: folder {directory} does not exist")
-        self.xcsf.save(path)
-        meta = {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
+    def record(self) -> dict:
+        """The arm's entry of the model file's metadata: format, version, joint scale, iterations,
+        training info."""
+        return {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
                 "joint_scale_deg": self.joint_scale_deg, "n_iter": self.n_iter,
                 "info": jsonable(self.info)}
-        write_json(sidecar_path(path), meta, indent=1)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Writes the model to ``path``: one XCSF model file holding the arm's record (one atomic
+        rename). A two-file layout's sidecar left at ``<path>.arm.json`` is removed afterwards (it
+        described an older model). Names ending in ``.arm.json`` are refused."""
+        path = Path(path)
+        if path.name.endswith(SIDECAR_SUFFIX):
+            raise ValueError(f"cannot save model {path}: names ending in {SIDECAR_SUFFIX} are "
+                             "another model's sidecar; give another file name")
+        self.xcsf.save(path, metadata={METADATA_KEY: self.record()})
+        side = sidecar_path(path)
+        try:
+            if side.is_file() and not side.is_symlink():
+                side.unlink()
+                log.info("removed %s: the sidecar of the model %s replaced", side, path)
+        except OSError:
+            pass
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ArmForwardModel":
-        """Reads a model written by ``save``; ``ModelLoadError`` naming the problem otherwise."""
+        """Reads a model written by ``save`` (or a two-file model with its sidecar);
+        ``ModelLoadError`` naming the problem otherwise."""
         path = Path(path)
-        if not path.is_file():
+        if path.is_dir():
+            raise ModelLoadError(f"model file {path} is a folder, not a model file")
+        if not path.exists():
             raise ModelLoadError(f"model file {path} does not exist")
-        side = sidecar_path(path)
-        if not side.is_file():
-            raise ModelLoadError(f"model file {path} has no sidecar {side.name} (write models with "
-                                 "'xcsf-arm train' or ArmForwardModel.save)")
-        try:
-            meta = json.loads(side.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise ModelLoadError(f"{side}: not a readable JSON sidecar: {e}") from None
-        if not isinstance(meta, dict) or meta.get("format") != SIDECAR_FORMAT:
-            raise ModelLoadError(f"{side}: not an arm forward-model sidecar")
-        version = meta.get("version")
-        if not isinstance(version, int) or version > SIDECAR_VERSION:
-            raise ModelLoadError(f"{side}: unsupported sidecar version {version!r} (this program reads "
-                                 f"up to {SIDECAR_VERSION})")
-        scale = meta.get("joint_scale_deg")
-        if not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
-                and math.isfinite(scale) and scale > 0):
-            raise ModelLoadError(f"{side}: joint_scale_deg must be a positive number, got {scale!r}")
+        if not path.is_file():
+            raise ModelLoadError(f"model file {path} is not a regular file")
         try:
             with open(path, "rb") as fh:
                 magic = fh.read(4)
@@ -239,17 +275,59 @@ class ArmForwardModel:
         if magic != b"PK\x03\x04":  # .npz files are zip archives
             raise ModelLoadError(f"{path} is not an XCSF model file (not an .npz archive)")
         try:
-            model = XCSF.load(path)
+            model, metadata = XCSF.load(path, with_metadata=True)
         except ModelFileError as e:
             raise ModelLoadError(str(e)) from None
-        except FileNotFoundError as e:
+        except OSError as e:
             raise ModelLoadError(str(e)) from None
         if not getattr(model, "separated_", False) or (model.n_features_in_, model.n_context_,
                                                        model.n_outputs_) != (3, 3, 2):
             raise ModelLoadError(f"{path} is an XCSF model but not an arm forward model (needs context 3, "
                                  "prediction input 3, outputs 2)")
-        info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
-        return cls(model, float(scale), info)
+        entry = (metadata or {}).get(METADATA_KEY)
+        if entry is not None:
+            scale, info = _check_arm_meta(entry, f"{path} (arm record)")
+            if entry.get("n_iter") != model.n_iter_:
+                raise ModelLoadError(f"{path}: the arm record says {entry.get('n_iter')!r} iterations, "
+                                     f"the model holds {model.n_iter_}")
+            return cls(model, scale, info)
+        return cls(model, *_legacy_sidecar(path, model))
+
+
+def _legacy_sidecar(path: Path, model: XCSF) -> tuple[float, dict]:
+    """(scale, info) from the sidecar of a two-file model, after checking it belongs to ``model``."""
+    side = sidecar_path(path)
+    if not side.is_file():
+        raise ModelLoadError(f"model file {path} holds no arm record and has no sidecar {side.name} "
+                             "(write models with 'xcsf-arm train' or ArmForwardModel.save)")
+    try:
+        meta = json.loads(side.read_text(), object_pairs_hook=_unique_keys(side))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ModelLoadError(f"{side}: not a readable JSON sidecar: {e}") from None
+    except ValueError as e:
+        raise ModelLoadError(str(e)) from None
+    scale, info = _check_arm_meta(meta, str(side))
+    n_iter = meta.get("n_iter")
+    if n_iter is not None and n_iter != model.n_iter_:
+        raise ModelLoadError(f"sidecar {side} does not belong to model file {path}: it records {n_iter!r} "
+                             f"iterations, the model holds {model.n_iter_} (the two files come from "
+                             "different runs; train again)")
+    for key in _CHECKED_INFO:
+        if key in info and info[key] != getattr(model, key):
+            raise ModelLoadError(f"sidecar {side} does not belong to model file {path}: it records "
+                                 f"{key}={info[key]!r}, the model has {key}={getattr(model, key)!r} "
+                                 "(the two files come from different runs; train again)")
+    return scale, info
+
+
+def _unique_keys(where):
+    def hook(pairs):
+        keys = [k for k, _ in pairs]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        if dup:
+            raise ValueError(f"{where}: duplicate key {dup[0]!r} in a JSON object")
+        return dict(pairs)
+    return hook
 
 
 # --------------------------------------------------------------------------------------------------

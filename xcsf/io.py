@@ -20,10 +20,15 @@ under ``extra_<name>``. Reading a checkpoint as a model ignores both.
 Version history (bump ``VERSION`` when the layout changes, keep reading the old versions, and
 regenerate ``tests/fixtures`` with ``tests/fixtures/make_fixture.py``):
 
-* 1: the layout above.
+* 1: the layout above. Two optional header entries were added later within version 1 (readers
+  of version 1 that predate them ignore them; files without them still load): ``digest``, a
+  SHA-256 of the rest of the header and of every array (``read_model_file`` refuses a file whose
+  contents do not match it: edited or damaged), and ``metadata``, a JSON object the model's owner
+  stores with it (the arm keeps its joint scale and training record there, so a model is one file).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -35,7 +40,7 @@ from ._files import atomic_write
 from .population import Population
 
 __all__ = ["FORMAT", "VERSION", "SUPPORTED_VERSIONS", "MODEL_ARRAYS", "ModelFileError", "ModelFile",
-           "write_model_file", "read_model_file"]
+           "write_model_file", "read_model_file", "content_digest"]
 
 FORMAT = "xcsf-model"
 VERSION = 1
@@ -66,26 +71,45 @@ class ModelFile(NamedTuple):
     path: Path
 
 
+def content_digest(header: dict, arrays: Dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of a header (without its ``digest`` entry, as canonical JSON) and of every
+    array's name, dtype, shape and bytes: what the header's ``digest`` entry holds."""
+    h = hashlib.sha256()
+    rest = {k: v for k, v in header.items() if k != "digest"}
+    h.update(json.dumps(rest, sort_keys=True, separators=(",", ":")).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"\0{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def write_model_file(path: PathLike, header: dict, arrays: Dict[str, np.ndarray], *,
                      checkpoint: Optional[dict] = None,
-                     extras: Optional[Dict[str, np.ndarray]] = None) -> None:
+                     extras: Optional[Dict[str, np.ndarray]] = None,
+                     metadata: Optional[dict] = None) -> None:
     """Writes a model file atomically: ``header`` (a model's JSON-able entries, after ``format``
     and ``version``) and ``arrays`` (every name of ``MODEL_ARRAYS``); ``checkpoint`` (JSON-able)
-    becomes the header's ``checkpoint`` entry and ``extras`` are stored as ``extra_<name>``."""
+    becomes the header's ``checkpoint`` entry, ``metadata`` (a JSON-able dict) its ``metadata``
+    entry, and ``extras`` are stored as ``extra_<name>``. The header's ``digest`` covers it all."""
     path = Path(path)
     missing = [name for name in MODEL_ARRAYS if name not in arrays]
     if missing:
         raise ValueError(f"a model file needs the arrays {', '.join(missing)}")
+    if metadata is not None and not isinstance(metadata, dict):
+        raise TypeError(f"metadata must be a dict of JSON values, got {type(metadata).__name__}")
     full = {"format": FORMAT, "version": VERSION, **header}
     if checkpoint is not None:
         full["checkpoint"] = checkpoint
-    stored = dict(arrays)
+    if metadata is not None:
+        full["metadata"] = metadata
+    # the header as the reader will see it (JSON round trip), so the digest is computed on the same
+    full = json.loads(json.dumps(full))
+    stored = {name: np.asarray(value) for name, value in arrays.items()}
     for name, value in (extras or {}).items():
         stored[EXTRA_PREFIX + name] = np.asarray(value)
+    full["digest"] = content_digest(full, stored)
     stored["header"] = np.frombuffer(json.dumps(full).encode(), dtype=np.uint8)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise FileNotFoundError(f"cannot save model: folder {directory} does not exist")
     atomic_write(path, lambda fh: np.savez(fh, **stored))
 
 
@@ -98,8 +122,12 @@ def read_model_file(path: PathLike) -> ModelFile:
     Arrays are read without pickle (object arrays are refused).
     """
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise IsADirectoryError(f"model file {path} is a folder, not a file")
+    if not path.exists():
         raise FileNotFoundError(f"model file {path} does not exist")
+    if not path.is_file():
+        raise ModelFileError(f"{path} is not a regular file (a device, pipe or socket)")
     with open(path, "rb") as fh:
         if fh.read(4) != b"PK\x03\x04":
             raise ModelFileError(f"{path} is not an XCSF model file (not an .npz archive)")
@@ -128,6 +156,12 @@ def read_model_file(path: PathLike) -> ModelFile:
     if version not in SUPPORTED_VERSIONS or isinstance(version, bool):
         raise ModelFileError(f"{path} has an unknown format version {version!r} (this library reads "
                              f"{', '.join(map(str, SUPPORTED_VERSIONS))})")
+    if "digest" in header:
+        if header["digest"] != content_digest(header, data):
+            raise ModelFileError(f"{path} does not match its digest: the file was edited or damaged "
+                                 "after it was written")
+    if "metadata" in header and not isinstance(header["metadata"], dict):
+        raise ModelFileError(f"{path} has a corrupt header (metadata is not a JSON object)")
     missing = [name for name in MODEL_ARRAYS if name not in data]
     if missing:
         raise ModelFileError(f"{path} is an XCSF model file with missing arrays: {', '.join(missing)}")

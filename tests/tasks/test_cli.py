@@ -11,7 +11,7 @@ import pytest
 
 from tasks import arm
 from tasks.cli.main import main
-from tasks.forward_model import sidecar_path, train_arm_model
+from tasks.forward_model import ArmForwardModel, sidecar_path, train_arm_model
 from tasks.reaching import random_tests, save_tests
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -57,7 +57,7 @@ def test_train_and_reach(tmp_path, capsys):
                                  "--no-progress", "--out", str(model)])
     assert rc == 0, err
     assert "prediction error" in out and "macro-classifiers" in out
-    assert model.is_file() and sidecar_path(model).is_file()
+    assert model.is_file() and not sidecar_path(model).exists()  # one file
 
     res = tmp_path / "r.json"
     rc, out, err = _run(capsys, ["reach", "--model", str(model), "--method", "pinv", "--test-border", "0.3",
@@ -141,15 +141,12 @@ def test_bad_inputs_give_one_line(tmp_path, capsys, model_file):
     # corrupt model files
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"\x00\x01 not a model")
-    sidecar_path(garbage).write_text(sidecar_path(model_file).read_text())
     e(["reach", "--method", "pinv", "--model", str(garbage), "--out", out], str(garbage))
     bare = tmp_path / "bare.npz"
-    bare.write_bytes(model_file.read_bytes())
+    ArmForwardModel.load(model_file).xcsf.save(bare)  # an XCSF file without the arm record
     e(["reach", "--method", "pinv", "--model", str(bare), "--out", out], "sidecar")
-    badside = tmp_path / "badside.npz"
-    badside.write_bytes(model_file.read_bytes())
-    sidecar_path(badside).write_text("[1, 2")
-    e(["reach", "--method", "pinv", "--model", str(badside), "--out", out], "JSON")
+    sidecar_path(bare).write_text("[1, 2")
+    e(["reach", "--method", "pinv", "--model", str(bare), "--out", out], "JSON")
 
     # tests files
     r = ["reach", "--method", "oracle", "--out", out, "--tests"]

@@ -90,7 +90,7 @@ def test_save_load_roundtrip_keeps_scale_and_model(tmp_path):
     model = train_arm_model(2000, seed=3)
     path = tmp_path / "m.npz"
     model.save(path)
-    assert sidecar_path(path).is_file()
+    assert not sidecar_path(path).exists()  # one file
     back = ArmForwardModel.load(path)
     assert back.joint_scale_deg == JOINT_SCALE_DEG
     assert back.n_iter == 2000 and back.info["seed"] == 3
@@ -105,34 +105,37 @@ def test_load_refuses_bad_files_with_clear_errors(tmp_path):
     model.save(good)
     with pytest.raises(ModelLoadError, match="does not exist"):
         ArmForwardModel.load(tmp_path / "missing.npz")
-    # no sidecar
+    with pytest.raises(ModelLoadError, match="is a folder"):
+        ArmForwardModel.load(tmp_path)
+    # an XCSF file without the arm record and without a sidecar
     bare = tmp_path / "bare.npz"
     model.xcsf.save(bare)
     with pytest.raises(ModelLoadError, match="sidecar"):
         ArmForwardModel.load(bare)
-    # corrupt model file with a valid sidecar
+    # corrupt model file
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip at all")
-    sidecar_path(bad).write_text(sidecar_path(good).read_text())
     with pytest.raises(ModelLoadError):
         ArmForwardModel.load(bad)
     # truncated model file
     trunc = tmp_path / "trunc.npz"
     trunc.write_bytes(good.read_bytes()[:200])
-    sidecar_path(trunc).write_text(sidecar_path(good).read_text())
     with pytest.raises(ModelLoadError):
         ArmForwardModel.load(trunc)
-    # corrupt and wrong sidecars
-    sidecar_path(good).write_text("{not json")
+    # corrupt and wrong sidecars of a two-file model
+    sidecar_path(bare).write_text("{not json")
     with pytest.raises(ModelLoadError, match="JSON"):
-        ArmForwardModel.load(good)
+        ArmForwardModel.load(bare)
     meta = {"format": "xcsf-arm-forward-model", "version": 1, "joint_scale_deg": -1}
-    sidecar_path(good).write_text(json.dumps(meta))
+    sidecar_path(bare).write_text(json.dumps(meta))
     with pytest.raises(ModelLoadError, match="joint_scale_deg"):
-        ArmForwardModel.load(good)
-    sidecar_path(good).write_text(json.dumps({**meta, "joint_scale_deg": 0.18, "version": 99}))
+        ArmForwardModel.load(bare)
+    sidecar_path(bare).write_text(json.dumps({**meta, "joint_scale_deg": 1e-300}))
+    with pytest.raises(ModelLoadError, match="joint_scale_deg"):
+        ArmForwardModel.load(bare)
+    sidecar_path(bare).write_text(json.dumps({**meta, "joint_scale_deg": 0.18, "version": 99}))
     with pytest.raises(ModelLoadError, match="version"):
-        ArmForwardModel.load(good)
+        ArmForwardModel.load(bare)
 
 
 def test_seeding_and_chunking_do_not_change_the_run():

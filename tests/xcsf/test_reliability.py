@@ -18,6 +18,7 @@ from tests import _ckpt_child as child
 from tests._helpers import SIGKILLED, assert_same_model, kill, run_child, start_child, wait_for
 from xcsf import XCSF, ModelFileError
 from xcsf.checkpoint import CheckpointMismatch, load_checkpoint
+from xcsf.io import content_digest
 from xcsf.population import Population
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -116,7 +117,7 @@ def small_model(seed=0) -> XCSF:
     return XCSF(n_max=40, random_state=seed).fit(x, y, context=c)
 
 
-def rewrite(src: Path, dst: Path, header=None, arrays=None) -> Path:
+def rewrite(src: Path, dst: Path, header=None, arrays=None, resign=True) -> Path:
     """A copy of the model file ``src`` with its header JSON and/or arrays transformed."""
     with np.load(src) as z:
         data = {k: z[k] for k in z.files}
@@ -125,6 +126,9 @@ def rewrite(src: Path, dst: Path, header=None, arrays=None) -> Path:
         h = header(h)
     if arrays is not None:
         data = arrays(data)
+    if isinstance(h, dict) and "digest" in h and resign:
+        # a file crafted with a matching digest, so the check under test is the one that refuses it
+        h["digest"] = content_digest(h, {k: v for k, v in data.items() if k != "header"})
     data["header"] = np.frombuffer(json.dumps(h).encode() if not isinstance(h, bytes) else h, np.uint8)
     np.savez(dst, **data)
     return dst
@@ -140,7 +144,7 @@ def test_model_file_layout_is_the_documented_one(tmp_path):
     with np.load(path) as z:
         header = json.loads(z["header"].tobytes().decode())
     assert header["format"] == "xcsf-model" and header["version"] == 1
-    assert set(header) == {"format", "version", "params", "fitted", "rng_state", "rng_class"}
+    assert set(header) == {"format", "version", "params", "fitted", "rng_state", "rng_class", "digest"}
     assert set(header["fitted"]) == {"separated", "n_features_in", "n_context", "n_outputs",
                                      "single_output", "n_iter"}
 
@@ -211,8 +215,8 @@ def test_damaged_foreign_and_newer_files_are_refused(tmp_path):
         XCSF.load(pickled)
     with pytest.raises(FileNotFoundError, match="does not exist"):
         XCSF.load(tmp_path / "nothing-here.npz")
-    with pytest.raises(FileNotFoundError):
-        XCSF.load(tmp_path)                   # a folder is not a model file
+    with pytest.raises(IsADirectoryError, match="is a folder"):
+        XCSF.load(tmp_path)                   # a folder is not a model file (named as one)
     assert refused == len(cases) + len(foreign)
 
 
