@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from typing import Optional
 
 import numpy as np
@@ -234,3 +235,31 @@ def check_population(path, pop, model):
                   "set_size"):
         if not np.all(np.isfinite(getattr(pop, field)[:n])):
             raise ModelFileError(f"{path}: array {field} contains NaN or infinity")
+
+
+class ConditionRangeWarning(UserWarning):
+    """Condition inputs outside ``condition_range``: the conditions cover [0, 1] after the
+    mapping, so such inputs are matched only by the closest classifiers, and accuracy suffers."""
+
+
+#: How far (in normalised units) a condition input may lie outside [0, 1] before ``fit`` and
+#: ``partial_fit`` warn (round-off of a mapping such as the arm's posture normalisation).
+RANGE_TOLERANCE = 1e-6
+
+
+def check_condition_range(cond: np.ndarray, low: np.ndarray, scale: np.ndarray, name: str) -> None:
+    """``ConditionRangeWarning`` naming the first input column whose values, mapped by
+    ``condition_range`` (``(x - low) / scale``: ``cond``), lie outside [0, 1] by more than
+    ``RANGE_TOLERANCE``."""
+    if cond.size == 0:
+        return
+    lo, hi = cond.min(axis=0), cond.max(axis=0)
+    bad = np.flatnonzero((lo < -RANGE_TOLERANCE) | (hi > 1.0 + RANGE_TOLERANCE))
+    if bad.size:
+        j = int(bad[0])
+        raw_lo, raw_hi = lo[j] * scale[j] + low[j], hi[j] * scale[j] + low[j]
+        warnings.warn(
+            f"{name} column {j} has values in [{raw_lo:.4g}, {raw_hi:.4g}], outside condition_range "
+            f"[{low[j]:.4g}, {low[j] + scale[j]:.4g}] ({bad.size} of {cond.shape[1]} columns out of "
+            "range): conditions cover that range only, so accuracy suffers; set "
+            "condition_range='data' or to the inputs' (low, high)", ConditionRangeWarning, stacklevel=4)

@@ -27,8 +27,10 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.metrics import r2_score
 
 from . import learning
+from ._concurrency import Held, ModelInUseError, acquire
 from ._files import jsonable
-from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, NonNumericInputError,
+from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, ConditionRangeWarning,
+                          NonNumericInputError, check_condition_range,
                           as_2d as _as_2d, check_every, check_flag, check_n_iter, check_params,
                           check_population, count, flag, float_array)
 from .checkpoint import check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
@@ -36,7 +38,8 @@ from .conditions import KINDS, n_angles, rotation_matrix
 from .io import ModelFile, ModelFileError, read_model_file, write_model_file
 from .population import COMPACTING, N_MACRO, N_MICRO, Params, Population, allocate, in_layout
 
-__all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError"]
+__all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "ModelInUseError",
+           "ConditionRangeWarning"]
 
 #: What ``random_state`` accepts: None, a non-negative int or a numpy Generator.
 RandomState = Union[None, int, np.random.Generator]
@@ -48,6 +51,8 @@ PathLike = Union[str, os.PathLike]
 RUN_OPTIONS = {"n_iter": None, "progress": False}
 
 log = logging.getLogger(__name__)
+
+
 
 
 def _gather(pop, rows) -> dict:
@@ -220,6 +225,13 @@ class XCSF(RegressorMixin, BaseEstimator):
             self._work_f = np.zeros(2 * cap)
         return self._work_i, self._work_f
 
+    def _exclusive(self, what: str, wait: bool = True) -> Held:  # see xcsf._concurrency
+        return Held(acquire(self, what, wait))
+
+    def _check_range(self, cond: np.ndarray) -> None:
+        check_condition_range(cond, self.condition_low_, self.condition_scale_,
+                              "context" if self.separated_ else "X")
+
     def _check_fitted(self):
         if not hasattr(self, "population_"):
             from sklearn.exceptions import NotFittedError
@@ -263,7 +275,14 @@ class XCSF(RegressorMixin, BaseEstimator):
         ``resume=True`` starts from scratch.
 
         Every parameter and option is checked before anything is learned: ValueError naming it.
+        Another thread's ``fit`` or ``partial_fit`` on the same model meanwhile raises
+        ``ModelInUseError``.
         """
+        with self._exclusive("fit", wait=False):
+            return self._fit(X, y, context, n_iter, progress, callback, callback_every, checkpoint,
+                             checkpoint_every, resume)
+
+    def _fit(self, X, y, context, n_iter, progress, callback, callback_every, checkpoint, checkpoint_every, resume):
         for attr in ("population_", "params_", "n_iter_", "rng_", "train_errors_"):
             self.__dict__.pop(attr, None)
         self._validate_params()
@@ -282,6 +301,7 @@ class XCSF(RegressorMixin, BaseEstimator):
             if os.path.isdir(checkpoint):
                 raise IsADirectoryError(f"checkpoint {checkpoint} is a folder; give a file name")
         cond, phi, targets = self._prepare(X, y, context, fitting=True)
+        self._check_range(cond)
         n = cond.shape[0]
         n_iter = n if n_iter is None else int(n_iter)
         start_rng = rng_state(self.rng_) if checkpoint is not None else None
@@ -363,18 +383,21 @@ class XCSF(RegressorMixin, BaseEstimator):
         The parameters are checked first, as in ``fit``; the run options do not apply here. A
         fitted model keeps learning with the parameters it was fitted (or loaded) with.
         """
-        self._validate_params()
-        cond, phi, targets = self._prepare(X, y, context, fitting=True)
-        self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))
+        with self._exclusive("partial_fit", wait=False):
+            self._validate_params()
+            cond, phi, targets = self._prepare(X, y, context, fitting=True)
+            self._check_range(cond)
+            self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))
         return self
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: ArrayLike, context: Optional[ArrayLike] = None) -> np.ndarray:
         cond, phi, _ = self._prepare(X, None, context, fitting=False)
         out = np.zeros((cond.shape[0], self.n_outputs_))
-        if self.population_.meta[N_MACRO] > 0:
-            work_i, work_f = self._work()
-            learning.predict(self.population_, self.params_, cond, phi, out, work_i, work_f)
+        with self._exclusive("predict"):
+            if self.population_.meta[N_MACRO] > 0:
+                work_i, work_f = self._work()
+                learning.predict(self.population_, self.params_, cond, phi, out, work_i, work_f)
         return out[:, 0] if self.single_output_ else out
 
     def score(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
@@ -399,16 +422,20 @@ class XCSF(RegressorMixin, BaseEstimator):
         cond = (x - self.condition_low_) / self.condition_scale_
         if self.population_.meta[N_MACRO] == 0:
             return np.zeros(0, np.int64)
-        work_i, work_f = self._work()
-        return learning.match_set(self.population_, self.params_, np.ascontiguousarray(cond),
-                                  work_i, work_f)
+        lock = acquire(self, "match_set", True)
+        try:
+            work_i, work_f = self._work()
+            return learning.match_set(self.population_, self.params_, np.ascontiguousarray(cond),
+                                      work_i, work_f)
+        finally:
+            lock.release()
 
     def local_models(self, context: ArrayLike) -> dict:
         """The match set's linear models for one condition input: ``weights`` (M, m, 1 + d) with
         column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
-        rows = self.match_set(context)
-        pop = self.population_
-        return _gather(pop, rows)
+        with self._exclusive("local_models"):
+            rows = self.match_set(context)
+            return _gather(self.population_, rows)
 
     def local_models_batch(self, contexts: ArrayLike) -> dict:
         """``local_models`` for each row of ``contexts`` (n, k) in one compiled call: the match sets
@@ -421,10 +448,11 @@ class XCSF(RegressorMixin, BaseEstimator):
         pop = self.population_
         if pop.meta[N_MACRO] == 0:
             rows, offsets = np.zeros(0, np.int64), np.zeros(x.shape[0] + 1, np.int64)
-        else:
+            return {**_gather(pop, rows), "offsets": offsets}
+        with self._exclusive("local_models_batch"):
             work_i, work_f = self._work()
             rows, offsets = learning.match_sets(pop, self.params_, cond, work_i, work_f)
-        return {**_gather(pop, rows), "offsets": offsets}
+            return {**_gather(pop, rows), "offsets": offsets}
 
     # ------------------------------------------------------------------ inspection
     @property
@@ -475,18 +503,23 @@ class XCSF(RegressorMixin, BaseEstimator):
                 "accurate_fraction": float(w @ (pop.error[:n] < self.eps0)) if n else float("nan")}
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path: PathLike) -> None:
-        """Write the model to ``path`` (atomically; see :mod:`xcsf.io` for the format)."""
-        header, arrays = self._to_file_state()
-        write_model_file(path, header, arrays)
+    def save(self, path: PathLike, metadata: Optional[dict] = None) -> None:
+        """Write the model to ``path`` (atomically; :mod:`xcsf.io`), with ``metadata`` (JSON values
+        an application keeps with its model; ``load(path, with_metadata=True)`` gives it back)."""
+        with self._exclusive("save"):
+            header, arrays = self._to_file_state()
+            write_model_file(path, header, arrays, metadata=None if metadata is None else jsonable(metadata))
 
     @classmethod
-    def load(cls, path: PathLike) -> "XCSF":
-        """The model saved at ``path`` (a checkpoint reads as the model it holds).
-
-        FileNotFoundError if there is none; ``ModelFileError`` (a ValueError) naming the file and
-        the problem if it is truncated, corrupt, foreign, of a newer version or inconsistent."""
-        return cls._from_file_state(read_model_file(path))
+    def load(cls, path: PathLike, with_metadata: bool = False) -> Union["XCSF", Tuple["XCSF", Optional[dict]]]:
+        """The model saved at ``path`` (a checkpoint reads as the model it holds); with
+        ``with_metadata=True``, ``(model, metadata given to save or None)``. FileNotFoundError if
+        there is none, IsADirectoryError for a folder; ``ModelFileError`` (a ValueError) naming the
+        file and the problem if it is truncated, corrupt, foreign, of a newer version,
+        inconsistent or does not match its digest."""
+        file = read_model_file(path)
+        model = cls._from_file_state(file)
+        return (model, file.header.get("metadata")) if with_metadata else model
 
     def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]:
         """The model as a model file's header entries and arrays (:mod:`xcsf.io`): the learning
@@ -554,6 +587,7 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def __getstate__(self):
         state = dict(super().__getstate__())
+        state.pop("_lock", None)
         state.pop("_work_i", None)
         state.pop("_work_f", None)
         return state
