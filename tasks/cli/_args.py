@@ -72,6 +72,25 @@ def fail(prog: str, msg) -> int:
     return EXIT_ERROR
 
 
+def _caused_by_interrupt(e: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among ``e``'s causes (``SystemError: <CPUDispatcher ...>
+    returned a result with an exception set`` is how a Ctrl-C inside numba code arrives)."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
+def interrupted(prog: str, note: str = "") -> int:
+    """Writes ``prog: interrupted`` (one line) to stderr; returns 130."""
+    sys.stderr.write(f"{prog}: interrupted{note}\n")
+    sys.stderr.flush()
+    return EXIT_INTERRUPTED
+
+
 def run_command(prog: str, parser: argparse.ArgumentParser, commands: dict[str, Callable], argv=None,
                 setup: Callable | None = None, interrupted_note: str = "") -> int:
     """Parses ``argv`` and runs ``commands[args.command](args)``, with the error style above.
@@ -89,8 +108,17 @@ def run_command(prog: str, parser: argparse.ArgumentParser, commands: dict[str, 
     try:
         return commands[args.command](args) or 0
     except KeyboardInterrupt:
-        sys.stderr.write(f"{prog}: interrupted{interrupted_note}\n")
-        return EXIT_INTERRUPTED
+        return interrupted(prog, interrupted_note)
+    except SystemExit as e:  # a library's sys.exit: one line and the error status, not its code 1
+        if e.code in (None, 0):
+            return 0
+        return fail(prog, e.code if isinstance(e.code, str) else f"exited with status {e.code}")
+    except SystemError as e:
+        if _caused_by_interrupt(e):  # Ctrl-C inside compiled (numba) code surfaces as SystemError
+            return interrupted(prog, interrupted_note)
+        if os.environ.get("XCSF_ARM_DEBUG"):
+            raise
+        return fail(prog, f"unexpected {type(e).__name__}: {e}")
     except (UsageError, ValueError, TypeError, OSError, RuntimeError, ImportError) as e:
         if os.environ.get("XCSF_ARM_DEBUG"):
             raise

@@ -24,7 +24,7 @@ from pathlib import Path
 from tasks.cli._args import Parser, UsageError, integer, run_command
 from tasks.experiments.function_runs import ENGINES, RunSpec, aggregate, run_sweep
 from tasks.plots.functions import plot_figure1, plot_figure2, plot_figure3
-from xcsf._files import write_json
+from xcsf._files import check_output_folder, write_json
 
 PROG = "xcsf-experiments"
 
@@ -98,7 +98,7 @@ def figure2_table(agg: dict) -> str:
 
 
 def cmd_figure2(args) -> int:
-    out = Path(args.out)
+    out = check_output_folder(args.out, "--out")  # before any work
     compaction = args.compaction if args.compaction < args.iterations else None
     specs = figure2_specs(args.runs, args.iterations, compaction, args.n_max,
                           args.eval_every, args.n_test, args.seed0)
@@ -130,7 +130,7 @@ def figure13_specs(iterations, compaction, snapshot, n_max, seed, eval_every=100
 def cmd_figure13(args) -> int:
     if args.snapshot > args.iterations:
         raise UsageError(f"--snapshot ({args.snapshot}) must not exceed --iterations ({args.iterations})")
-    out = Path(args.out)
+    out = check_output_folder(args.out, "--out")  # before any work
     compaction = args.compaction if args.compaction < args.iterations else None
     specs = figure13_specs(args.iterations, compaction, args.snapshot, args.n_max, args.seed,
                            args.eval_every, args.n_test)

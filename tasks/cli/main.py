@@ -4,7 +4,7 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
 
 - ``train --iterations N --seed S --train-border B --out MODEL [--checkpoint PATH --checkpoint-every N]``:
   learns a forward model (progress bar), prints its prediction error on fresh samples and its
-  population size, writes MODEL and its sidecar. With ``--checkpoint``, a checkpoint is written every
+  population size, writes MODEL (one file). With ``--checkpoint``, a checkpoint is written every
   N iterations (default 10000) and at the end; if PATH exists, the run resumes from it (it prints the
   iteration) and ends with the model an uninterrupted run would have given, bit for bit.
 - ``reach --model MODEL --method {zero,transpose,pinv,oracle} --test-border B [--tests FILE] --out RESULTS.json``:
@@ -60,7 +60,7 @@ def build_parser() -> Parser:
                    help="iteration at which compaction starts (default: none)")
     t.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
-    t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (plus MODEL.arm.json)")
+    t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (one file)")
     t.add_argument("--checkpoint", metavar="PATH", default=None,
                    help="checkpoint file, written every --checkpoint-every iterations and at the end; "
                         "if PATH exists, training resumes from it (same options needed)")
@@ -76,7 +76,8 @@ def build_parser() -> Parser:
     r.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
     r.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
     r.add_argument("--rows", action="store_true", help="print one row per test")
-    r.add_argument("--out", required=True, metavar="RESULTS.json")
+    r.add_argument("--out", required=True, metavar="RESULTS.json",
+                   help="results JSON to write ('-': standard output, the table then goes to stderr)")
 
     d = sub.add_parser("demo", help="train on defaults, run the 78 tests with transpose, pinv, oracle")
     d.add_argument("--iterations", type=integer("iterations", 1), default=60_000, metavar="N")
@@ -122,12 +123,17 @@ def build_parser() -> Parser:
 # commands
 
 
-def _out_file(path) -> Path:
-    p = Path(path)
-    if p.is_dir():
-        raise UsageError(f"--out {p} is a folder; give a file name")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
+def _out_file(path, what="--out", stdout=False, reserved=()):
+    """The one check of an output file, before any work (``xcsf._files.check_output_file``)."""
+    from xcsf._files import check_output_file
+
+    return check_output_file(path, what, stdout=stdout, reserved_suffixes=reserved)
+
+
+def _out_folder(path, what="--out") -> Path:
+    from xcsf._files import check_output_folder
+
+    return check_output_folder(path, what)
 
 
 def _test_rng(seed):
@@ -139,17 +145,18 @@ def _test_rng(seed):
 def cmd_train(a) -> int:
     from tasks.forward_model import prediction_error, train_arm_model
 
-    out = _out_file(a.out)
+    from tasks.forward_model import SIDECAR_SUFFIX
+
+    if a.out == "-":
+        raise UsageError("--out -: a model file is binary, not JSON; give a file name")
+    out = _out_file(a.out, reserved=(SIDECAR_SUFFIX,))
     if a.checkpoint_every is not None and a.checkpoint is None:
         raise UsageError("--checkpoint-every needs --checkpoint PATH")
     ckpt = None
     if a.checkpoint is not None:
-        ckpt = Path(a.checkpoint)
-        if ckpt.is_dir():
-            raise UsageError(f"--checkpoint {ckpt} is a folder; give a file name")
+        ckpt = _out_file(a.checkpoint, "--checkpoint", reserved=(SIDECAR_SUFFIX,))
         if ckpt.resolve() == out.resolve():
             raise UsageError("--checkpoint and --out must be different files")
-        ckpt.parent.mkdir(parents=True, exist_ok=True)
     resumed = []
 
     def on_resume(iteration):
@@ -189,6 +196,8 @@ def cmd_reach(a) -> int:
     if method.needs_model and not a.model:
         raise UsageError(f"reach --method {a.method} needs --model MODEL (only methods on the true Jacobian, "
                          f"e.g. oracle, run without one)")
+    out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout
+    table = sys.stdout if out is not None else sys.stderr
     model = _load_model(a.model) if method.needs_model else None
     if a.tests:
         tests = reaching.load_tests(a.tests)
@@ -196,16 +205,16 @@ def cmd_reach(a) -> int:
     else:
         tests = reaching.suite_tests(a.test_border)
         source = f"the {len(tests)} paper tests at test border {a.test_border:g}"
-    out = _out_file(a.out)
     summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
-                                 stream=sys.stdout, verbose=a.rows,
+                                 stream=table, verbose=a.rows,
                                  title=f"{a.method} on {source} ({a.plant} plant)")
     meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
             "model_info": model.info if model is not None else None,
             "model_iterations": model.n_iter if model is not None else None}
-    save_results(out, summary, records, meta)
-    print(f"results written to {out}")
+    save_results("-" if out is None else out, summary, records, meta)
+    if out is not None:
+        print(f"results written to {out}")
     return 0
 
 
@@ -225,10 +234,7 @@ def cmd_demo(a) -> int:
     from tasks.results import format_table, save_results
     from xcsf._files import write_json
 
-    out_dir = Path(a.out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = _out_folder(a.out_dir, "--out-dir")
     print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
     model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress)
     model_path = out_dir / "model.npz"
@@ -260,6 +266,7 @@ def cmd_demo(a) -> int:
 def cmd_fig4(a) -> int:
     from tasks.experiments import arm_runs as ex
 
+    _out_folder(a.out)
     iterations = a.iterations
     compaction = a.compaction
     if iterations is None:
@@ -293,6 +300,7 @@ def cmd_fig4(a) -> int:
 def cmd_fig56(a) -> int:
     from tasks.experiments import arm_runs as ex
 
+    _out_folder(a.out)
     agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction,
                              eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
                              methods=a.methods, seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max,

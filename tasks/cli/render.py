@@ -134,7 +134,10 @@ def _check_method(method):
 
 
 def _parent_dir(path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """The one output check (``xcsf._files.check_output_file``) of a picture file, before work."""
+    from xcsf._files import check_output_file
+
+    check_output_file(path, "--out")
 
 
 def _select_tests(args):
@@ -207,8 +210,10 @@ def _cmd_render(args) -> int:
     _check_method(args.method)
     if args.stride < 1 or args.fps <= 0 or args.hold < 0 or args.gif_fps <= 0:
         raise UsageError("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
+    from xcsf._files import check_output_folder
+
+    out = check_output_folder(args.out, "--out")  # before any work
     renderer_name = render.gl_backend_check()  # fail before running anything
-    out = Path(args.out)
     if args.results and args.tests:
         raise UsageError("--results and --tests exclude each other (--test N picks tests of the results file)")
     if args.results:
@@ -443,4 +448,6 @@ def run_render(args) -> int:
     """Runs a parsed render/figure7/conditions/jacobians command; returns the exit code (errors are
     raised, for ``tasks.cli._args.run_command`` to report in one line)."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything here imports MuJoCo
+    if args.render_command != "render":
+        _parent_dir(Path(args.out))  # the picture's path is checked before any work
     return _HANDLERS[args.render_command](args)

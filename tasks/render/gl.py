@@ -36,6 +36,12 @@ def _one_line(e: BaseException, limit: int = 160) -> str:
 def _prepare_environment() -> None:
     """MUJOCO_GL=egl if unset (before MuJoCo is imported here); PYOPENGL_PLATFORM must allow EGL."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+    backend = os.environ["MUJOCO_GL"].lower()
+    if backend not in ("egl", "disable", ""):
+        # MuJoCo's own osmesa/glfw paths would fail with their own messages (one prints a literal
+        # '{!r}'); the renders here open EGL themselves
+        raise RenderUnavailable(f"cannot render: MUJOCO_GL={os.environ['MUJOCO_GL']!r} is set, but rendering "
+                                "uses EGL: unset it or set MUJOCO_GL=egl")
     platform = os.environ.get("PYOPENGL_PLATFORM")
     if platform and platform.lower() != "egl":
         raise RenderUnavailable(f"cannot render: PYOPENGL_PLATFORM={platform!r} is set, but rendering uses "
