@@ -179,34 +179,96 @@ def load_tests(path: str | os.PathLike, success_radius: float = SUCCESS_RADIUS) 
     if not path.is_file():
         raise FileNotFoundError(f"tests file not found: {path}")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_text(), object_pairs_hook=_unique_keys(path))
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: not valid JSON: {e}") from None
     if not isinstance(data, list) or not data:
         raise ValueError(f"{path}: expected a non-empty JSON list of tests, got {type(data).__name__}"
                          + (" (empty)" if data == [] else ""))
-    tests = []
+    # the checks of each test, in the order of the tests, in blocks of LOAD_BLOCK tests at once
+    # (vectorised: 100,000 tests in seconds); the first test that fails any check is named
+    starts, goals = np.empty((len(data), 3)), np.empty((len(data), 2))
     for i, entry in enumerate(data):
-        where = f"{path}: test {i}"
-        if not isinstance(entry, dict) or set(entry) != {"start", "goal"}:
-            keys = sorted(entry) if isinstance(entry, dict) else type(entry).__name__
-            raise ValueError(f"{where}: expected an object with keys 'start' and 'goal', got {keys}")
-        for key, n in (("start", 3), ("goal", 2)):
-            v = entry[key]
-            if (not isinstance(v, list) or len(v) != n
-                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-                raise ValueError(f"{where}: '{key}' must be a list of {n} numbers, got {v!r}")
-            if not all(math.isfinite(x) for x in v):
-                raise ValueError(f"{where}: '{key}' contains NaN or infinity: {v}")
-        start = arm.validate_posture(entry["start"], name=f"{where} start")
-        goal = np.asarray(entry["goal"], dtype=float)
-        _check_goal(goal, where, success_radius)
-        gap = float(np.linalg.norm(arm.hand_positions(start[None])[0] - goal))
-        if gap <= success_radius:
-            raise ValueError(f"{where}: the start posture's hand is already within {success_radius:g} "
-                             f"of the goal (distance {gap:.4g})")
-        tests.append(ReachTest(start, goal, i))
-    return tests
+        message = _entry_error(entry)
+        if message is None:
+            starts[i], goals[i] = entry["start"], entry["goal"]
+        if message is not None or (i + 1) % LOAD_BLOCK == 0 or i == len(data) - 1:
+            block0 = i - i % LOAD_BLOCK
+            stop = i if message is not None else i + 1
+            _check_block(path, starts, goals, block0, stop, success_radius)
+            if message is not None:
+                raise ValueError(f"{path}: test {i}: {message}")
+    starts = np.clip(starts, arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1])
+    return [ReachTest(starts[i], goals[i], i) for i in range(len(data))]
+
+
+#: Tests checked at once by ``load_tests``.
+LOAD_BLOCK = 4096
+
+
+def _unique_keys(where):
+    def hook(pairs):
+        if len(pairs) > 1 and len({k for k, _ in pairs}) < len(pairs):
+            seen = set()
+            dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+            raise ValueError(f"{where}: duplicate key {dup!r} in a JSON object")
+        return dict(pairs)
+    return hook
+
+
+def _entry_error(entry) -> str | None:
+    """What is wrong with one test's JSON structure, or None."""
+    if not isinstance(entry, dict) or len(entry) != 2 or "start" not in entry or "goal" not in entry:
+        keys = sorted(entry) if isinstance(entry, dict) else type(entry).__name__
+        return f"expected an object with keys 'start' and 'goal', got {keys}"
+    for key, n in (("start", 3), ("goal", 2)):
+        v = entry[key]
+        if (type(v) is not list or len(v) != n
+                or not all(type(x) in (int, float) for x in v)):
+            return f"'{key}' must be a list of {n} numbers, got {v!r}"
+        if not all(math.isfinite(x) for x in v):
+            return f"'{key}' contains NaN or infinity: {v}"
+    return None
+
+
+def _check_block(path, starts, goals, lo_row: int, hi_row: int, success_radius: float) -> None:
+    """The numeric checks of tests ``lo_row:hi_row`` (start in range, goal in reach and reachable,
+    start not already at the goal); ValueError naming the first test that fails one."""
+    if hi_row <= lo_row:
+        return
+    S, G = starts[lo_row:hi_row], goals[lo_row:hi_row]
+    lo, hi = arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1]
+    slack = arm._RANGE_SLACK_DEG
+    out_of_range = (S < lo - slack) | (S > hi + slack)
+    r = np.hypot(G[:, 0], G[:, 1])
+    too_far = r > arm.REACH + 1e-9  # slack for round-off: 1.4 + 1.4 + 0.8 is 3.5999999999999996
+    ok = ~out_of_range.any(axis=1) & ~too_far
+    dist = np.zeros(len(S))
+    if ok.any():
+        dist[ok] = arm.closest_distances(G[ok], stop_below=success_radius)
+    unreachable = ok & (dist > success_radius)
+    gap = np.full(len(S), np.inf)
+    fine = ok & ~unreachable
+    if fine.any():
+        gap[fine] = np.linalg.norm(arm.hand_positions(np.clip(S[fine], lo, hi)) - G[fine], axis=1)
+    at_goal = fine & (gap <= success_radius)
+    bad = np.flatnonzero(out_of_range.any(axis=1) | too_far | unreachable | at_goal)
+    if not bad.size:
+        return
+    j = int(bad[0])
+    where, goal = f"{path}: test {lo_row + j}", G[j]
+    if out_of_range[j].any():
+        k = int(np.flatnonzero(out_of_range[j])[0])
+        raise ValueError(f"{where} start: {arm.JOINT_NAMES[k]} angle {S[j, k]:g} degrees is outside its "
+                         f"range [{lo[k]:g}, {hi[k]:g}]")
+    if too_far[j]:
+        raise ValueError(f"{where}: goal {goal.tolist()} is {r[j]:.4g} from the base, beyond the arm's "
+                         f"reach {arm.REACH:g}")
+    if unreachable[j]:
+        raise ValueError(f"{where}: goal {goal.tolist()} is unreachable within the joint ranges: the hand "
+                         f"gets no closer than {dist[j]:.4g} (success radius {success_radius:g})")
+    raise ValueError(f"{where}: the start posture's hand is already within {success_radius:g} "
+                     f"of the goal (distance {gap[j]:.4g})")
 
 
 def save_tests(tests: Iterable[ReachTest], path: str | os.PathLike) -> None:
