@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import time
 from typing import IO, Any, Protocol, Sequence
 
@@ -184,11 +185,24 @@ def reach_lockstep(model: Any, tests: Sequence[ReachTest], controller: Controlle
                         radius) for i, t in enumerate(tests)]
 
 
+#: Tests the lockstep engine runs side by side at most (``run_suite``'s ``block``).
+LOCKSTEP_BLOCK = 2048
+#: The record entries ``trajectories=False`` leaves out.
+TRAJECTORY_KEYS = ("postures", "hand_path")
+
+
+def _without_trajectory(record: dict) -> dict:
+    for key in TRAJECTORY_KEYS:
+        record.pop(key, None)
+    return record
+
+
 def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTest], plant_mode: str = "kinematic",
               max_steps: int = DEFAULT_MAX_STEPS,
               radius: float = SUCCESS_RADIUS, controller_kwargs: dict | None = None,
               stream: IO[str] | None = None, verbose: bool = False,
-              title: str | None = None, engine: str = "auto") -> tuple[dict, list[dict]]:
+              title: str | None = None, engine: str = "auto", trajectories: bool = True,
+              progress: bool = False, block: int | None = None) -> tuple[dict, list[dict]]:
     """Runs every test with one method (one controller, one MuJoCo physics); returns (summary, records).
 
     ``engine``: 'sequential' runs ``run_episode`` test after test; 'lockstep' runs them side by side
@@ -200,6 +214,13 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     successful tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
     With ``stream`` (a text file such as ``sys.stdout``) the table of ``format_table`` is written to
     it (one row per test only with ``verbose``).
+
+    Large runs: the lockstep engine takes the tests in blocks of ``block`` (default
+    ``LOCKSTEP_BLOCK``) side by side, so its trajectory buffers stay bounded (a block of 2048 tests
+    of up to 1000 steps: at most 84 MB) whatever the number of tests; ``trajectories=False`` leaves
+    the joint and hand trajectories out of the records (about 1 kB per test instead of about 0.2 kB
+    per step); ``progress=True`` shows a progress bar (tests done) on stderr. Neither changes a
+    record otherwise.
     """
     m = get_method(method)
     tests = list(tests)
@@ -218,13 +239,33 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     if engine == "lockstep" and not lockstep:
         raise ValueError("engine 'lockstep' needs a kinematic plant, a learned model with jacobians_batch "
                          "(an ArmForwardModel) and a controller with batched commands")
+    block = LOCKSTEP_BLOCK if block is None else int(block)
+    if block < 1:
+        raise ValueError(f"block must be >= 1, got {block}")
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(tests), unit="test", desc=m.name, file=sys.stderr, smoothing=0.1)
     t0 = time.perf_counter()
-    if lockstep and engine != "sequential":
-        records = reach_lockstep(model, tests, controller, arm.Plant("kinematic", physics), max_steps, radius)
-    else:
-        records = [run_episode(reaching.load("reach", test=t, plant_mode=plant_mode, max_steps=max_steps,
-                                             success_radius=radius, physics=physics), source, controller)
-                   for t in tests]
+    records = []
+    try:
+        if lockstep and engine != "sequential":
+            plant = arm.Plant("kinematic", physics)
+            for b0 in range(0, len(tests), block):
+                part = reach_lockstep(model, tests[b0:b0 + block], controller, plant, max_steps, radius)
+                records += part if trajectories else [_without_trajectory(r) for r in part]
+                if bar is not None:
+                    bar.update(len(part))
+        else:
+            for t in tests:
+                r = run_episode(reaching.load("reach", test=t, plant_mode=plant_mode, max_steps=max_steps,
+                                              success_radius=radius, physics=physics), source, controller)
+                records.append(r if trajectories else _without_trajectory(r))
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
     wall = time.perf_counter() - t0
     summary = summarise_records(records, m.name, wall)
     log.info("%s: %d/%d reached, path efficiency %s, %.1f s", m.name, summary["n_success"], summary["n_tests"],

@@ -36,6 +36,8 @@ from tasks.cli import render as render_cli
 from tasks.cli._args import Parser, UsageError, border, compaction, integer, run_command
 
 PROG = "xcsf-arm"
+#: ``reach`` shows a progress bar from this many tests on (unless --no-progress).
+PROGRESS_FROM = 1000
 
 log = logging.getLogger("tasks.cli")
 
@@ -76,6 +78,10 @@ def build_parser() -> Parser:
     r.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
     r.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
     r.add_argument("--rows", action="store_true", help="print one row per test")
+    r.add_argument("--no-trajectories", action="store_true",
+                   help="leave the joint and hand trajectories out of the results JSON (very large runs)")
+    r.add_argument("--no-progress", action="store_true",
+                   help=f"no progress bar (shown on stderr for more than {PROGRESS_FROM} tests)")
     r.add_argument("--out", required=True, metavar="RESULTS.json",
                    help="results JSON to write ('-': standard output, the table then goes to stderr)")
 
@@ -206,10 +212,12 @@ def cmd_reach(a) -> int:
         tests = reaching.suite_tests(a.test_border)
         source = f"the {len(tests)} paper tests at test border {a.test_border:g}"
     summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
-                                 stream=table, verbose=a.rows,
+                                 stream=table, verbose=a.rows, trajectories=not a.no_trajectories,
+                                 progress=not a.no_progress and len(tests) > PROGRESS_FROM,
                                  title=f"{a.method} on {source} ({a.plant} plant)")
     meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
+            "trajectories": not a.no_trajectories,
             "model_info": model.info if model is not None else None,
             "model_iterations": model.n_iter if model is not None else None}
     save_results("-" if out is None else out, summary, records, meta)
