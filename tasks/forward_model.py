@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 
 from tasks import arm
 from xcsf import XCSF, ModelFileError
+from xcsf.io import record_problem
 from xcsf._files import jsonable, write_json
 
 __all__ = [
@@ -108,12 +109,9 @@ def _check_scale(scale, where: str) -> float:
 
 def _check_arm_meta(meta, where: str) -> tuple[float, dict]:
     """(joint scale, info) of an arm entry or sidecar, or ModelLoadError naming ``where``."""
-    if not isinstance(meta, dict) or meta.get("format") != SIDECAR_FORMAT:
-        raise ModelLoadError(f"{where}: not an arm forward-model record")
-    version = meta.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version > SIDECAR_VERSION:
-        raise ModelLoadError(f"{where}: unsupported sidecar version {version!r} (this program reads "
-                             f"up to {SIDECAR_VERSION})")
+    problem = record_problem(meta, SIDECAR_FORMAT, SIDECAR_VERSION, "an arm forward-model record")
+    if problem:
+        raise ModelLoadError(f"{where} {problem}")
     scale = _check_scale(meta.get("joint_scale_deg"), where)
     info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
     return scale, info

@@ -28,7 +28,7 @@ from typing import Any, Dict, NamedTuple, Optional, Protocol, Tuple, Union
 
 import numpy as np
 
-from .io import ModelFile, ModelFileError, read_model_file, write_model_file
+from .io import ModelFile, ModelFileError, read_model_file, record_problem, write_model_file
 
 __all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "Checkpoint", "CheckpointMismatch",
            "save_checkpoint", "load_checkpoint", "rng_state", "restore_rng", "data_digest",
@@ -108,12 +108,10 @@ def load_checkpoint(path: Union[str, os.PathLike], model_type: Optional[type] = 
     """
     file: ModelFile = read_model_file(path)
     state = file.header.get("checkpoint")
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ModelFileError(f"{path} is an XCSF model file but not a checkpoint (no checkpoint state)")
-    version = state.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version > CHECKPOINT_VERSION:
-        raise ModelFileError(f"{path} is a checkpoint of a newer version ({version!r}); this library "
-                             f"reads versions up to {CHECKPOINT_VERSION}")
+    problem = record_problem(state, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "a checkpoint")
+    if problem:
+        raise ModelFileError(f"{path} {problem}" + (" (an XCSF model file without checkpoint state)"
+                                                      if problem.startswith("is not") else ""))
     model = None if model_type is None else model_type._from_file_state(file)
     return Checkpoint(model, state, file.extras)
 

@@ -40,7 +40,7 @@ from ._files import atomic_write
 from .population import Population
 
 __all__ = ["FORMAT", "VERSION", "SUPPORTED_VERSIONS", "MODEL_ARRAYS", "ModelFileError", "ModelFile",
-           "write_model_file", "read_model_file", "content_digest"]
+           "write_model_file", "read_model_file", "content_digest", "record_problem"]
 
 FORMAT = "xcsf-model"
 VERSION = 1
@@ -69,6 +69,19 @@ class ModelFile(NamedTuple):
     arrays: Dict[str, np.ndarray]
     extras: Dict[str, np.ndarray]
     path: Path
+
+
+def record_problem(entry, fmt: str, newest: int, what: str) -> Optional[str]:
+    """What is wrong with a versioned JSON record ``{"format": fmt, "version": v, ...}`` that this
+    library reads up to version ``newest`` (``what``: how messages call it, e.g. "a checkpoint"),
+    as words that follow a file's name; None if nothing is."""
+    if not isinstance(entry, dict) or entry.get("format") != fmt:
+        return f"is not {what}"
+    version = entry.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version > newest:
+        return (f"is {what} of a newer or unknown version ({version!r}); this library reads "
+                f"versions up to {newest}")
+    return None
 
 
 def content_digest(header: dict, arrays: Dict[str, np.ndarray]) -> str:
