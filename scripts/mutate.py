@@ -1,0 +1,161 @@
+"""Mutation run: plausible one-line bugs across xcsf/, control/ and tasks/, each applied alone to a
+temporary copy of the tree (never to the tree itself), with the tests that should catch it.
+
+    python scripts/mutate.py                 # every mutant (CPU heavy: numba recompiles a kernel
+                                             # module after each kernel mutant, 1-3 min each)
+    python scripts/mutate.py --only M07 M12  # some
+    python scripts/mutate.py --list          # the mutants, without running anything
+
+Prints a table: mutant, file, the bug, caught by which test (the first that failed) or SURVIVED,
+seconds; and the share caught. Exit status 0 (a survivor is a finding, not an error).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: (id, file, original line fragment (unique in the file), mutated fragment, what the bug is, tests)
+MUTANTS = [
+    ("M01", "xcsf/learning.py", "alpha * (eps0 / e) ** nu", "alpha * (eps0 / e)",
+     "accuracy ignores nu", ["tests/test_issue15_misses.py", "tests/xcsf/test_xcsf_mechanisms.py"]),
+    ("M02", "xcsf/learning.py", "kap = 1.0 if e <= eps0", "kap = 1.0 if e < eps0",
+     "accuracy 1 only strictly below eps0", ["tests/xcsf/test_xcsf_mechanisms.py", "tests/xcsf/test_xcsf_kernels.py"]),
+    ("M03", "xcsf/evolution.py", "return pop.experience[parent] > prm.theta_sub and pop.error[parent] < prm.eps0",
+     "return pop.experience[parent] > prm.theta_sub or pop.error[parent] < prm.eps0",
+     "subsumption by an inexperienced or inaccurate parent", ["tests/test_issue15_misses.py", "tests/xcsf"]),
+    ("M04", "xcsf/evolution.py", "                pop.numerosity[parent] += 1\n",
+     "                pop.numerosity[parent] += 2\n", "subsumption adds two micro-classifiers",
+     ["tests/test_issue15_misses.py", "tests/xcsf"]),
+    ("M05", "xcsf/conditions.py", "    tol = 1e-9\n", "    tol = 1e-2\n",
+     "containment tolerance too loose", ["tests/xcsf/test_xcsf_kernels.py", "tests/xcsf/test_xcsf_mechanisms.py"]),
+    ("M06", "xcsf/io.py", 'if header["digest"] != content_digest(header, data):', "if False:",
+     "digest never checked", ["tests/tasks/test_model_file.py", "tests/xcsf/test_reliability.py"]),
+    ("M07", "xcsf/estimator.py", "order = self.rng_.permutation(n)[:n_iter]", "order = np.arange(n)[:n_iter]",
+     "fit learns the rows in file order", ["tests/xcsf/test_xcsf_estimator.py", "tests/xcsf"]),
+    ("M08", "xcsf/estimator.py", 'np.concatenate(pending) if pending else np.zeros(0)}',
+     'np.concatenate(pending)[1:] if pending else np.zeros(0)}',
+     "checkpoint drops a pending error", ["tests/test_issue15_misses.py", "tests/xcsf/test_reliability.py"]),
+    ("M09", "xcsf/_validation.py", "(hi > 1.0 + RANGE_TOLERANCE)", "(hi > 2.0)",
+     "range warning only far above the range", ["tests/xcsf/test_concurrency_and_range.py"]),
+    ("M10", "xcsf/_concurrency.py", "    if not wait:\n", "    if False:\n",
+     "a second learner waits instead of being refused",
+     ["tests/xcsf/test_concurrency_and_range.py"]),
+    ("M11", "xcsf/_files.py", "    except ProcessLookupError:\n        return False", "    except ProcessLookupError:\n        return True",
+     "temporaries of dead writers never cleaned", ["tests/tasks/test_outputs.py"]),
+    ("M12", "xcsf/_files.py", "target = Path(os.path.realpath(path)) if path.is_symlink() else path", "target = path",
+     "a symlink is replaced by a file", ["tests/tasks/test_outputs.py"]),
+    ("M13", "control/_kernels.py", "    f = step / size\n", "    f = step / (size + 1e-3)\n",
+     "commands shorter than the step", ["tests/control"]),
+    ("M14", "control/_kernels.py", "            w = num[i] / total\n            x0 += w",
+     "            w = 1.0 / total\n            x0 += w", "zero-joint inversion ignores numerosity", ["tests/control"]),
+    ("M15", "control/inverse.py", "        return -(s ** 3)\n", "        return -(s ** 2)\n",
+     "joint-limit avoidance gradient loses its sign", ["tests/control"]),
+    ("M16", "tasks/reaching.py", "MAX_ACTION_DEG = 1.8\n", "MAX_ACTION_DEG = 1.6\n",
+     "the task clips actions at 1.6 degrees", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
+    ("M17", "tasks/closed_loop.py", "              radius: float = SUCCESS_RADIUS, controller_kwargs",
+     "              radius: float = 0.06, controller_kwargs", "suite runner's default radius 0.06",
+     ["tests/test_issue15_misses.py", "tests/tasks/test_closed_loop.py"]),
+    ("M18", "tasks/closed_loop.py", "still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, 0)",
+     "still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, still[idx])", "lockstep never resets the still count",
+     ["tests/tasks/test_closed_loop.py"]),
+    ("M19", "tasks/reaching.py", "STALL_STEPS = 3\n", "STALL_STEPS = 4\n", "stall after 4 still steps",
+     ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
+    ("M20", "tasks/reaching.py", 'np.where(distance <= success_radius, "reached"', 'np.where(distance < success_radius, "reached"',
+     "reached only strictly inside the radius", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
+    ("M21", "tasks/reaching.py", "too_far = r > arm.REACH + 1e-9", "too_far = r > arm.REACH + 0.1",
+     "goals beyond reach accepted", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_big_runs.py"]),
+    ("M22", "tasks/metrics.py", "travelled = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())",
+     "travelled = float(np.abs(np.diff(path, axis=0)).sum())", "path length in L1", ["tests/tasks/test_metrics.py"]),
+    ("M23", "tasks/forward_model.py", "self._per_radian = 1.0 / math.radians(self.joint_scale_deg)",
+     "self._per_radian = 1.0 / self.joint_scale_deg", "Jacobian per degree, not per radian",
+     ["tests/tasks/test_forward_model.py"]),
+    ("M24", "tasks/forward_model.py", "if n_iter is not None and n_iter != model.n_iter_:", "if False:",
+     "a sidecar of another run accepted", ["tests/tasks/test_model_file.py"]),
+    ("M25", "tasks/forward_model.py", "n = min(chunk - t % chunk, n_iter - done)", "n = min(chunk, n_iter - done)",
+     "sample blocks depend on how training is split", ["tests/tasks/test_forward_model.py"]),
+    ("M26", "tasks/arm.py", "            active = active[best[active] > stop]\n", "            active = active[best[active] > stop * 4]\n",
+     "reachability stops refining at twice the radius", ["tests/tasks/test_big_runs.py", "tests/tasks/test_reaching_task.py"]),
+    ("M27", "tasks/cli/_args.py", "EXIT_ERROR = 2\n", "EXIT_ERROR = 1\n", "errors exit 1",
+     ["tests/tasks/test_cli.py", "tests/tasks/test_outputs.py"]),
+    ("M28", "tasks/cli/main.py", "    out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout\n",
+     "    out = _out_file(a.out, stdout=True) if False else None\n", "reach writes to stdout whatever --out says",
+     ["tests/tasks/test_outputs.py", "tests/tasks/test_cli.py"]),
+]
+
+
+def copy_tree(dest: Path) -> None:
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.splitlines()
+    for name in files:
+        src = ROOT / name
+        if src.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+
+
+def first_failure(output: str) -> str | None:
+    m = re.search(r"^(?:FAILED|ERROR) (\S+)", output, re.M)
+    return m.group(1) if m else None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", default=None, metavar="ID")
+    ap.add_argument("--list", action="store_true")
+    ap.add_argument("--timeout", type=int, default=900, help="seconds per mutant")
+    a = ap.parse_args(argv)
+    chosen = [m for m in MUTANTS if a.only is None or m[0] in a.only]
+    if a.list:
+        for mid, path, _, _, what, tests in chosen:
+            print(f"{mid}  {path:<24} {what}  [{' '.join(tests)}]")
+        return 0
+    work = Path(tempfile.mkdtemp(prefix="xcsf-mutate."))
+    try:
+        copy_tree(work)
+        env = {**os.environ, "PYTHONPATH": str(work), "MUJOCO_GL": "disable"}
+        rows, caught = [], 0
+        for mid, path, old, new, what, tests in chosen:
+            target = work / path
+            text = target.read_text()
+            if text.count(old) != 1:
+                rows.append((mid, path, what, f"NOT APPLIED (fragment found {text.count(old)} times)", 0.0))
+                continue
+            target.write_text(text.replace(old, new))
+            t0 = time.perf_counter()
+            try:
+                p = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:warnings",
+                                    "-p", "no:cacheprovider", *tests], cwd=work, env=env, capture_output=True,
+                                   text=True, timeout=a.timeout)
+                verdict = first_failure(p.stdout) if p.returncode else "SURVIVED"
+                verdict = verdict or (f"caught (pytest exit {p.returncode})" if p.returncode else "SURVIVED")
+            except subprocess.TimeoutExpired:
+                verdict = "TIMEOUT (counted as caught: the suite does not pass)"
+            finally:
+                target.write_text(text)  # the copy back as it was, for the next mutant
+            dt = time.perf_counter() - t0
+            caught += verdict != "SURVIVED" and not verdict.startswith("NOT APPLIED")
+            rows.append((mid, path, what, verdict, dt))
+            print(f"{mid}  {path:<24} {what:<48} {verdict}  ({dt:.0f} s)", flush=True)
+        applied = sum(1 for r in rows if not r[3].startswith("NOT APPLIED"))
+        print()
+        print("| mutant | file | bug | caught by | s |")
+        print("|---|---|---|---|---|")
+        for mid, path, what, verdict, dt in rows:
+            print(f"| {mid} | {path} | {what} | {verdict} | {dt:.0f} |")
+        print(f"\ncaught {caught} of {applied} applied mutants")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
