@@ -447,7 +447,9 @@ _HANDLERS = {"render": _cmd_render, "figure7": _cmd_figure7, "conditions": _cmd_
 def run_render(args) -> int:
     """Runs a parsed render/figure7/conditions/jacobians command; returns the exit code (errors are
     raised, for ``tasks.cli._args.run_command`` to report in one line)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before anything here imports MuJoCo
+    from tasks.render.gl import check_environment
+
+    check_environment()  # MUJOCO_GL=egl if unset, other backends refused, before MuJoCo is imported
     if args.render_command != "render":
         _parent_dir(Path(args.out))  # the picture's path is checked before any work
     return _HANDLERS[args.render_command](args)

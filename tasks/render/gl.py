@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["RenderUnavailable", "INSTALL_HINT", "gl_backend_check", "open_gl_context"]
+__all__ = ["RenderUnavailable", "INSTALL_HINT", "gl_backend_check", "open_gl_context", "check_environment"]
 
 INSTALL_HINT = ("install Mesa's EGL (apt-get install libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri) "
                 "or use a GPU with its vendor's EGL driver")
@@ -31,6 +31,13 @@ class RenderUnavailable(RuntimeError):
 def _one_line(e: BaseException, limit: int = 160) -> str:
     text = " ".join(str(e).split()) or type(e).__name__
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def check_environment() -> None:
+    """RenderUnavailable (one line) if the environment asks MuJoCo for another GL backend than EGL
+    (``MUJOCO_GL=osmesa``/``glfw``, ``PYOPENGL_PLATFORM``): checked before anything imports MuJoCo,
+    whose own messages for these cases mislead. Sets ``MUJOCO_GL=egl`` if unset."""
+    _prepare_environment()
 
 
 def _prepare_environment() -> None:

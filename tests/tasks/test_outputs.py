@@ -125,3 +125,11 @@ def test_ctrl_c_inside_compiled_code_is_an_interrupt(capsys):
     assert capsys.readouterr().err.count("\n") == 1
     assert _command(SystemExit("a library gave up"))() == 2
     assert capsys.readouterr().err == "p: error: a library gave up\n"
+
+
+def test_another_gl_backend_is_refused_by_name_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    line = _error(capsys, ["figure7", "--method", "oracle", "--out", str(tmp_path / "f.png")],
+                  "MUJOCO_GL='osmesa'", "set MUJOCO_GL=egl")
+    assert "{!r}" not in line and "install" not in line
+    assert not list(tmp_path.iterdir())
