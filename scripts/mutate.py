@@ -82,7 +82,7 @@ MUTANTS = [
      "a sidecar of another run accepted", ["tests/tasks/test_model_file.py"]),
     ("M25", "tasks/forward_model.py", "n = min(chunk - t % chunk, n_iter - done)", "n = min(chunk, n_iter - done)",
      "sample blocks depend on how training is split", ["tests/tasks/test_forward_model.py"]),
-    ("M26", "tasks/arm.py", "            active = active[best[active] > stop]\n", "            active = active[best[active] > stop * 4]\n",
+    ("M26", "tasks/reaching.py", "            active = active[best[active] > stop]\n", "            active = active[best[active] > stop * 4]\n",
      "reachability stops refining at twice the radius", ["tests/tasks/test_big_runs.py", "tests/tasks/test_reaching_task.py"]),
     ("M27", "tasks/cli/_args.py", "EXIT_ERROR = 2\n", "EXIT_ERROR = 1\n", "errors exit 1",
      ["tests/tasks/test_cli.py", "tests/tasks/test_outputs.py"]),

@@ -152,6 +152,67 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER) -> list[ReachTest]:
     return tests
 
 
+def closest_distances(goals_xy, n_candidates: int = 16, iterations: int = 60, chunk: int = 4096,
+                      stop_below: float | None = None) -> np.ndarray:
+    """``arm.closest_posture``'s distance for each of n goals (n, 2) at once: the same method (the
+    ``n_candidates`` nearest grid postures, found with a k-d tree, each refined by the same clipped
+    Levenberg-Marquardt steps), all candidates of ``chunk`` goals refined side by side.
+    ``stop_below``: a goal whose hand is already that close stops being refined (its distance is
+    then only known to be <= ``stop_below``: enough to tell reachable goals, and 100,000 goals take
+    seconds)."""
+    from scipy.spatial import cKDTree
+
+    goals = np.asarray(goals_xy, dtype=float).reshape(-1, 2)
+    grid, hands = arm._posture_grid()
+    tree = _grid_tree(cKDTree, hands)
+    k = min(n_candidates, len(grid))
+    lo, hi = np.radians(arm.JOINT_RANGES_DEG).T
+    stop = -1.0 if stop_below is None else float(stop_below) ** 2
+    out = np.empty(len(goals))
+    for start in range(0, len(goals), chunk):
+        g = goals[start:start + chunk]
+        _, idx = tree.query(g, k=k)
+        q = np.radians(grid[np.asarray(idx).reshape(len(g), k)])          # (n, k, 3)
+        target = np.broadcast_to(g[:, None, :], q.shape[:2] + (2,))
+        e = target - arm.forward_kinematics(np.degrees(q).reshape(-1, 3)).reshape(q.shape[:2] + (2,))
+        cost = np.sum(e * e, axis=2)
+        lam = np.full(cost.shape, 1e-3)
+        best = cost.min(axis=1)
+        active = np.flatnonzero(best > stop)
+        for _ in range(iterations):
+            if not active.size:
+                break
+            qa, ea, ca, la, ta = q[active], e[active], cost[active], lam[active], target[active]
+            shape = qa.shape
+            qf, ef = qa.reshape(-1, 3), ea.reshape(-1, 2)
+            J = arm.analytic_jacobian(np.degrees(qf))
+            grad = np.einsum("kij,ki->kj", J, ef)
+            pressed = ((qf <= lo) & (grad < 0)) | ((qf >= hi) & (grad > 0))
+            J = J * ~pressed[:, None, :]
+            A = J @ np.swapaxes(J, 1, 2) + la.reshape(-1)[:, None, None] * np.eye(2)
+            step = np.einsum("kji,kj->ki", J, np.linalg.solve(A, ef[..., None])[..., 0])
+            q_new = np.clip(qf + step, lo, hi).reshape(shape)
+            e_new = ta - arm.forward_kinematics(np.degrees(q_new).reshape(-1, 3)).reshape(ta.shape)
+            c_new = np.sum(e_new * e_new, axis=2)
+            better = c_new < ca
+            qa[better], ea[better], ca[better] = q_new[better], e_new[better], c_new[better]
+            la = np.where(better, np.maximum(la * 0.3, 1e-9), np.minimum(la * 10.0, 1e6))
+            q[active], e[active], cost[active], lam[active] = qa, ea, ca, la
+            best[active] = ca.min(axis=1)
+            active = active[best[active] > stop]
+        out[start:start + len(g)] = np.sqrt(best)
+    return out
+
+
+_TREE = []
+
+
+def _grid_tree(cKDTree, hands):
+    if not _TREE:
+        _TREE.append(cKDTree(hands))
+    return _TREE[0]
+
+
 def _check_goal(goal: np.ndarray, where: str, success_radius: float) -> None:
     """Refuses goals no run could reach.
 
@@ -245,7 +306,7 @@ def _check_block(path, starts, goals, lo_row: int, hi_row: int, success_radius: 
     ok = ~out_of_range.any(axis=1) & ~too_far
     dist = np.zeros(len(S))
     if ok.any():
-        dist[ok] = arm.closest_distances(G[ok], stop_below=success_radius)
+        dist[ok] = closest_distances(G[ok], stop_below=success_radius)
     unreachable = ok & (dist > success_radius)
     gap = np.full(len(S), np.inf)
     fine = ok & ~unreachable

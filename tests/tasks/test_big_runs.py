@@ -27,8 +27,8 @@ def test_the_batched_reachability_check_agrees_with_the_one_goal_method():
     rng = np.random.default_rng(3)
     goals = rng.uniform(-3.7, 3.7, size=(150, 2))
     one = np.array([arm.closest_posture(g)[1] for g in goals])
-    np.testing.assert_allclose(arm.closest_distances(goals), one, rtol=0, atol=1e-12)
-    fast = arm.closest_distances(goals, stop_below=0.05)
+    np.testing.assert_allclose(reaching.closest_distances(goals), one, rtol=0, atol=1e-12)
+    fast = reaching.closest_distances(goals, stop_below=0.05)
     assert np.array_equal(fast > 0.05, one > 0.05)
 
 
