@@ -79,8 +79,8 @@ def record_problem(entry, fmt: str, newest: int, what: str) -> Optional[str]:
         return f"is not {what}"
     version = entry.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version > newest:
-        return (f"is {what} of a newer or unknown version ({version!r}); this library reads "
-                f"versions up to {newest}")
+        age = "a newer" if isinstance(version, int) and not isinstance(version, bool) else "an unknown"
+        return f"is {what} of {age} version ({version!r}); this library reads versions up to {newest}"
     return None
 
 

@@ -68,6 +68,8 @@ def test_context_outside_the_condition_range_is_named_in_a_warning():
         XCSF(n_max=40, random_state=0).fit(x, y, context=c * [1.0, 100.0])
     with pytest.warns(ConditionRangeWarning, match="X column 0"):
         XCSF(n_max=40, random_state=0).fit(x - 2.0, y)
+    with pytest.warns(ConditionRangeWarning, match=r"context column 0 has values in \[0\.\d+, 1\.4\d*\]"):
+        XCSF(n_max=40, random_state=0).fit(x, y, context=c * [1.5, 1.0])   # a little above
     with warnings.catch_warnings():
         warnings.simplefilter("error", ConditionRangeWarning)
         XCSF(n_max=40, random_state=0).fit(x, y, context=c)                      # inside: silent
