@@ -65,3 +65,14 @@ def test_blocks_and_no_trajectories_change_no_record(model, capsys):
         assert {k: v for k, v in a.items() if k not in TRAJECTORY_KEYS} == b
     assert {k: v for k, v in s1.items() if k != "wall_time_s"} == {k: v for k, v in s2.items()
                                                                   if k != "wall_time_s"}
+
+
+def test_goals_just_out_of_reach_are_refused_with_the_right_reason(tmp_path):
+    start = [0.0, 50.0, 50.0]
+    # the hand gets no closer than about 0.072 to this goal (a hole the joint limits leave):
+    # refining must not stop before the success radius 0.05 is decided
+    with pytest.raises(ValueError, match="test 0: goal .* unreachable within the joint ranges"):
+        reaching.load_tests(_write(tmp_path, [{"start": start, "goal": [-0.3415, -1.3987]}]))
+    with pytest.raises(ValueError, match="beyond the arm's reach 3.6"):          # 3.62 > 3.6
+        reaching.load_tests(_write(tmp_path, [{"start": start, "goal": [3.62, 0.0]}]))
+
