@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["RenderUnavailable", "INSTALL_HINT", "gl_backend_check", "open_gl_context"]
+__all__ = ["RenderUnavailable", "INSTALL_HINT", "gl_backend_check", "open_gl_context", "check_environment"]
 
 INSTALL_HINT = ("install Mesa's EGL (apt-get install libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri) "
                 "or use a GPU with its vendor's EGL driver")
@@ -33,9 +33,22 @@ def _one_line(e: BaseException, limit: int = 160) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def check_environment() -> None:
+    """RenderUnavailable (one line) if the environment asks MuJoCo for another GL backend than EGL
+    (``MUJOCO_GL=osmesa``/``glfw``, ``PYOPENGL_PLATFORM``): checked before anything imports MuJoCo,
+    whose own messages for these cases mislead. Sets ``MUJOCO_GL=egl`` if unset."""
+    _prepare_environment()
+
+
 def _prepare_environment() -> None:
     """MUJOCO_GL=egl if unset (before MuJoCo is imported here); PYOPENGL_PLATFORM must allow EGL."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+    backend = os.environ["MUJOCO_GL"].lower()
+    if backend not in ("egl", "disable", ""):
+        # MuJoCo's own osmesa/glfw paths would fail with their own messages (one prints a literal
+        # '{!r}'); the renders here open EGL themselves
+        raise RenderUnavailable(f"cannot render: MUJOCO_GL={os.environ['MUJOCO_GL']!r} is set, but rendering "
+                                "uses EGL: unset it or set MUJOCO_GL=egl")
     platform = os.environ.get("PYOPENGL_PLATFORM")
     if platform and platform.lower() != "egl":
         raise RenderUnavailable(f"cannot render: PYOPENGL_PLATFORM={platform!r} is set, but rendering uses "
