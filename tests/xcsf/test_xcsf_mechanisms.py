@@ -196,6 +196,26 @@ def test_containment_is_sound_and_exact_for_copies(k):
     assert said_yes > 5
 
 
+@pytest.mark.parametrize("k", [2, 3])
+def test_containment_refuses_a_copy_that_sticks_out_a_little(k):
+    """Exact to round-off, not to a slack: a concentric copy 0.5% larger, or a copy whose centre moved
+    0.5% of the way to the boundary, is not contained (a loose tolerance would let such parents
+    subsume more general offspring: scripts/mutate.py M05)."""
+    rng = np.random.default_rng(40 + k)
+    n_ang = k * (k - 1) // 2
+    for _ in range(50):
+        co, so = rng.random(k), rng.uniform(0.1, 0.6, k)
+        ao = rng.uniform(0, 2 * np.pi, n_ang)
+        _, _, t_out = one_condition(co, so, ao, ELLIPSOID)
+        assert not contains(co, so, t_out[0], co, 1.005 * so, ao, ELLIPSOID)
+        shift = givens_product(ao, k) @ (so * np.eye(k)[0]) * 0.005
+        assert not contains(co, so, t_out[0], co + shift, so, ao, ELLIPSOID)
+        _, _, t_int = one_condition(co, so, ao, INTERVAL)
+        grown = so.copy()
+        grown[0] += 1e-4
+        assert not contains(co, so, t_int[0], co, grown, ao, INTERVAL)
+
+
 # ---------------------------------------------------------------- populations built by hand
 
 def params(**kw):
