@@ -441,3 +441,15 @@ def test_batched_commands_refuse_bad_input_and_custom_controllers():
     assert not ReferencePinv().batched
     with pytest.raises(NotImplementedError, match="ReferencePinv"):
         ReferencePinv().commands(**args)
+
+
+def test_limit_gradient_points_away_from_the_nearer_limit():
+    """z = -s^3 with s the position in the range (centre 0, limits +-1): toward the centre from
+    either side, zero at the centre (scripts/mutate.py M15 survived without this test)."""
+    ctl = PseudoInverse()
+    centre = RANGES.mean(axis=1)
+    np.testing.assert_array_equal(ctl.limit_gradient(centre), np.zeros(3))
+    high = RANGES[:, 1] - 0.1 * np.ptp(RANGES, axis=1)
+    low = RANGES[:, 0] + 0.1 * np.ptp(RANGES, axis=1)
+    assert np.all(ctl.limit_gradient(high) < 0) and np.all(ctl.limit_gradient(low) > 0)
+    np.testing.assert_allclose(ctl.limit_gradient(high), -(0.8 ** 3) * np.ones(3))
