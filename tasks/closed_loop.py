@@ -88,15 +88,12 @@ def _check_budget(max_steps, radius):
     return max_steps
 
 
-def run_episode(env: Any, source: JacobianSource | None, controller: Controller, method: str | None = None,
-                model: Any = None) -> dict:
+def run_episode(env: Any, source: JacobianSource, controller: Controller) -> dict:
     """Runs one episode of a reaching environment (``tasks.reaching.load``) in a plain dm_env loop;
-    returns its record. The agent: the local models at the observed posture (``source``, or, when
-    None, what ``method`` needs: ``model`` or the env's true Jacobian), the controller's command
-    toward the observed target. The controller is ``reset()`` first."""
+    returns its record. The agent: the local models at the observed posture (``source``: a model,
+    or ``jacobian_source`` of the method), the controller's command toward the observed target.
+    The controller is ``reset()`` first."""
     task = env.task
-    if source is None:
-        source = jacobian_source(get_method(method), model, env.physics)
     controller.reset()
     ts = env.reset()
     outcome = None

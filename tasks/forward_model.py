@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike
 from tasks import arm
 from xcsf import XCSF, ModelFileError
 from xcsf.io import record_problem
-from xcsf._files import jsonable, write_json
+from xcsf._files import jsonable
 
 __all__ = [
     "JOINT_SCALE_DEG",

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 from tasks.cli._args import Parser, UsageError, integer, run_command
 from tasks.experiments.function_runs import ENGINES, RunSpec, aggregate, run_sweep

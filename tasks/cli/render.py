@@ -18,7 +18,6 @@ unavailable (no EGL) or bad input (unreadable model or tests file, unknown metho
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -129,10 +128,6 @@ def _load_model(path, method=None):
         raise UsageError(f"cannot load model: {e}") from None
 
 
-def _check_method(method):
-    get_method(method)  # ValueError naming the valid methods
-
-
 def _parent_dir(path: Path) -> None:
     """The one output check (``xcsf._files.check_output_file``) of a picture file, before work."""
     from xcsf._files import check_output_file
@@ -161,7 +156,7 @@ def _select_tests(args):
 
 
 def _records_from_results(path, indices=None):
-    from tasks import closed_loop, results
+    from tasks import results
 
     try:
         data = results.load_results(path)
@@ -207,7 +202,7 @@ def _postures(record):
 def _cmd_render(args) -> int:
     from tasks import render
 
-    _check_method(args.method)
+    get_method(args.method)  # ValueError naming the valid methods
     if args.stride < 1 or args.fps <= 0 or args.hold < 0 or args.gif_fps <= 0:
         raise UsageError("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
     from xcsf._files import check_output_folder
@@ -225,7 +220,7 @@ def _cmd_render(args) -> int:
         model = _load_model(args.model, args.method)
         summary, records = _run_tests(args, tests, model)
         method = args.method
-        from tasks import closed_loop, results
+        from tasks import results
 
         out.mkdir(parents=True, exist_ok=True)
         results.save_results(out / "results.json", summary, records,
@@ -349,7 +344,7 @@ def _render_montage(args, records, out: Path, progress: bool):
 
 
 def _cmd_figure7(args) -> int:
-    _check_method(args.method)
+    get_method(args.method)  # ValueError naming the valid methods
     if not 1 <= args.per_goal <= 26:
         raise UsageError("--per-goal must be in 1..26")
     if args.results:
