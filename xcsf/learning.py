@@ -12,6 +12,9 @@ The entry points (``learn``, ``predict``, ``match_set``, ``match_sets``, ``dista
 Python: they pass the condition dimension ``k`` and the prediction input length ``p`` of the
 population to the compiled kernels as compile-time constants (``_jit.static``), so that the first
 call for a model compiles (or loads from numba's cache) the kernels for its ``k`` and ``p`` only.
+The iterations after the compaction switch run in a kernel of their own (``compact_kernel``),
+so that a run which never compacts never compiles the compaction kinds (about a third of the
+learning kernel's compile time).
 """
 import numpy as np
 from llvmlite import ir
@@ -333,17 +336,75 @@ def ga_due(pop, prm, mset, n_match, t):
     return t - ts_sum / num_sum > prm.theta_ga
 
 
+@njit_inline
+def sample_input(prm, phis, row, phi, p):
+    """The prediction input ``[x0, y]`` of sample ``row`` into ``phi`` (``[x0]`` in classic XCSF,
+    whose classifiers add ``x - c`` themselves)."""
+    phi[0] = prm.x0
+    if not prm.classic:
+        for j in range(1, p):
+            phi[j] = phis[row, j - 1]
+
+
+@njit
+def learn_from_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, t, micro_buf, votes,
+                   d2buf, rng, k, p):
+    """The iteration on the set ``mset[:n_match]``: covering if it is empty, the update (the system
+    prediction into ``pred``), the GA if due; returns the prediction's mean absolute error."""
+    if n_match == 0:
+        cover(pop, prm, x, t, rng)
+        delete_excess(pop, prm, rng, votes)
+        n_match = match(pop, prm, x, k, mset, d2buf)
+        if n_match == 0:   # deletion took the new classifier: cover again without deleting
+            mset[0] = cover(pop, prm, x, t, rng)
+            n_match = 1
+    update_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, k, p)
+    e = 0.0
+    for o in range(y.shape[0]):
+        e += abs(y[o] - pred[o])
+    if ga_due(pop, prm, mset, n_match, t):
+        run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
+    return e / y.shape[0]
+
+
 @njit
 def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out, kdim, pdim):
     """``learn`` with ``k`` and ``p`` as compile-time constants (``_jit.static``), up to the
     compaction switch: returns the number of samples learnt from (all of ``order`` unless
-    compaction is due before its end) and the iteration count."""
+    compaction is due before its end) and the iteration count. Knows nothing of compaction, so a
+    run that never compacts never compiles it (``compact_kernel`` takes over after the switch)."""
     k, p = size(kdim), size(pdim)
     n_cap = pop.center.shape[0]
-    mset = work_i[:n_cap]
-    micro_buf = work_i[n_cap:]
-    d2buf = work_f[:n_cap]
-    votes = work_f[n_cap:]
+    mset, micro_buf = work_i[:n_cap], work_i[n_cap:]
+    d2buf, votes = work_f[:n_cap], work_f[n_cap:]
+    m = targets.shape[1]
+    pred = np.empty(m)
+    inp = local_array(p)
+    phi = local_array(p)
+    kappa = np.empty(n_cap)
+    pv = np.empty(n_cap * m)
+    for s in range(order.shape[0]):
+        if 0 <= prm.compaction_at <= t:
+            return s, t
+        row = order[s]
+        x = cond[row]
+        sample_input(prm, phis, row, phi, p)
+        n_match = match(pop, prm, x, k, mset, d2buf)
+        err_out[s] = learn_from_set(pop, prm, mset, n_match, x, phi, targets[row], pred, inp, kappa,
+                                    pv, t, micro_buf, votes, d2buf, rng, k, p)
+        t += 1
+    return order.shape[0], t
+
+
+@njit
+def compact_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out, kdim,
+                   pdim):
+    """``learn_kernel`` after the compaction switch, to the end of ``order``: the closest set (SPEC
+    section 1) or the sets of the other kinds (``compaction_step``); returns as it does."""
+    k, p = size(kdim), size(pdim)
+    n_cap = pop.center.shape[0]
+    mset, micro_buf = work_i[:n_cap], work_i[n_cap:]
+    d2buf, votes = work_f[:n_cap], work_f[n_cap:]
     m = targets.shape[1]
     pred = np.empty(m)
     scratch = np.empty(m)
@@ -353,17 +414,12 @@ def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, e
     pv = np.empty(n_cap * m)
     ga_set = np.empty(n_cap, np.int64)
     for s in range(order.shape[0]):
-        if 0 <= prm.compaction_at <= t and pop.meta[COMPACTING] == 0:
-            return s, t
         row = order[s]
         x = cond[row]
         y = targets[row]
-        phi[0] = prm.x0
-        if not prm.classic:
-            for j in range(1, p):
-                phi[j] = phis[row, j - 1]
+        sample_input(prm, phis, row, phi, p)
         n_match = match(pop, prm, x, k, mset, d2buf)
-        if pop.meta[COMPACTING] != 0 and pop.meta[N_MACRO] > 0 and prm.compaction_mode != CLOSEST:
+        if pop.meta[N_MACRO] > 0 and prm.compaction_mode != CLOSEST:
             n_ga = compaction_step(pop, prm, mset, n_match, ga_set, x, phi, y, pred, scratch, inp,
                                    kappa, pv, d2buf, k, p)
             e = 0.0
@@ -372,24 +428,11 @@ def learn_kernel(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, e
             err_out[s] = e / m
             if n_ga > 0 and ga_due(pop, prm, ga_set, n_ga, t):
                 run_ga(pop, prm, ga_set, n_ga, t, micro_buf, votes, rng)
-            t += 1
-            continue
-        if pop.meta[COMPACTING] != 0 and pop.meta[N_MACRO] > 0:
-            n_match = closest(pop, prm, mset, d2buf)
-        if n_match == 0:
-            cover(pop, prm, x, t, rng)
-            delete_excess(pop, prm, rng, votes)
-            n_match = match(pop, prm, x, k, mset, d2buf)
-            if n_match == 0:   # deletion took the new classifier: cover again without deleting
-                mset[0] = cover(pop, prm, x, t, rng)
-                n_match = 1
-        update_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, k, p)
-        e = 0.0
-        for o in range(m):
-            e += abs(y[o] - pred[o])
-        err_out[s] = e / m
-        if ga_due(pop, prm, mset, n_match, t):
-            run_ga(pop, prm, mset, n_match, t, micro_buf, votes, rng)
+        else:
+            if pop.meta[N_MACRO] > 0:
+                n_match = closest(pop, prm, mset, d2buf)
+            err_out[s] = learn_from_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, t,
+                                        micro_buf, votes, d2buf, rng, k, p)
         t += 1
     return order.shape[0], t
 
@@ -489,8 +532,9 @@ def learn(pop, prm, cond, phis, targets, order, t, rng, work_i, work_f, err_out)
     kd, pd, k, p = _dims(pop)
     done = 0
     while True:
-        n, t = _first_call(learn_kernel, k, p, pop, prm, cond, phis, targets, order[done:], t,
-                           rng, work_i, work_f, err_out[done:], kd, pd)
+        kernel = compact_kernel if pop.meta[COMPACTING] != 0 else learn_kernel
+        n, t = _first_call(kernel, k, p, pop, prm, cond, phis, targets, order[done:], t, rng,
+                           work_i, work_f, err_out[done:], kd, pd)
         done += n
         if done == order.shape[0]:
             return t
