@@ -5,7 +5,10 @@ not in the checkout; no build isolation: the dev environment has setuptools) and
 installed with ``--no-deps`` into a new venv that sees the dev environment's third-party packages
 through a ``.pth`` line (no network, no second download of MuJoCo and numba); the dev environment's
 editable install is not seen there (its finder is only activated by the dev venv's own site-packages).
-Then the installed ``xcsf-arm`` runs from a folder with nothing of the checkout in it.
+Then the installed ``xcsf-arm`` runs from a folder with nothing of the checkout in it, as plain
+Python (``NUMBA_DISABLE_JIT=1``, the very code the kernels compile from): the installed copy has a
+numba cache of its own, and filling it would compile every kernel a second time (a minute and a
+half), while the compiled path is the checkout's, which every other test runs.
 """
 import os
 import shutil
@@ -21,9 +24,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(cmd, cwd, timeout=900):
+def _run(cmd, cwd, timeout=900, **extra_env):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env["MUJOCO_GL"] = "disable"
+    env.update(MUJOCO_GL="disable", **extra_env)
     return subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
@@ -72,13 +75,19 @@ def test_installed_package_is_the_wheel_not_the_checkout(installed, tmp_path):
 
 
 def test_installed_commands_reach_and_train_from_another_folder(installed, tmp_path):
+    from tasks.reach_tests import save_tests, suite_tests
+
+    save_tests(suite_tests(0.3)[::39], tmp_path / "two.json")      # two of the 78 tests
     xcsf_arm = installed["bin"] / "xcsf-arm"
-    oracle = _run([xcsf_arm, "reach", "--method", "oracle", "--test-border", "0.3", "--out", "r.json"], cwd=tmp_path)
+    plain = {"NUMBA_DISABLE_JIT": "1"}
+    oracle = _run([xcsf_arm, "reach", "--method", "oracle", "--tests", "two.json", "--out", "r.json"],
+                  cwd=tmp_path, **plain)
     assert oracle.returncode == 0, oracle.stderr
-    assert "78/78" in oracle.stdout and (tmp_path / "r.json").is_file()
-    train = _run([xcsf_arm, "train", "--iterations", "3000", "--no-progress", "--out", "m.npz"], cwd=tmp_path)
+    assert "2/2" in oracle.stdout and (tmp_path / "r.json").is_file()
+    train = _run([xcsf_arm, "train", "--iterations", "500", "--no-progress", "--out", "m.npz"], cwd=tmp_path,
+                 **plain)
     assert train.returncode == 0, train.stderr
-    reach = _run([xcsf_arm, "reach", "--model", "m.npz", "--method", "pinv", "--test-border", "0.3",
-                  "--out", "p.json"], cwd=tmp_path)
+    reach = _run([xcsf_arm, "reach", "--model", "m.npz", "--method", "pinv", "--tests", "two.json",
+                  "--out", "p.json"], cwd=tmp_path, **plain)
     assert reach.returncode == 0, reach.stderr
     assert "pinv" in reach.stdout and (tmp_path / "p.json").is_file()
