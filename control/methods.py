@@ -5,6 +5,9 @@ their list of methods from ``METHODS``; adding a method is one entry.
 What a method needs (``Method.jacobians``): ``LEARNED`` local models (the match set of a learned
 forward model at the current posture) or the plant's ``TRUE`` Jacobian (as a one-classifier match
 set). The closed loop (``tasks.closed_loop``) provides either; nothing here knows of XCSF or MuJoCo.
+A planner needs more than the match set of each step: the whole model before the first step (to
+build its posture graph). ``Method.whole_model`` says so, and the loop then hands the model to the
+controller's factory (``model=``) as well as the match sets to the controller.
 """
 from __future__ import annotations
 
@@ -22,12 +25,20 @@ TRUE = "true"
 @dataclass(frozen=True)
 class Method:
     """One control method: ``name``, what it inverts (``jacobians``: LEARNED or TRUE), the
-    ``controller`` factory (keyword arguments go to it), a one-line ``description``."""
+    ``controller`` factory (keyword arguments go to it), a one-line ``description``;
+    ``whole_model``: the factory takes the learned model itself (``model=``), a planner's need."""
 
     name: str
     jacobians: str
     controller: Callable[..., Controller] = field(repr=False)
     description: str = ""
+    whole_model: bool = False
+
+    def __post_init__(self):
+        if self.jacobians not in (LEARNED, TRUE):
+            raise ValueError(f"jacobians must be {LEARNED!r} or {TRUE!r}, got {self.jacobians!r}")
+        if self.whole_model and self.jacobians != LEARNED:
+            raise ValueError(f"method {self.name!r}: whole_model needs a learned model (jacobians={LEARNED!r})")
 
     @property
     def needs_model(self) -> bool:

@@ -80,12 +80,15 @@ def jacobian_source(method: Method, model: Any, physics: arm_model.ArmPhysics) -
     return model
 
 
-def arm_controller(method: Method, physics: arm_model.ArmPhysics, **kwargs) -> Controller:
+def arm_controller(method: Method, physics: arm_model.ArmPhysics, model: Any = None, **kwargs) -> Controller:
     """``method``'s controller for the arm of ``physics``: the arm's joint ranges go to a controller
     that takes them (``joint_ranges_deg``) unless given, ``arm_model.control_ranges`` (for the paper's arm
     the SPEC constants, the controllers' defaults); so does the damping the arm's file asks for
-    (``ArmSpec.controller_damping``), unless given."""
+    (``ArmSpec.controller_damping``), unless given. A method that plans over the whole model
+    (``Method.whole_model``) gets ``model`` too."""
     params = inspect.signature(method.controller).parameters
+    if method.whole_model:
+        kwargs["model"] = model
     if "joint_ranges_deg" in params and "joint_ranges_deg" not in kwargs:
         kwargs["joint_ranges_deg"] = arm_model.control_ranges(physics)
     if "damping" in params and "damping" not in kwargs and physics.spec.controller_damping is not None:
@@ -130,8 +133,12 @@ def run_episode(env: Any, source: JacobianSource, controller: Controller) -> dic
             outcome = "no_model"
             break
         ts = env.step(u)
-    return make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
-                       np.array(task.postures), np.array(task.hands), task.success_radius)
+    record = make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
+                         np.array(task.postures), np.array(task.hands), task.success_radius)
+    info = getattr(controller, "episode_info", None)
+    if callable(info):  # a planner's cost of the episode (planning time, plans); other controllers have none
+        record["controller"] = info()
+    return record
 
 
 def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode: str = "kinematic",
@@ -148,10 +155,12 @@ def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode
         raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
     max_steps = _check_budget(max_steps, radius)
     physics = physics if physics is not None else arm_model.load_physics(arm or arm_model.MODEL_PATH)
-    controller = controller if controller is not None else arm_controller(m, physics, **(controller_kwargs or {}))
+    source = jacobian_source(m, model, physics)
+    controller = controller if controller is not None else arm_controller(m, physics, model,
+                                                                           **(controller_kwargs or {}))
     env = reaching.load("reach", test=test, plant_mode=plant_mode, max_steps=max_steps, success_radius=radius,
                         physics=physics, locked_joints=locked_joints)
-    return run_episode(env, jacobian_source(m, model, physics), controller)
+    return run_episode(env, source, controller)
 
 
 def reach_lockstep(model: Any, tests: Sequence[ReachTest], controller: Controller, plant: arm_model.Plant,
@@ -282,10 +291,10 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     kwargs = dict(controller_kwargs or {})
     if locked and "locked_joints" in inspect.signature(m.controller).parameters:
         kwargs.setdefault("locked_joints", locked)
-    controller = arm_controller(m, physics, **kwargs)
     source = jacobian_source(m, model, physics)  # fail before the first test, not inside it
     if m.needs_model:
         check_model_arm(model, physics)
+    controller = arm_controller(m, physics, model, **kwargs)
     lockstep = (plant_mode == "kinematic" and m.needs_model and controller.batched
                 and callable(getattr(model, "jacobians_batch", None)))
     if engine == "lockstep" and not lockstep:
@@ -321,6 +330,10 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
             bar.close()
     wall = time.perf_counter() - t0
     summary = summarise_records(records, m.name, wall)
+    planning = [r["controller"]["planning_s"] for r in records if "planning_s" in r.get("controller", {})]
+    if planning:
+        summary["planning_s"] = {"mean": float(np.mean(planning)), "max": float(np.max(planning))}
+        summary["detours"] = sum(bool(r["controller"].get("detour")) for r in records)
     log.info("%s: %d/%d reached, path efficiency %s, %.1f s", m.name, summary["n_success"], summary["n_tests"],
              "-" if summary["mean_path_efficiency"] is None else f"{summary['mean_path_efficiency']:.4f}", wall)
     if stream is not None:
