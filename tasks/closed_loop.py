@@ -338,5 +338,9 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
              "-" if summary["mean_path_efficiency"] is None else f"{summary['mean_path_efficiency']:.4f}", wall)
     if stream is not None:
         stream.write(format_table([summary], records if verbose else None, title=title) + "\n")
+        if planning:
+            stream.write(f"planning per test: mean {summary['planning_s']['mean']:.3f} s, max "
+                         f"{summary['planning_s']['max']:.3f} s; {summary['detours']} of {len(records)} tests "
+                         f"took a planned detour\n")
         stream.flush()
     return summary, records
