@@ -22,18 +22,18 @@ register(Method("mink", TRUE, _mink_controller,
 
 
 
-def _plan_controller(model=None, arm_path=None, joint_ranges_deg=None, damping=0.05, **kwargs):
+def _plan_controller(model=None, arm_path=None, joint_ranges_deg=None, damping=0.05, locked_joints=(), **kwargs):
     """``tasks.planning.plan_controller`` (imported when first built)."""
     from tasks.planning import plan_controller
 
-    return plan_controller(model, arm_path, joint_ranges_deg, damping, **kwargs)
+    return plan_controller(model, arm_path, joint_ranges_deg, damping, locked_joints=locked_joints, **kwargs)
 
 
-def _plan_oracle_controller(arm_path=None, joint_ranges_deg=None, damping=0.01, **kwargs):
+def _plan_oracle_controller(arm_path=None, joint_ranges_deg=None, damping=0.01, locked_joints=(), **kwargs):
     """``tasks.planning.plan_oracle_controller`` (imported when first built)."""
     from tasks.planning import plan_oracle_controller
 
-    return plan_oracle_controller(arm_path, joint_ranges_deg, damping, **kwargs)
+    return plan_oracle_controller(arm_path, joint_ranges_deg, damping, locked_joints=locked_joints, **kwargs)
 
 
 register(Method("plan", LEARNED, _plan_controller,

@@ -69,6 +69,8 @@ def test_shortest_path_of_a_hand_computed_graph():
     dist, pred = shortest_paths(5, edges, [1.0, 1.0, 1.0, 5.0], 0)
     assert dist[:4].tolist() == [0, 1, 2, 3] and math.isinf(dist[4])
     assert path_to(pred, 3) == [0, 1, 2, 3] and path_to(pred, 0) == [0]
+    dist, pred = shortest_paths(5, edges, [1.0, 1.0, 1.0, 5.0], 3)  # undirected: back along the edges
+    assert dist[:4].tolist() == [3, 2, 1, 0] and path_to(pred, 0) == [3, 2, 1, 0]
     dist, pred = shortest_paths(5, edges, [1.0, 1.0, 1.0, 2.5], 0)
     assert path_to(pred, 3) == [0, 3] and dist[3] == 2.5
 

@@ -1,0 +1,63 @@
+"""The planning methods on the arm (``tasks.planning``; ``plan``, ``plan-oracle`` in the registry):
+the learned graph's arrays, a planned detour that reaches a border-0.1 test the greedy oracle
+misses, the records and summary, and the errors of a missing model."""
+import numpy as np
+import pytest
+
+from control.methods import get_method
+from tasks import arm
+from tasks.closed_loop import run_suite
+from tasks.planning import learned_graph
+from tasks.reach_tests import suite_tests
+
+#: Border-0.1 tests the greedy oracle misses (shoulder raised, goal the all-low posture's hand).
+MISSED = (18, 25)
+
+
+@pytest.fixture(scope="module")
+def learned_model():
+    from tasks.training import train_arm_model
+
+    return train_arm_model(20_000, seed=0, train_border=0.1)  # as tests/tasks/test_closed_loop.py
+
+
+@pytest.fixture(scope="module")
+def missed():
+    tests = suite_tests(0.1)
+    return [tests[i] for i in MISSED]
+
+
+def test_the_learned_graph_is_the_models(learned_model):
+    g = learned_graph(learned_model)
+    assert learned_graph(learned_model) is g  # built once per model
+    ranges = arm.JOINT_RANGES_DEG
+    assert np.all((g.postures >= ranges[:, 0]) & (g.postures <= ranges[:, 1]))
+    assert len(g.postures) <= learned_model.xcsf.n_macro_ and len(g.edges) > len(g.postures)
+    # a node's Jacobian is the model's (fitness-weighted) match-set mean at it
+    J, num, fit = learned_model.jacobians(g.postures[7])
+    assert np.allclose(g.jacobians[7], np.einsum("m,mdn->dn", fit / fit.sum(), J))
+    # the hand map, integrated from predicted hand changes only, follows the true hand
+    true = arm.hand_positions(g.postures)
+    err = np.linalg.norm(g.hands - g.hands.mean(0) - (true - true.mean(0)), axis=1)
+    assert np.median(err) < 0.3
+
+
+def test_a_planned_detour_reaches_what_the_greedy_oracle_misses(learned_model, missed):
+    oracle, _ = run_suite(None, "oracle", missed)
+    assert oracle["n_success"] == 0
+    summary, records = run_suite(learned_model, "plan", missed)
+    assert summary["n_success"] == len(missed), [(r["outcome"], r["final_distance"]) for r in records]
+    assert summary["detours"] == len(missed) and 0 < summary["planning_s"]["mean"] <= summary["planning_s"]["max"]
+    for r in records:
+        assert r["controller"]["detour"] and r["controller"]["follow_steps"] > 0
+    ceiling, _ = run_suite(None, "plan-oracle", missed[:1])
+    assert ceiling["n_success"] == 1
+
+
+def test_the_methods_are_registered_and_need_what_they_say(learned_model, missed):
+    assert get_method("plan").whole_model and get_method("plan").needs_model
+    assert not get_method("plan-oracle").needs_model
+    with pytest.raises(ValueError, match="needs a model"):
+        run_suite(None, "plan", missed)
+    with pytest.raises(ValueError, match="lock"):
+        run_suite(learned_model, "plan", missed, locked_joints=["wrist"])
