@@ -210,3 +210,25 @@ def test_bad_inputs_are_named():
         PlannedReach(planner, locked_joints=(1,))
     with pytest.raises(TypeError, match="PosturePlanner"):
         PlannedReach(graph)
+
+
+def test_drift_off_the_plan_is_replanned_from_the_observed_hand():
+    """A model 15 % off (every map scaled): its hand map drifts from the true hand along a detour,
+    so the controller plans again from what it observes, and still gets there."""
+    rng = np.random.default_rng(0)
+    q = rng.uniform(RANGES[:, 0], RANGES[:, 1], (2500, 3))
+    wrong = lambda p: 1.15 * jac(p)  # noqa: E731
+    graph = PostureGraph.build(q, wrong(q), neighbour_edges((q - RANGES[:, 0]) / np.ptp(RANGES, axis=1), 10))
+    one = np.ones(1)
+    planner = PosturePlanner(graph, lambda p: (wrong(p), one, one), OracleInverse(), RANGES, 0.05)
+    start, goal = np.array([129.0, 75.0, 70.0]), fk([-39.0, 15.0, 6.0])[0]
+    controller = PlannedReach(planner)
+    controller.reset()
+    q, reached = start.copy(), False
+    for _ in range(1000):
+        h = fk(q)[0]
+        if np.linalg.norm(h - goal) <= 0.05:
+            reached = True
+            break
+        q = np.clip(q + controller(wrong(q), one, one, q, h, goal), RANGES[:, 0], RANGES[:, 1])
+    assert reached and controller.episode_info()["replans_drift"] >= 1
