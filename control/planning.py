@@ -36,7 +36,7 @@ from typing import Callable
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import cg, spsolve
 from scipy.spatial import cKDTree
 
 from .inverse import Controller
@@ -62,6 +62,13 @@ def _array(x, name, ndim, dtype=float):
     return a
 
 
+def _unique_pairs(i, j, n) -> np.ndarray:
+    """The distinct unordered pairs (i, j), i != j, as sorted rows (min, max) (E, 2)."""
+    lo, hi = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
+    code = np.unique(lo * n + hi)
+    return np.stack([code // n, code % n], axis=1)
+
+
 def _candidate_pairs(centres, radii):
     """Pairs (i < j) whose bounding spheres meet, |c_i - c_j| <= r_i + r_j: each found once, from
     the larger of the two (its KD-tree query of radius 2 r_i holds every smaller partner)."""
@@ -73,8 +80,7 @@ def _candidate_pairs(centres, radii):
     larger = (radii[i] > radii[j]) | ((radii[i] == radii[j]) & (i < j))
     i, j = i[larger], j[larger]
     keep = np.linalg.norm(centres[i] - centres[j], axis=1) <= radii[i] + radii[j]
-    i, j = i[keep], j[keep]
-    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+    return _unique_pairs(i[keep], j[keep], len(centres))
 
 
 def nearest_edges(points, edges, per_node: int) -> np.ndarray:
@@ -121,7 +127,7 @@ def ellipsoid_overlap_edges(centres, axes, candidates=None) -> np.ndarray:
         pairs = _candidate_pairs(c, 1.0 / sv[:, -1])
     else:
         pairs = _edges(candidates, n)
-        pairs = np.unique(np.sort(pairs, axis=1), axis=0)
+        pairs = _unique_pairs(pairs[:, 0], pairs[:, 1], n)
     keep = np.zeros(len(pairs), bool)
     for s in range(0, len(pairs), _CHUNK):
         i, j = pairs[s:s + _CHUNK].T
@@ -183,7 +189,7 @@ def neighbour_edges(points, k: int = 12) -> np.ndarray:
     i = np.repeat(np.arange(len(p)), k + 1)
     j = idx.ravel()
     i, j = i[i != j], j[i != j]  # itself (first, unless a duplicate point is listed before it)
-    return np.unique(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1), axis=0)
+    return _unique_pairs(i, j, len(p))
 
 
 def edge_displacements(postures_deg, jacobians, edges) -> np.ndarray:
@@ -208,16 +214,20 @@ def integrate_hands(postures_deg, jacobians, edges) -> np.ndarray:
     rows = np.repeat(np.arange(len(e)), 2)
     D = sparse.csr_matrix((np.tile([-1.0, 1.0], len(e)), (rows, e.ravel())), shape=(len(e), n))
     b = edge_displacements(q, J, e)
-    _, label = csgraph.connected_components(D.T @ D, directed=False)
-    pinned = np.unique(label, return_index=True)[1]
-    L = (D.T @ D).tolil()
-    rhs = D.T @ b
-    for p in pinned:  # h_p = 0 fixes each component's constant
-        L[p, :] = 0.0
-        L[p, p] = 1.0
-        rhs[p] = 0.0
-    h = spsolve(L.tocsc(), rhs)
-    return np.asarray(h).reshape(n, -1)
+    L = (D.T @ D).tocsr()  # the graph Laplacian: the normal equations L h = D^T b
+    _, label = csgraph.connected_components(L, directed=False)
+    free = np.ones(n, bool)
+    free[np.unique(label, return_index=True)[1]] = False  # h = 0 at each component's first node
+    h = np.zeros((n, b.shape[1]))
+    if free.any():  # symmetric positive definite: conjugate gradients (a sparse LU takes 10x longer)
+        A = L[free][:, free].tocsr()
+        rhs = np.asarray(D.T @ b)[free]
+        jacobi = sparse.diags(1.0 / A.diagonal())
+        for c in range(b.shape[1]):
+            h[free, c], fail = cg(A, rhs[:, c], rtol=1e-12, atol=0.0, M=jacobi, maxiter=20 * n)
+            if fail:
+                h[free, c] = spsolve(A.tocsc(), rhs[:, c])
+    return h
 
 
 def _edges(edges, n):
