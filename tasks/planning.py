@@ -10,8 +10,8 @@
   Jacobians and hand positions there, edges to the nearest neighbours; the direct movement is
   simulated on the true Jacobian.
 
-Building a learned graph takes a few seconds (60k-iteration model of the paper's arm: ~6000 nodes,
-~150k edges); it is built once per model object and kept (``_GRAPHS``).
+Building a learned graph takes a few seconds (60k-iteration model of the paper's arm: 6029 nodes,
+58908 edges); it is built once per model object and kept (``_GRAPHS``).
 """
 from __future__ import annotations
 

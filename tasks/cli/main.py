@@ -7,7 +7,7 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
   population size, writes MODEL (one file). With ``--checkpoint``, a checkpoint is written every
   N iterations (default 10000) and at the end; if PATH exists, the run resumes from it (it prints the
   iteration) and ends with the model an uninterrupted run would have given, bit for bit.
-- ``reach --model MODEL --method {zero,transpose,pinv,oracle} --test-border B [--tests FILE] --out RESULTS.json``:
+- ``reach --model MODEL --method {zero,transpose,pinv,oracle,mink,plan,plan-oracle} --test-border B [--tests FILE] --out RESULTS.json``:
   runs the 78 tests (or the tests of FILE, a JSON list of {"start": [deg x3], "goal": [x, y]}),
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
