@@ -62,7 +62,8 @@ DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
 from control.methods import METHODS as REGISTRY  # noqa: E402
 
 METHODS = tuple(REGISTRY)
-SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].needs_model)
+# the learning-curve sweep times the paper's per-step controllers; a planner (whole_model) builds a graph per model
+SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].needs_model and not REGISTRY[m].whole_model)
 BORDERS = (0.3, 0.1)
 SWEEP = {"runs": 10, "iterations": 120_000, "eval_every": 10_000}
 
