@@ -61,3 +61,12 @@ def test_the_methods_are_registered_and_need_what_they_say(learned_model, missed
         run_suite(None, "plan", missed)
     with pytest.raises(ValueError, match="lock"):
         run_suite(learned_model, "plan", missed, locked_joints=["wrist"])
+
+
+def test_where_greedy_is_predicted_to_reach_plan_is_pinv_record_for_record(learned_model):
+    tests = suite_tests(0.3)[:3]
+    planned, records = run_suite(learned_model, "plan", tests)
+    _, greedy = run_suite(learned_model, "pinv", tests)
+    assert planned["detours"] == 0
+    for r, g in zip(records, greedy):
+        assert r.pop("controller")["plans"] == 0 and r == g
