@@ -24,6 +24,7 @@ from control.inverse import OracleInverse, PseudoInverse
 from control.planned import PlannedReach
 from control.planning import PostureGraph, PosturePlanner, box_overlap_edges, ellipsoid_overlap_edges, nearest_edges, neighbour_edges
 from tasks import arm
+from tasks.forward_model import ArmForwardModel
 from tasks.reach_tests import success_radius
 
 __all__ = ["learned_graph", "true_graph", "plan_controller", "plan_oracle_controller", "TRUE_NODES"]
@@ -41,7 +42,7 @@ EDGES_PER_NODE = 16
 _GRAPHS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def learned_graph(model) -> PostureGraph:
+def learned_graph(model: ArmForwardModel) -> PostureGraph:
     """The posture graph of an ``ArmForwardModel`` (module docstring); cached per model object."""
     graph = _GRAPHS.get(model)
     if graph is None:
@@ -49,7 +50,7 @@ def learned_graph(model) -> PostureGraph:
     return graph
 
 
-def _learned_graph(model) -> PostureGraph:
+def _learned_graph(model: ArmForwardModel) -> PostureGraph:
     xcsf = model.xcsf
     c = xcsf.classifiers()
     if len(c["center"]) < 2:
@@ -96,7 +97,7 @@ def _planner_options(kwargs):
     return opts
 
 
-def plan_controller(model=None, arm_path: str | os.PathLike | None = None, joint_ranges_deg=None,
+def plan_controller(model: ArmForwardModel | None = None, arm_path: str | os.PathLike | None = None, joint_ranges_deg=None,
                     damping: float = 0.05, **kwargs) -> PlannedReach:
     """The ``plan`` method's controller over a learned model (``ArmForwardModel``): the graph of
     ``learned_graph``, the learned pseudo-inverse (``pinv``'s defaults) as the greedy controller, the
