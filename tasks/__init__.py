@@ -21,7 +21,6 @@ register(Method("mink", TRUE, _mink_controller,
                 "mink's differential IK on the true model (MuJoCo): a second ceiling beside oracle"))
 
 
-
 def _plan_controller(model=None, arm_path=None, joint_ranges_deg=None, damping=0.05, locked_joints=(), **kwargs):
     """``tasks.planning.plan_controller`` (imported when first built)."""
     from tasks.planning import plan_controller
