@@ -1,5 +1,8 @@
 """Inverse control of an arm from a learned (or true) local linear forward model (numpy, with the
-inner loops compiled by numba): the controllers (``inverse``) and the method registry (``methods``)."""
+inner loops compiled by numba): the controllers (``inverse``), the control from a learned direct
+inverse model (``direct_inverse``) and the method registry (``methods``)."""
+
+from .direct_inverse import LocalInverse
 
 from .inverse import (
     DEFAULT_JOINT_RANGES_DEG,
@@ -12,11 +15,12 @@ from .inverse import (
     rescale,
     step_direction,
 )
-from .methods import LEARNED, METHODS, TRUE, Method, get_method, make_controller
+from .methods import INVERSE, LEARNED, METHODS, TRUE, Method, get_method, make_controller
 
 __all__ = [
     "DEFAULT_JOINT_RANGES_DEG",
     "Controller",
+    "LocalInverse",
     "NoLocalModel",
     "OracleInverse",
     "PseudoInverse",
@@ -24,6 +28,7 @@ __all__ = [
     "ZeroJointInverse",
     "rescale",
     "step_direction",
+    "INVERSE",
     "LEARNED",
     "METHODS",
     "TRUE",

@@ -462,11 +462,7 @@ class PseudoInverse(Controller):
                  joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG, *, secondary="limits", posture_goal_deg=None,
                  locked_joints=()):
         super().__init__(step_deg, norm, locked_joints=locked_joints)
-        ranges = np.asarray(joint_ranges_deg, dtype=float)
-        if (ranges.ndim != 2 or ranges.shape[1] != 2 or len(ranges) < 1 or not np.all(np.isfinite(ranges))
-                or np.any(ranges[:, 1] <= ranges[:, 0])):
-            raise ValueError(f"joint_ranges_deg must be an (n, 2) array of finite [low, high] with low < high, "
-                             f"got {ranges!r}")
+        ranges = joint_ranges(joint_ranges_deg)
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be >= 0, got {damping!r}")
         if not (np.isfinite(null_gain) and null_gain >= 0):
@@ -477,7 +473,7 @@ class PseudoInverse(Controller):
         self.null_gain = float(null_gain)
         self.joint_ranges_deg = ranges
         self.secondary = secondary
-        self.posture_goal_deg = _posture_goal(posture_goal_deg, secondary, ranges)
+        self.posture_goal_deg = posture_goal(posture_goal_deg, secondary, ranges)
         self._lo = np.ascontiguousarray(ranges[:, 0])
         self._hi = np.ascontiguousarray(ranges[:, 1])
         self._kind = SECONDARY[secondary]
@@ -531,7 +527,17 @@ class PseudoInverse(Controller):
                                        self._kind, target, self.step_deg, self.norm == "l1")
 
 
-def _posture_goal(goal, secondary, ranges):
+def joint_ranges(joint_ranges_deg) -> np.ndarray:
+    """``joint_ranges_deg`` as an (n, 2) float array of finite [low, high], low < high, or ValueError."""
+    ranges = np.asarray(joint_ranges_deg, dtype=float)
+    if (ranges.ndim != 2 or ranges.shape[1] != 2 or len(ranges) < 1 or not np.all(np.isfinite(ranges))
+            or np.any(ranges[:, 1] <= ranges[:, 0])):
+        raise ValueError(f"joint_ranges_deg must be an (n, 2) array of finite [low, high] with low < high, "
+                         f"got {ranges!r}")
+    return ranges
+
+
+def posture_goal(goal, secondary, ranges):
     """The comfort posture as a float array inside ``ranges`` (None unless ``secondary='posture'``),
     or the ValueError that names what is wrong with it."""
     if secondary != "posture":

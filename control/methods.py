@@ -3,25 +3,34 @@ build its controller. The command lines, the reaching suite, the renders and the
 their list of methods from ``METHODS``; adding a method is one entry.
 
 What a method needs (``Method.jacobians``): ``LEARNED`` local models (the match set of a learned
-forward model at the current posture) or the plant's ``TRUE`` Jacobian (as a one-classifier match
-set). The closed loop (``tasks.closed_loop``) provides either; nothing here knows of XCSF or MuJoCo.
+forward model at the current posture), the plant's ``TRUE`` Jacobian (as a one-classifier match
+set), or ``INVERSE`` local inverse maps (the match set of a learned direct inverse model: joint
+change per hand change, (M, n, d)). The third kind is its own because it is fed other arrays (the
+maps go the other way) from another kind of model (a forward model cannot serve it, nor it a
+forward method): ``Method.model_kind`` says which model a method needs, so the commands refuse the
+wrong one by name. The closed loop (``tasks.closed_loop``) provides each; nothing here knows of XCSF
+or MuJoCo.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Callable
 
+from .direct_inverse import LocalInverse
 from .inverse import Controller, OracleInverse, PseudoInverse, TransposeInverse, ZeroJointInverse
 
-__all__ = ["LEARNED", "TRUE", "Method", "METHODS", "get_method", "make_controller", "register"]
+__all__ = ["LEARNED", "TRUE", "INVERSE", "Method", "METHODS", "get_method", "make_controller", "register"]
 
 LEARNED = "learned"
 TRUE = "true"
+INVERSE = "inverse"
+#: the model each kind of need is fed from (None: the plant's true Jacobian, no model)
+_MODEL_KINDS = {LEARNED: "forward", TRUE: None, INVERSE: "inverse"}
 
 
 @dataclass(frozen=True)
 class Method:
-    """One control method: ``name``, what it inverts (``jacobians``: LEARNED or TRUE), the
+    """One control method: ``name``, what it is fed (``jacobians``: LEARNED, TRUE or INVERSE), the
     ``controller`` factory (keyword arguments go to it), a one-line ``description``."""
 
     name: str
@@ -29,10 +38,19 @@ class Method:
     controller: Callable[..., Controller] = field(repr=False)
     description: str = ""
 
+    def __post_init__(self):
+        if self.jacobians not in _MODEL_KINDS:
+            raise ValueError(f"a method's jacobians must be one of {', '.join(_MODEL_KINDS)}, got {self.jacobians!r}")
+
     @property
     def needs_model(self) -> bool:
-        """True when the method inverts a learned model (so a model must be given)."""
-        return self.jacobians == LEARNED
+        """True when the method is fed from a learned model (so a model must be given)."""
+        return self.model_kind is not None
+
+    @property
+    def model_kind(self) -> str | None:
+        """'forward' (a learned forward model), 'inverse' (a learned inverse model) or None (no model)."""
+        return _MODEL_KINDS[self.jacobians]
 
     def build(self, **kwargs) -> Controller:
         return self.controller(**kwargs)
@@ -47,6 +65,8 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            "damped pseudo-inverse of the mean local model, null space away from the joint limits"),
     Method("oracle", TRUE, OracleInverse,
            "the pseudo-inverse on the plant's true Jacobian: the closed loop's ceiling"),
+    Method("inverse-xcsf", INVERSE, LocalInverse,
+           "a learned direct inverse model (XCSF: joint change from hand change), no inversion at run time"),
 )}
 
 

@@ -38,7 +38,7 @@ from tasks import arm as arm_model, reaching
 from tasks.reaching import DEFAULT_MAX_STEPS, STILL_DEG, ReachTest
 from tasks.results import format_table, make_record, summarise_records
 
-__all__ = ["ENGINES", "TrueJacobian", "jacobian_source", "arm_controller", "check_model_arm", "run_episode",
+__all__ = ["ENGINES", "TrueJacobian", "InverseMaps", "jacobian_source", "arm_controller", "check_model_arm", "run_episode",
            "reach", "reach_lockstep", "run_suite"]
 
 log = logging.getLogger(__name__)
@@ -66,14 +66,39 @@ class TrueJacobian:
         return self.physics.hand_jacobian()[None], self._one, self._one
 
 
+class InverseMaps:
+    """A learned inverse model's local maps (``ArmInverseModel.inverse_maps``: joint change per hand
+    change, (M, n, d)) served where the loop asks for the local models, for the methods fed INVERSE
+    maps (``control.methods``)."""
+
+    def __init__(self, model: Any):
+        self.model = model
+
+    def jacobians(self, posture_deg):
+        return self.model.inverse_maps(posture_deg)
+
+
 def jacobian_source(method: Method, model: Any, physics: arm_model.ArmPhysics) -> JacobianSource:
-    """What ``method`` inverts: ``model`` (checked) for a learned-model method, the true Jacobian of
-    ``physics`` for a true-Jacobian one."""
+    """What ``method`` is fed: ``model`` (checked) for a forward-model method, its inverse maps
+    (``InverseMaps``) for an inverse-model one, the true Jacobian of ``physics`` for a true-Jacobian
+    one. A model of the other kind is refused by name."""
     if not method.needs_model:
         return TrueJacobian(physics)
     if model is None:
         raise ValueError(f"method {method.name!r} needs a model (only methods on the true Jacobian, "
                          f"e.g. 'oracle', run without one)")
+    kind = getattr(model, "KIND", None)
+    if kind is not None and kind != method.model_kind:
+        article = {"forward": "a", "inverse": "an"}
+        raise ValueError(f"method {method.name!r} needs {article[method.model_kind]} {method.model_kind} model, "
+                         f"got {article.get(kind, 'a')} {kind} model "
+                         + ("(train one with 'xcsf-arm train --inverse')" if method.model_kind == "inverse"
+                            else "(train one with 'xcsf-arm train'; an inverse model serves 'inverse-xcsf' only)"))
+    if method.model_kind == "inverse":
+        if not callable(getattr(model, "inverse_maps", None)):
+            raise TypeError(f"method {method.name!r} needs a model with inverse_maps(posture_deg) (an "
+                            f"ArmInverseModel), got {type(model).__name__}")
+        return InverseMaps(model)
     if not callable(getattr(model, "jacobians", None)):
         raise TypeError(f"the model must have a jacobians(posture_deg) method (e.g. an ArmForwardModel), "
                         f"got {type(model).__name__}")
@@ -286,7 +311,7 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     source = jacobian_source(m, model, physics)  # fail before the first test, not inside it
     if m.needs_model:
         check_model_arm(model, physics)
-    lockstep = (plant_mode == "kinematic" and m.needs_model and controller.batched
+    lockstep = (plant_mode == "kinematic" and m.model_kind == "forward" and controller.batched
                 and callable(getattr(model, "jacobians_batch", None)))
     if engine == "lockstep" and not lockstep:
         raise ValueError("engine 'lockstep' needs a kinematic plant, a learned model with jacobians_batch "

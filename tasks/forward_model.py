@@ -53,7 +53,11 @@ __all__ = [
     "JOINT_SCALE_DEG",
     "RANGE_SLACK_DEG",
     "ModelLoadError",
+    "ArmModel",
     "ArmForwardModel",
+    "read_arm_file",
+    "file_kind",
+    "wrong_kind_message",
     "record_arm",
     "sidecar_path",
     "jacobian_field",
@@ -70,6 +74,9 @@ RANGE_SLACK_DEG = 0.01
 
 SIDECAR_FORMAT = "xcsf-arm-forward-model"
 SIDECAR_VERSION = 2
+#: The format of an inverse model's arm entry (``tasks.inverse_model``): recognised here so that a
+#: forward-model reader refuses such a file by name.
+INVERSE_FORMAT = "xcsf-arm-inverse-model"
 #: The key of the arm's entry in the model file's metadata.
 METADATA_KEY = "arm"
 #: The suffix of the two-file layout's sidecar (read, never written); ``save`` refuses model
@@ -101,15 +108,17 @@ def _check_scale(scale, where: str) -> float:
     return float(scale)
 
 
-def _check_arm_meta(meta, where: str) -> tuple[float, dict, dict]:
-    """(joint scale, info, arm record) of an arm entry or sidecar, or ModelLoadError naming ``where``
-    (version 1 has no arm record: the paper's arm)."""
-    problem = record_problem(meta, SIDECAR_FORMAT, SIDECAR_VERSION, "an arm forward-model record")
+def _check_arm_meta(meta, where: str, fmt: str = SIDECAR_FORMAT,
+                    newest: int = SIDECAR_VERSION) -> tuple[float, dict, dict]:
+    """(joint scale, info, arm record) of an arm entry (of format ``fmt``) or sidecar, or
+    ModelLoadError naming ``where`` (a forward model's version 1 has no arm record: the paper's arm)."""
+    what = "an arm inverse-model record" if fmt == INVERSE_FORMAT else "an arm forward-model record"
+    problem = record_problem(meta, fmt, newest, what)
     if problem:
         raise ModelLoadError(f"{where} {problem}")
     scale = _check_scale(meta.get("joint_scale_deg"), where)
     info = meta.get("info") if isinstance(meta.get("info"), dict) else {}
-    record = meta.get("arm") if meta.get("version", 1) >= 2 else PAPER_ARM
+    record = meta.get("arm") if meta.get("version", 1) >= 2 or fmt != SIDECAR_FORMAT else PAPER_ARM
     return scale, info, _check_arm_record(record, where)
 
 
@@ -145,13 +154,20 @@ def _check_arm_record(record, where: str) -> dict:
     return record
 
 
-class ArmForwardModel:
-    """A fitted XCSF forward model of the arm plus the scaling of its prediction input.
+class ArmModel:
+    """What every learned model of an arm shares: the XCSF, the joint scale of its inputs or outputs,
+    the arm it was trained on (``arm_record``), the posture checks, the shortcuts and the file.
 
-    ``xcsf``: the estimator (context = normalised posture, X = joint change / ``joint_scale_deg``,
-    y = hand change). ``info``: free-form training metadata (seed, train border, plant mode, ...).
-    ``arm_record``: the arm it learns (``record_arm``; default the paper's arm).
+    Subclasses say what XCSF maps (``training_pairs``: the forward model hand change from joint
+    change, ``tasks.inverse_model.ArmInverseModel`` the reverse), which file record they write
+    (``FORMAT``, ``VERSION``) and how their own entries of it are read (``_from_file``).
     """
+
+    #: the ``format`` of the file's arm record and its newest version
+    FORMAT = SIDECAR_FORMAT
+    VERSION = SIDECAR_VERSION
+    #: what the commands call the model kind ('forward' or 'inverse')
+    KIND = "forward"
 
     def __init__(self, xcsf: XCSF, joint_scale_deg: float = JOINT_SCALE_DEG, info: dict | None = None,
                  arm_record: dict | None = None):
@@ -240,6 +256,143 @@ class ArmForwardModel:
         p = self._one_posture(posture_deg)
         return self.xcsf.local_models((p - self._ranges[:, 0]) / self._span)  # = arm.normalise_posture
 
+    def training_pairs(self, context: np.ndarray, joint_change_deg: np.ndarray,
+                       hand_change: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(prediction input, target) that XCSF learns from babbling samples (context, joint change,
+        hand change) of ``tasks.arm.sample_training_data``."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
+    # -- shortcuts
+    @property
+    def n_iter(self) -> int:
+        return int(self.xcsf.n_iter_)
+
+    @property
+    def n_macro(self) -> int:
+        return int(self.xcsf.n_macro_)
+
+    @property
+    def n_micro(self) -> int:
+        return int(self.xcsf.n_micro_)
+
+    def summary(self) -> dict:
+        return {**self.xcsf.summary(), "joint_scale_deg": self.joint_scale_deg}
+
+    # -- files
+    def record(self) -> dict:
+        """The arm's entry of the model file's metadata: format, version, joint scale, iterations,
+        training info, the arm record."""
+        return {"format": self.FORMAT, "version": self.VERSION,
+                "joint_scale_deg": self.joint_scale_deg, "n_iter": self.n_iter,
+                "info": jsonable(self.info), "arm": jsonable(self.arm_record)}
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Writes the model to ``path``: one XCSF model file holding the arm's record (one atomic
+        rename). A two-file layout's sidecar left at ``<path>.arm.json`` is removed afterwards (it
+        described an older model). Names ending in ``.arm.json`` are refused."""
+        path = Path(path)
+        if path.name.endswith(SIDECAR_SUFFIX):
+            raise ValueError(f"cannot save model {path}: names ending in {SIDECAR_SUFFIX} are "
+                             "another model's sidecar; give another file name")
+        self.xcsf.save(path, metadata={METADATA_KEY: self.record()})
+        side = sidecar_path(path)
+        try:
+            if side.is_file() and not side.is_symlink():
+                side.unlink()
+                log.info("removed %s: the sidecar of the model %s replaced", side, path)
+        except OSError:
+            pass
+
+    @classmethod
+    def load(cls, path: str | os.PathLike):
+        """Reads a model of this kind written by ``save`` (a forward model also from the two-file
+        layout); ``ModelLoadError`` naming the problem otherwise, a model of the other kind
+        (forward / inverse) included."""
+        path = Path(path)
+        model, entry = read_arm_file(path)
+        kind = file_kind(entry)
+        if kind != cls.KIND:
+            raise ModelLoadError(wrong_kind_message(path, kind, cls.KIND))
+        scale, info, record, extra = cls._read_entry(path, model, entry)
+        n, d = len(record["joint_names"]), record["hand_dims"]
+        need = cls._xcsf_shape(n, d)
+        if not getattr(model, "separated_", False) or (model.n_features_in_, model.n_context_,
+                                                       model.n_outputs_) != need:
+            raise ModelLoadError(f"{path} is an XCSF model but not an arm {cls.KIND} model of its arm "
+                                 f"{Path(record['file']).name} (needs context {need[1]}, prediction input "
+                                 f"{need[0]}, outputs {need[2]})")
+        return cls(model, scale, info, record, **extra)
+
+    @staticmethod
+    def _xcsf_shape(n: int, d: int) -> tuple[int, int, int]:
+        """(prediction inputs, context inputs, outputs) of this kind's XCSF for n joints and d hand dims."""
+        return n, n, d
+
+    @classmethod
+    def _read_entry(cls, path: Path, model: XCSF, entry) -> tuple[float, dict, dict, dict]:
+        """(joint scale, info, arm record, more constructor keywords) from the file's arm entry."""
+        if entry is None:
+            return (*_legacy_sidecar(path, model), {})
+        scale, info, record = _check_arm_meta(entry, f"{path} (arm record)", cls.FORMAT, cls.VERSION)
+        if entry.get("n_iter") != model.n_iter_:
+            raise ModelLoadError(f"{path}: the arm record says {entry.get('n_iter')!r} iterations, "
+                                 f"the model holds {model.n_iter_}")
+        return scale, info, record, {}
+
+
+def read_arm_file(path: Path) -> tuple[XCSF, dict | None]:
+    """(the XCSF, the arm entry of its metadata or None) of the model file ``path``, or
+    ``ModelLoadError`` naming what is wrong with the file (missing, a folder, not an .npz, corrupt)."""
+    if path.is_dir():
+        raise ModelLoadError(f"model file {path} is a folder, not a model file")
+    if not path.exists():
+        raise ModelLoadError(f"model file {path} does not exist")
+    if not path.is_file():
+        raise ModelLoadError(f"model file {path} is not a regular file")
+    try:
+        with open(path, "rb") as fh:
+            magic = fh.read(4)
+    except OSError as e:
+        raise ModelLoadError(f"cannot read model file {path}: {e}") from None
+    if magic != b"PK\x03\x04":  # .npz files are zip archives
+        raise ModelLoadError(f"{path} is not an XCSF model file (not an .npz archive)")
+    try:
+        model, metadata = XCSF.load(path, with_metadata=True)
+    except ModelFileError as e:
+        raise ModelLoadError(str(e)) from None
+    except OSError as e:
+        raise ModelLoadError(str(e)) from None
+    return model, (metadata or {}).get(METADATA_KEY)
+
+
+def file_kind(entry) -> str:
+    """'inverse' for an inverse model's arm entry, else 'forward' (a forward model's entry, the
+    two-file layout's missing one, or a damaged one, which the forward reader names)."""
+    return "inverse" if isinstance(entry, dict) and entry.get("format") == INVERSE_FORMAT else "forward"
+
+
+def wrong_kind_message(path, found: str, wanted: str) -> str:
+    """Why a model of kind ``found`` cannot serve where one of kind ``wanted`` is needed."""
+    if found == "inverse":
+        return (f"{path} is an inverse model (joint change from hand change, 'xcsf-arm train --inverse'): "
+                "only the method inverse-xcsf uses it; the methods on a forward model (zero, transpose, "
+                "pinv) need a model from 'xcsf-arm train' without --inverse")
+    return (f"{path} is a forward model (hand change from joint change): the method inverse-xcsf needs an "
+            "inverse model ('xcsf-arm train --inverse')")
+
+
+class ArmForwardModel(ArmModel):
+    """A fitted XCSF forward model of the arm plus the scaling of its prediction input.
+
+    ``xcsf``: the estimator (context = normalised posture, X = joint change / ``joint_scale_deg``,
+    y = hand change). ``info``: free-form training metadata (seed, train border, plant mode, ...).
+    ``arm_record``: the arm it learns (``record_arm``; default the paper's arm).
+    """
+
+    def training_pairs(self, context, joint_change_deg, hand_change):
+        """(joint change / ``joint_scale_deg``, hand change): hand change predicted from joint change."""
+        return joint_change_deg / self.joint_scale_deg, hand_change
+
     def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, d, n) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.
 
@@ -273,87 +426,6 @@ class ArmForwardModel:
                              f"postures), got shape {u.shape}")
         u = u.reshape(-1, n)
         return self.xcsf.predict(u / self.joint_scale_deg, context=arm.normalise_posture(p, self._ranges))
-
-    # -- shortcuts
-    @property
-    def n_iter(self) -> int:
-        return int(self.xcsf.n_iter_)
-
-    @property
-    def n_macro(self) -> int:
-        return int(self.xcsf.n_macro_)
-
-    @property
-    def n_micro(self) -> int:
-        return int(self.xcsf.n_micro_)
-
-    def summary(self) -> dict:
-        return {**self.xcsf.summary(), "joint_scale_deg": self.joint_scale_deg}
-
-    # -- files
-    def record(self) -> dict:
-        """The arm's entry of the model file's metadata: format, version, joint scale, iterations,
-        training info, the arm record."""
-        return {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
-                "joint_scale_deg": self.joint_scale_deg, "n_iter": self.n_iter,
-                "info": jsonable(self.info), "arm": jsonable(self.arm_record)}
-
-    def save(self, path: str | os.PathLike) -> None:
-        """Writes the model to ``path``: one XCSF model file holding the arm's record (one atomic
-        rename). A two-file layout's sidecar left at ``<path>.arm.json`` is removed afterwards (it
-        described an older model). Names ending in ``.arm.json`` are refused."""
-        path = Path(path)
-        if path.name.endswith(SIDECAR_SUFFIX):
-            raise ValueError(f"cannot save model {path}: names ending in {SIDECAR_SUFFIX} are "
-                             "another model's sidecar; give another file name")
-        self.xcsf.save(path, metadata={METADATA_KEY: self.record()})
-        side = sidecar_path(path)
-        try:
-            if side.is_file() and not side.is_symlink():
-                side.unlink()
-                log.info("removed %s: the sidecar of the model %s replaced", side, path)
-        except OSError:
-            pass
-
-    @classmethod
-    def load(cls, path: str | os.PathLike) -> "ArmForwardModel":
-        """Reads a model written by ``save`` (or a two-file model with its sidecar);
-        ``ModelLoadError`` naming the problem otherwise."""
-        path = Path(path)
-        if path.is_dir():
-            raise ModelLoadError(f"model file {path} is a folder, not a model file")
-        if not path.exists():
-            raise ModelLoadError(f"model file {path} does not exist")
-        if not path.is_file():
-            raise ModelLoadError(f"model file {path} is not a regular file")
-        try:
-            with open(path, "rb") as fh:
-                magic = fh.read(4)
-        except OSError as e:
-            raise ModelLoadError(f"cannot read model file {path}: {e}") from None
-        if magic != b"PK\x03\x04":  # .npz files are zip archives
-            raise ModelLoadError(f"{path} is not an XCSF model file (not an .npz archive)")
-        try:
-            model, metadata = XCSF.load(path, with_metadata=True)
-        except ModelFileError as e:
-            raise ModelLoadError(str(e)) from None
-        except OSError as e:
-            raise ModelLoadError(str(e)) from None
-        entry = (metadata or {}).get(METADATA_KEY)
-        if entry is not None:
-            scale, info, record = _check_arm_meta(entry, f"{path} (arm record)")
-            if entry.get("n_iter") != model.n_iter_:
-                raise ModelLoadError(f"{path}: the arm record says {entry.get('n_iter')!r} iterations, "
-                                     f"the model holds {model.n_iter_}")
-        else:
-            scale, info, record = _legacy_sidecar(path, model)
-        n, d = len(record["joint_names"]), record["hand_dims"]
-        if not getattr(model, "separated_", False) or (model.n_features_in_, model.n_context_,
-                                                       model.n_outputs_) != (n, n, d):
-            raise ModelLoadError(f"{path} is an XCSF model but not an arm forward model of its arm "
-                                 f"{Path(record['file']).name} (needs context {n}, prediction input {n}, "
-                                 f"outputs {d})")
-        return cls(model, scale, info, record)
 
 
 def _legacy_sidecar(path: Path, model: XCSF) -> tuple[float, dict, dict]:

@@ -1,5 +1,6 @@
-"""Training an arm's forward model (paper section 4, SPEC section 3): one fresh sample from the
-plant per iteration (``tasks.arm_model.sample_training_data``), learned by XCSF with separated inputs
+"""Training an arm's forward model (paper section 4, SPEC section 3), or its direct inverse model
+(``inverse=True``, ``tasks.inverse_model``): one fresh sample from the plant per iteration
+(``tasks.arm_model.sample_training_data``), learned by XCSF with separated inputs
 (``tasks.forward_model``: what XCSF sees and how the model is kept).
 
 - ``train_arm_model``: from scratch, seeded, with checkpoints that resume bit for bit;
@@ -22,7 +23,8 @@ from typing import Callable
 import numpy as np
 
 from tasks import arm as arm_model
-from tasks.forward_model import JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, record_arm
+from tasks.forward_model import JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, ArmModel, record_arm
+from tasks.inverse_model import INVERSE_EPS0, ArmInverseModel, hand_scale_of
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
 
@@ -39,7 +41,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 #: ``callback(model, iteration, train_errors)`` of the training loops.
-Callback = Callable[[ArmForwardModel, int, np.ndarray], None]
+Callback = Callable[[ArmModel, int, np.ndarray], None]
 
 #: Samples generated at once while training (memory stays a few hundred kB).
 DEFAULT_CHUNK = 1000
@@ -54,7 +56,7 @@ def _check_border(name, b):
     return b
 
 
-def _plant(plant_mode, model: ArmForwardModel | None = None):
+def _plant(plant_mode, model: ArmModel | None = None):
     """The plant that training samples come from, for the model's arm (None: the paper's)."""
     if plant_mode not in arm_model.PLANT_MODES:
         raise ValueError(f"plant_mode must be one of {arm_model.PLANT_MODES}, got {plant_mode!r}")
@@ -74,10 +76,10 @@ def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
     return est.partial_fit(x, y, context=ctx).train_errors_
 
 
-def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Generator,
+def continue_training(model: ArmModel, n_iter: int, rng: np.random.Generator,
                       train_border: float = 0.1, plant_mode: str = "kinematic", progress: bool = False,
                       callback: Callback | None = None, callback_every: int = 1000,
-                      chunk: int = DEFAULT_CHUNK) -> ArmForwardModel:
+                      chunk: int = DEFAULT_CHUNK) -> ArmModel:
     """``n_iter`` more iterations, one fresh sample each (drawn from ``rng``), on ``model``.
 
     ``callback(model, iteration, train_errors)`` runs after every ``callback_every`` iterations
@@ -91,10 +93,10 @@ def continue_training(model: ArmForwardModel, n_iter: int, rng: np.random.Genera
     return _train(model, n_iter, rng, train_border, plant_mode, progress, callback, callback_every, chunk)
 
 
-def _train(model: ArmForwardModel, n_iter: int, rng: np.random.Generator, train_border: float,
+def _train(model: ArmModel, n_iter: int, rng: np.random.Generator, train_border: float,
            plant_mode: str, progress: bool, callback, callback_every: int, chunk: int,
            checkpoint=None, checkpoint_every: int = 10_000, run: dict | None = None,
-           pending: list | None = None) -> ArmForwardModel:
+           pending: list | None = None) -> ArmModel:
     """``continue_training``; with ``checkpoint``, also writes a checkpoint (``run`` + position +
     the sample generator's state) at the first block end at or after every multiple of
     ``checkpoint_every`` and at the end. Checkpoints fall on block ends only, so the resumed run
@@ -125,7 +127,7 @@ def _train(model: ArmForwardModel, n_iter: int, rng: np.random.Generator, train_
             if callback is not None:
                 n = min(n, callback_every - (t % callback_every))
             ctx, change, hand = arm_model.sample_training_data(n, train_border, rng, plant=plant)
-            errors = _partial_fit(est, change / model.joint_scale_deg, hand, ctx)
+            errors = _partial_fit(est, *model.training_pairs(ctx, change, hand), ctx)
             if callback is not None:
                 pending.append(errors)
             done += n
@@ -149,12 +151,14 @@ def _train(model: ArmForwardModel, n_iter: int, rng: np.random.Generator, train_
 CHECKPOINT_KIND = "tasks.forward_model.train_arm_model"
 
 
-def _write_checkpoint(path, model: ArmForwardModel, rng, run, pending) -> None:
+def _write_checkpoint(path, model: ArmModel, rng, run, pending) -> None:
     from xcsf.checkpoint import rng_state, save_checkpoint
 
     state = {**run, "position": model.n_iter, "sample_rng": rng_state(rng),
              "joint_scale_deg": model.joint_scale_deg, "info": jsonable(model.info),
              "arm_record": jsonable(model.arm_record)}
+    if isinstance(model, ArmInverseModel):
+        state["hand_scale"] = model.hand_scale
     save_checkpoint(path, model.xcsf, state,
                     {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)})
     log.info("checkpoint: iteration %d written to %s", model.n_iter, path)
@@ -167,18 +171,19 @@ def sample_rng(seed: int) -> np.random.Generator:
 
 def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float | None = None,
                    compaction_iteration: int | None = None, plant_mode: str = "kinematic",
-                   arm: arm_model.ArmLike = None,
-                   **xcsf_kwargs) -> ArmForwardModel:
+                   arm: arm_model.ArmLike = None, inverse: bool = False,
+                   **xcsf_kwargs) -> ArmModel:
     """An untrained forward model of ``arm`` (an MJCF path; None: the paper's arm): XCSF seeded with
     ``default_rng([seed, 1])``, ``eps0`` by default the arm's (``PAPER_EPS0`` scaled), ``info``
-    filled in."""
+    filled in. ``inverse=True``: the direct inverse model (``tasks.inverse_model``) instead, eps0 by
+    default ``INVERSE_EPS0`` (in its target units, joint change / 0.18 degrees, on every arm)."""
     seed = int(seed)
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     _check_border("train_border", train_border)
     physics = arm_model.arm_physics(arm)
     if eps0 is None:
-        eps0 = physics.spec.scaled(PAPER_EPS0)
+        eps0 = INVERSE_EPS0 if inverse else physics.spec.scaled(PAPER_EPS0)
     if plant_mode not in arm_model.PLANT_MODES:
         raise ValueError(f"plant_mode must be one of {arm_model.PLANT_MODES}, got {plant_mode!r}")
     if compaction_iteration is not None and int(compaction_iteration) < 0:
@@ -188,6 +193,9 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
     info = {"seed": seed, "train_border": float(train_border), "plant_mode": plant_mode, "n_max": n_max,
             "eps0": eps0, "compaction_iteration": compaction_iteration, **xcsf_kwargs}
     record = PAPER_ARM if arm_model.is_paper_arm(physics) else record_arm(physics)
+    if inverse:
+        return ArmInverseModel(est, JOINT_SCALE_DEG, {**info, "inverse": True}, record,
+                               hand_scale=hand_scale_of(physics.spec.reach))
     return ArmForwardModel(est, JOINT_SCALE_DEG, info, record)
 
 
@@ -197,7 +205,8 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
                     progress: bool = False, callback: Callback | None = None, callback_every: int = 1000,
                     chunk: int = DEFAULT_CHUNK, checkpoint: str | os.PathLike | None = None,
                     checkpoint_every: int = 10_000, resume: bool = False,
-                    on_resume: Callable[[int], None] | None = None, **xcsf_kwargs) -> ArmForwardModel:
+                    on_resume: Callable[[int], None] | None = None, inverse: bool = False,
+                    **xcsf_kwargs) -> ArmModel:
     """Trains a forward model from scratch for ``n_iter`` iterations (one fresh sample each).
 
     ``seed`` seeds both the sample stream (``sample_rng``: ``default_rng([seed, 0])``) and XCSF
@@ -228,7 +237,8 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
         directory = Path(checkpoint).parent
         if not directory.is_dir():
             raise FileNotFoundError(f"cannot write checkpoints: folder {directory} does not exist")
-    model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, arm, **xcsf_kwargs)
+    model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, arm, inverse,
+                           **xcsf_kwargs)
     rng = sample_rng(seed)
     config = {"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
               "eps0": model.info["eps0"], "compaction_iteration": compaction_iteration,
@@ -237,6 +247,8 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
               "xcsf_kwargs": xcsf_kwargs}
     if model.arm_record != PAPER_ARM:  # (so that checkpoints of the paper's arm keep their config)
         config["arm"] = model.arm_record
+    if inverse:  # (so that forward models' checkpoints keep theirs)
+        config["inverse"] = True
     run = {"kind": CHECKPOINT_KIND, "config": jsonable(config)}
     remaining, pending = n_iter, []
     if checkpoint is not None and resume and os.path.exists(checkpoint):
@@ -266,8 +278,9 @@ def _resume(path, run):
     if position != est.n_iter_ or not 0 <= est.n_iter_ <= run["config"]["n_iter"]:
         raise ModelFileError(f"checkpoint {path} has an inconsistent position {position!r}")
     try:
-        model = ArmForwardModel(est, saved.state["joint_scale_deg"], saved.state["info"],
-                                saved.state.get("arm_record"))
+        args = (est, saved.state["joint_scale_deg"], saved.state["info"], saved.state.get("arm_record"))
+        inverse = run["config"].get("inverse", False)
+        model = ArmInverseModel(*args, hand_scale=saved.state["hand_scale"]) if inverse else ArmForwardModel(*args)
     except (KeyError, TypeError, ValueError) as e:
         raise ModelFileError(f"checkpoint {path} has invalid arm metadata: {e}") from None
     pending = saved.arrays.get("pending_errors")
@@ -275,15 +288,16 @@ def _resume(path, run):
     return model, restore_rng(saved.state.get("sample_rng")), pending
 
 
-def prediction_error(model: ArmForwardModel, n_test: int, rng: np.random.Generator,
+def prediction_error(model: ArmModel, n_test: int, rng: np.random.Generator,
                      train_border: float = 0.1, plant_mode: str = "kinematic") -> float:
-    """Mean absolute error (averaged over the hand coordinates) of the model's predicted hand change
-    on ``n_test`` fresh samples of its arm drawn like the training samples (inside ``train_border``)."""
+    """Mean absolute error (averaged over the outputs) of the model's prediction on ``n_test`` fresh
+    samples of its arm drawn like the training samples (inside ``train_border``): of the hand change
+    for a forward model, of the joint change / 0.18 degrees for an inverse model."""
     n_test = int(n_test)
     if n_test < 1:
         raise ValueError(f"n_test must be >= 1, got {n_test}")
     ctx, change, hand = arm_model.sample_training_data(n_test, _check_border("train_border", train_border), rng,
                                                        plant=_plant(plant_mode, model))
-    pred = model.xcsf.predict(change / model.joint_scale_deg, context=ctx)
-    return float(np.mean(np.abs(pred - hand)))
+    x, y = model.training_pairs(ctx, change, hand)
+    return float(np.mean(np.abs(model.xcsf.predict(x, context=ctx) - y)))
 

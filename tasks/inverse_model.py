@@ -1,0 +1,146 @@
+"""An arm's direct inverse model learned by XCSF: the joint change that gives a wanted hand change
+(the paper's outlook, section 6: "optimize the inverse representation directly instead of the
+forward predictive representation"). How it is trained: ``tasks.training`` (``inverse=True``), from
+the very motor babbling of the forward model.
+
+For an arm of n joints and d hand dimensions XCSF sees, per babbling sample,
+
+- condition input (context): the posture normalised to [0, 1]^n, as the forward model's;
+- prediction input: the hand change divided by ``hand_scale`` (``radians(0.18) * reach``: the most
+  one babbling step can move the hand), so it lies in [-1, 1] as the forward model's joint input
+  does (the RLS prior ``rls_delta * I`` assumes inputs of order 1, ``tasks.forward_model``);
+- target: the joint change divided by ``joint_scale_deg`` = 0.18 degrees (n outputs).
+
+So each classifier holds a local linear inverse ``dq = B dx`` over its posture region. Why it is
+worth learning, and what it converges to on a redundant arm: babbling moves one joint at a time by
+U(-0.18, 0.18) degrees, so the joint changes have zero mean and an isotropic covariance
+``s I``. Least squares of dq on dx = J dq gives ``B = s J^T (s J J^T)^-1 = J^+``, the pseudo-inverse:
+of the one-to-many inverse (every dq + null-space movement gives the same dx) the averaging keeps the
+minimum-norm member, because the null-space parts of the babbled dq average out. What is left over,
+the null-space part of each sample, is noise XCSF cannot explain (``noise_floor``): the error
+threshold ``eps0`` must lie above it (``INVERSE_EPS0``), or no classifier is ever accurate.
+
+``inverse_maps(posture_deg)`` gives the match set's maps in RADIANS of joint change per hand unit
+(what ``control.direct_inverse.LocalInverse`` takes): ``B = W[:, :, 1:] * radians(0.18) / hand_scale``;
+the offset column (ideally 0: no hand change, no joint change) is left out, as the forward model's.
+
+The file: the XCSF's ``.npz`` with an ``arm`` metadata entry of format ``xcsf-arm-inverse-model``
+(version 1: joint scale, hand scale, iterations, training info, the arm record). A forward-model
+reader refuses it by name, and ``ArmInverseModel.load`` refuses a forward model by name.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tasks import arm
+from tasks.forward_model import (INVERSE_FORMAT, JOINT_SCALE_DEG, ArmForwardModel, ArmModel, ModelLoadError,
+                                 _check_arm_meta, file_kind, read_arm_file)
+from xcsf import XCSF
+
+__all__ = ["INVERSE_EPS0", "ArmInverseModel", "hand_scale_of", "load_arm_model", "noise_floor"]
+
+#: XCSF's error threshold for the inverse model of the paper's arm, in target units (joint change /
+#: 0.18 degrees): above the noise floor of the babbling samples (0.144, ``noise_floor``), which no
+#: map can explain. Measured at 60k iterations (border 0.3 / 0.1 of the 78 tests, and the mean cosine
+#: between the hand's and the wanted direction on 500 postures): eps0 0.1: 78 / 70, cos 0.941;
+#: 0.15: 78 / 70, cos 0.972; 0.2 and 0.3 fit the maps worse (relative error to J^+ 0.68, 0.74 vs 0.41).
+INVERSE_EPS0 = 0.15
+
+
+def hand_scale_of(reach: float) -> float:
+    """The hand change the prediction input is divided by: ``radians(0.18) * reach`` (one babbling
+    step of the whole arm at its longest lever), 0.0113 on the paper's arm."""
+    return math.radians(JOINT_SCALE_DEG) * float(reach)
+
+
+class ArmInverseModel(ArmModel):
+    """A fitted XCSF inverse model of the arm (module docstring): ``xcsf`` (context = normalised
+    posture, X = hand change / ``hand_scale``, y = joint change / ``joint_scale_deg``), the scales,
+    ``info`` and ``arm_record`` as ``ArmForwardModel``'s."""
+
+    FORMAT = INVERSE_FORMAT
+    VERSION = 1
+    KIND = "inverse"
+
+    def __init__(self, xcsf: XCSF, joint_scale_deg: float = JOINT_SCALE_DEG, info: dict | None = None,
+                 arm_record: dict | None = None, *, hand_scale: float):
+        super().__init__(xcsf, joint_scale_deg, info, arm_record)
+        if not (isinstance(hand_scale, (int, float)) and not isinstance(hand_scale, bool)
+                and math.isfinite(hand_scale) and hand_scale > 0):
+            raise ValueError(f"hand_scale must be a positive number (hand units), got {hand_scale!r}")
+        self.hand_scale = float(hand_scale)
+        # radians of joint change per hand unit = W * radians(joint scale) / hand scale
+        self._to_maps = math.radians(self.joint_scale_deg) / self.hand_scale
+
+    def training_pairs(self, context, joint_change_deg, hand_change):
+        """(hand change / ``hand_scale``, joint change / ``joint_scale_deg``): joint change predicted
+        from hand change."""
+        return hand_change / self.hand_scale, joint_change_deg / self.joint_scale_deg
+
+    def inverse_maps(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(B (M, n, d) in radians per hand unit, numerosity (M,), fitness (M,)) of the match set at a
+        posture in degrees (checked as ``local_models`` checks it)."""
+        lm = self.local_models(posture_deg)
+        return lm["weights"][:, :, 1:] * self._to_maps, lm["numerosity"].astype(float), lm["fitness"]
+
+    def predict_joint_change(self, posture_deg: ArrayLike, hand_change: ArrayLike) -> np.ndarray:
+        """XCSF's predicted joint change (k, n) in degrees for postures (k, n) and hand changes (k, d)."""
+        p = self._postures(posture_deg).reshape(-1, self._n)
+        x = _finite(hand_change, "hand_change")
+        if x.ndim == 0 or x.shape[-1] != self.hand_dims or x.size != p.shape[0] * self.hand_dims:
+            raise ValueError(f"hand_change must hold {self.hand_dims} coordinates per posture ({p.shape[0]} "
+                             f"postures), got shape {x.shape}")
+        y = self.xcsf.predict(x.reshape(-1, self.hand_dims) / self.hand_scale,
+                              context=arm.normalise_posture(p, self._ranges))
+        return y * self.joint_scale_deg
+
+    def summary(self) -> dict:
+        return {**super().summary(), "hand_scale": self.hand_scale}
+
+    def record(self) -> dict:
+        return {**super().record(), "hand_scale": self.hand_scale}
+
+    @staticmethod
+    def _xcsf_shape(n, d):
+        return d, n, n
+
+    @classmethod
+    def _read_entry(cls, path, model, entry):
+        scale, info, record = _check_arm_meta(entry, f"{path} (arm record)", cls.FORMAT, cls.VERSION)
+        if entry.get("n_iter") != model.n_iter_:
+            raise ModelLoadError(f"{path}: the arm record says {entry.get('n_iter')!r} iterations, "
+                                 f"the model holds {model.n_iter_}")
+        hand = entry.get("hand_scale")
+        if not (isinstance(hand, (int, float)) and not isinstance(hand, bool) and math.isfinite(hand) and hand > 0):
+            raise ModelLoadError(f"{path} (arm record): hand_scale must be a positive number, got {hand!r}")
+        return scale, info, record, {"hand_scale": float(hand)}
+
+
+def _finite(x, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numbers, got {x!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or infinity: {a.tolist()}")
+    return a
+
+
+def load_arm_model(path) -> ArmForwardModel | ArmInverseModel:
+    """The model in ``path``, forward or inverse as its file says (``ModelLoadError`` otherwise)."""
+    path = Path(path)
+    _model, entry = read_arm_file(path)
+    return (ArmInverseModel if file_kind(entry) == "inverse" else ArmForwardModel).load(path)
+
+
+def noise_floor(joint_change_deg: np.ndarray, hand_change: np.ndarray, jacobians: np.ndarray,
+                joint_scale_deg: float = JOINT_SCALE_DEG) -> float:
+    """The mean absolute error (target units) of the best linear inverse, the pseudo-inverse of the
+    true ``jacobians`` (k, d, n) per radian, on babbling samples: the part of each joint change that
+    the hand change does not show (its null-space part), which no inverse model can predict."""
+    best = np.degrees(np.einsum("kij,kj->ki", np.linalg.pinv(jacobians), hand_change))
+    return float(np.mean(np.abs(best - joint_change_deg)) / joint_scale_deg)
