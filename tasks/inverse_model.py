@@ -130,11 +130,15 @@ def _finite(x, name: str) -> np.ndarray:
     return a
 
 
-def load_arm_model(path) -> ArmForwardModel | ArmInverseModel:
-    """The model in ``path``, forward or inverse as its file says (``ModelLoadError`` otherwise)."""
-    path = Path(path)
-    _model, entry = read_arm_file(path)
-    return (ArmInverseModel if file_kind(entry) == "inverse" else ArmForwardModel).load(path)
+def load_arm_model(path, kind: str | None = None) -> ArmForwardModel | ArmInverseModel:
+    """The model in ``path``: of ``kind`` ('forward' or 'inverse'; a file of the other kind is refused
+    by name), or with None forward or inverse as its file says. ``ModelLoadError`` otherwise."""
+    if kind not in (None, "forward", "inverse"):
+        raise ValueError(f"kind must be None, 'forward' or 'inverse', got {kind!r}")
+    if kind is None:
+        _model, entry = read_arm_file(Path(path))
+        kind = file_kind(entry)
+    return (ArmInverseModel if kind == "inverse" else ArmForwardModel).load(path)
 
 
 def noise_floor(joint_change_deg: np.ndarray, hand_change: np.ndarray, jacobians: np.ndarray,

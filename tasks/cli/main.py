@@ -7,7 +7,9 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
   population size, writes MODEL (one file). With ``--checkpoint``, a checkpoint is written every
   N iterations (default 10000) and at the end; if PATH exists, the run resumes from it (it prints the
   iteration) and ends with the model an uninterrupted run would have given, bit for bit.
-- ``reach --model MODEL --method {zero,transpose,pinv,oracle} --test-border B [--tests FILE] --out RESULTS.json``:
+  ``--inverse`` learns the direct inverse model instead (joint change from hand change), for
+  ``--method inverse-xcsf``.
+- ``reach --model MODEL --method {zero,transpose,pinv,oracle,inverse-xcsf} --test-border B [--tests FILE] --out RESULTS.json``:
   runs the 78 tests (or the tests of FILE, a JSON list of {"start": [deg x3], "goal": [x, y]}),
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
@@ -52,7 +54,7 @@ def build_parser() -> Parser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     render_cli.add_render_parser(sub)
 
-    t = sub.add_parser("train", help="learn a forward model of the arm")
+    t = sub.add_parser("train", help="learn a forward model of the arm (or with --inverse its inverse model)")
     add_arm_option(t)
     t.add_argument("--iterations", type=integer("iterations", 1), required=True, metavar="N")
     t.add_argument("--seed", type=integer("seed", 0), default=0, metavar="S")
@@ -64,6 +66,9 @@ def build_parser() -> Parser:
     t.add_argument("--compaction", type=compaction, default=None, metavar="ITER",
                    help="iteration at which compaction starts (default: none)")
     t.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
+    t.add_argument("--inverse", action="store_true",
+                   help="learn the direct inverse model (joint change from hand change; for --method "
+                        "inverse-xcsf) from the same babbling, eps0 by default 0.15 of the 0.18-degree joint scale")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (one file)")
     t.add_argument("--checkpoint", metavar="PATH", default=None,
@@ -203,7 +208,7 @@ def cmd_train(a) -> int:
                             compaction_iteration=a.compaction, plant_mode=a.plant, arm=a.arm,
                             progress=not a.no_progress,
                             checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
-                            on_resume=on_resume)
+                            on_resume=on_resume, inverse=a.inverse)
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
     model.save(out)
@@ -211,16 +216,22 @@ def cmd_train(a) -> int:
     print(f"trained {model.n_iter} iterations in {wall:.1f} s (seed {a.seed}, train border {a.train_border:g}, "
           f"plant {a.plant}{'' if a.compaction is None else f', compaction at {a.compaction}'}"
           f"{f', resumed at iteration {resumed[0]}' if resumed else ''})")
-    print(f"prediction error (mean absolute hand-change error on 5000 fresh samples): {err:.3e}")
+    if a.inverse:
+        print(f"prediction error (mean absolute joint-change error on 5000 fresh samples): "
+              f"{err * model.joint_scale_deg:.3e} degrees ({err:.3f} of the 0.18-degree scale)")
+    else:
+        print(f"prediction error (mean absolute hand-change error on 5000 fresh samples): {err:.3e}")
     print(f"population: {model.n_macro} macro-classifiers, {model.n_micro} micro-classifiers")
     print(f"model written to {out}")
     return 0
 
 
-def _load_model(path):
-    from tasks.forward_model import ArmForwardModel
+def _load_model(path, kind=None):
+    """The model file ``path``: of ``kind`` ('forward', 'inverse'; the other kind refused by name), or
+    either with None."""
+    from tasks.inverse_model import load_arm_model
 
-    return ArmForwardModel.load(path)
+    return load_arm_model(path, kind)
 
 
 def cmd_reach(a) -> int:
@@ -234,7 +245,7 @@ def cmd_reach(a) -> int:
                          f"e.g. oracle, run without one)")
     out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout
     table = sys.stdout if out is not None else sys.stderr
-    model = _load_model(a.model) if method.needs_model else None
+    model = _load_model(a.model, method.model_kind) if method.needs_model else None
     arm_path = _reach_arm(a, model)
     controller_kwargs = _redundancy_options(a, method)
     if a.tests:
@@ -303,13 +314,18 @@ def cmd_compare(a) -> int:
     arm_path = _reach_arm(a, model)
     tests = reaching.suite_tests(a.test_border, arm_path)
     spec = arm.arm_physics(arm_path).spec
-    methods = a.methods or [m for m in METHODS if model is not None or not METHODS[m].needs_model]
+    kind = getattr(model, "KIND", None)
+    methods = a.methods or [m for m in METHODS if METHODS[m].model_kind in (None, kind)]
     if not a.methods and spec.n_joints != spec.hand_dims + 1:
         methods = [m for m in methods if m != "zero"]  # defined for n = d + 1 joints only
     summaries = []
     for name in methods:
         if METHODS[name].needs_model and model is None:
             raise UsageError(f"--methods {name} needs --model MODEL")
+        if METHODS[name].needs_model and METHODS[name].model_kind != kind:
+            from tasks.forward_model import wrong_kind_message
+
+            raise UsageError(f"--methods {name}: {wrong_kind_message(a.model, kind, METHODS[name].model_kind)}")
         summary, _ = run_suite(model if METHODS[name].needs_model else None, name, tests, max_steps=a.max_steps,
                                arm=arm_path)
         summaries.append(summary)

@@ -123,10 +123,10 @@ def _load_model(path, method=None):
     if not path:
         raise UsageError(f"--model is needed for method {method!r} (only methods on the true Jacobian, "
                          "e.g. 'oracle', run without one)")
-    from tasks.forward_model import ArmForwardModel
+    from tasks.inverse_model import load_arm_model
 
-    try:
-        return ArmForwardModel.load(path)
+    try:  # the method's kind of model; the pictures without a method draw a forward model
+        return load_arm_model(path, "forward" if method is None else get_method(method).model_kind)
     except (ValueError, OSError) as e:  # ModelLoadError is a ValueError
         raise UsageError(f"cannot load model: {e}") from None
 
