@@ -6,7 +6,8 @@ import pytest
 from control.methods import METHODS, make_controller
 
 #: control's own methods (``tasks`` registers more, e.g. ``mink``, when it is imported)
-CONTROL_METHODS = [n for n, m in METHODS.items() if m.controller.__module__.startswith("control.")]
+CONTROL_METHODS = [n for n, m in METHODS.items() if m.controller.__module__.startswith("control.")
+                   and m.model_kind != "inverse"]  # (inverse-xcsf takes inverse maps: test_direct_inverse)
 from control import (
     DEFAULT_JOINT_RANGES_DEG as RANGES,
     NoLocalModel,
