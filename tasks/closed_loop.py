@@ -77,6 +77,11 @@ class InverseMaps:
     def jacobians(self, posture_deg):
         return self.model.inverse_maps(posture_deg)
 
+    def maps_toward(self, posture_deg, hand, goal):
+        """The maps at a posture for the wanted hand change ``goal - hand`` (a model whose conditions
+        see the wanted direction uses it; ``run_episode`` asks this where a source has it)."""
+        return self.model.inverse_maps(posture_deg, np.asarray(goal, dtype=float) - np.asarray(hand, dtype=float))
+
 
 def jacobian_source(method: Method, model: Any, physics: arm_model.ArmPhysics) -> JacobianSource:
     """What ``method`` is fed: ``model`` (checked) for a forward-model method, its inverse maps
@@ -146,10 +151,14 @@ def run_episode(env: Any, source: JacobianSource, controller: Controller) -> dic
     controller.reset()
     ts = env.reset()
     outcome = None
+    aim = getattr(source, "maps_toward", None)  # a source whose maps depend on the goal too (InverseMaps)
     while not ts.last():
         obs = ts.observation
         try:
-            J, num, fit = source.jacobians(obs["posture"])
+            if aim is None:
+                J, num, fit = source.jacobians(obs["posture"])
+            else:
+                J, num, fit = aim(obs["posture"], obs["hand"], obs["target"])
             u = controller(J, num, fit, obs["posture"], obs["hand"], obs["target"])
         except NoLocalModel:
             outcome = "no_model"

@@ -158,7 +158,7 @@ class ArmModel:
     """What every learned model of an arm shares: the XCSF, the joint scale of its inputs or outputs,
     the arm it was trained on (``arm_record``), the posture checks, the shortcuts and the file.
 
-    Subclasses say what XCSF maps (``training_pairs``: the forward model hand change from joint
+    Subclasses say what XCSF maps (``training_sample``: the forward model hand change from joint
     change, ``tasks.inverse_model.ArmInverseModel`` the reverse), which file record they write
     (``FORMAT``, ``VERSION``) and how their own entries of it are read (``_from_file``).
     """
@@ -256,10 +256,10 @@ class ArmModel:
         p = self._one_posture(posture_deg)
         return self.xcsf.local_models((p - self._ranges[:, 0]) / self._span)  # = arm.normalise_posture
 
-    def training_pairs(self, context: np.ndarray, joint_change_deg: np.ndarray,
-                       hand_change: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(prediction input, target) that XCSF learns from babbling samples (context, joint change,
-        hand change) of ``tasks.arm.sample_training_data``."""
+    def training_sample(self, context: np.ndarray, joint_change_deg: np.ndarray,
+                        hand_change: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(prediction input, target, condition input) that XCSF learns from babbling samples
+        (context, joint change, hand change) of ``tasks.arm.sample_training_data``."""
         raise NotImplementedError  # pragma: no cover - abstract
 
     # -- shortcuts
@@ -315,7 +315,7 @@ class ArmModel:
             raise ModelLoadError(wrong_kind_message(path, kind, cls.KIND))
         scale, info, record, extra = cls._read_entry(path, model, entry)
         n, d = len(record["joint_names"]), record["hand_dims"]
-        need = cls._xcsf_shape(n, d)
+        need = cls._xcsf_shape(n, d, **({"context": extra["context"]} if "context" in extra else {}))
         if not getattr(model, "separated_", False) or (model.n_features_in_, model.n_context_,
                                                        model.n_outputs_) != need:
             raise ModelLoadError(f"{path} is an XCSF model but not an arm {cls.KIND} model of its arm "
@@ -325,7 +325,8 @@ class ArmModel:
 
     @staticmethod
     def _xcsf_shape(n: int, d: int) -> tuple[int, int, int]:
-        """(prediction inputs, context inputs, outputs) of this kind's XCSF for n joints and d hand dims."""
+        """(prediction inputs, context inputs, outputs) of this kind's XCSF for n joints and d hand dims
+        (an inverse model's also for its ``context``)."""
         return n, n, d
 
     @classmethod
@@ -389,9 +390,10 @@ class ArmForwardModel(ArmModel):
     ``arm_record``: the arm it learns (``record_arm``; default the paper's arm).
     """
 
-    def training_pairs(self, context, joint_change_deg, hand_change):
-        """(joint change / ``joint_scale_deg``, hand change): hand change predicted from joint change."""
-        return joint_change_deg / self.joint_scale_deg, hand_change
+    def training_sample(self, context, joint_change_deg, hand_change):
+        """(joint change / ``joint_scale_deg``, hand change, the posture context as it is): hand change
+        predicted from joint change."""
+        return joint_change_deg / self.joint_scale_deg, hand_change, context
 
     def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, d, n) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.

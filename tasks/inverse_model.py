@@ -41,7 +41,13 @@ from tasks.forward_model import (INVERSE_FORMAT, JOINT_SCALE_DEG, ArmForwardMode
                                  _check_arm_meta, file_kind, read_arm_file)
 from xcsf import XCSF
 
-__all__ = ["INVERSE_EPS0", "ArmInverseModel", "hand_scale_of", "load_arm_model", "noise_floor"]
+__all__ = ["INVERSE_EPS0", "CONTEXTS", "ArmInverseModel", "direction_context", "hand_scale_of", "load_arm_model",
+           "noise_floor"]
+
+#: What an inverse model's conditions see: the posture alone (the default), or the posture and the
+#: direction of the hand change (the issue's wording: "context: posture and the desired hand
+#: direction"), the unit vector mapped to [0, 1]^d by ``direction_context``.
+CONTEXTS = ("posture", "posture+direction")
 
 #: XCSF's error threshold for the inverse model of the paper's arm, in target units (joint change /
 #: 0.18 degrees): above the noise floor of the babbling samples (0.144, ``noise_floor``), which no
@@ -49,6 +55,15 @@ __all__ = ["INVERSE_EPS0", "ArmInverseModel", "hand_scale_of", "load_arm_model",
 #: between the hand's and the wanted direction on 500 postures): eps0 0.1: 78 / 70, cos 0.941;
 #: 0.15: 78 / 70, cos 0.972; 0.2 and 0.3 fit the maps worse (relative error to J^+ 0.68, 0.74 vs 0.41).
 INVERSE_EPS0 = 0.15
+
+
+def direction_context(hand_change: np.ndarray) -> np.ndarray:
+    """The condition input of a hand change's direction: (u + 1) / 2 for the unit vector u, in
+    [0, 1]^d; a zero change (no direction) gives the middle, 0.5."""
+    h = np.asarray(hand_change, dtype=float)
+    norm = np.linalg.norm(h, axis=-1, keepdims=True)
+    unit = np.divide(h, norm, out=np.zeros_like(h), where=norm > 0)
+    return (unit + 1.0) / 2.0
 
 
 def hand_scale_of(reach: float) -> float:
@@ -67,8 +82,11 @@ class ArmInverseModel(ArmModel):
     KIND = "inverse"
 
     def __init__(self, xcsf: XCSF, joint_scale_deg: float = JOINT_SCALE_DEG, info: dict | None = None,
-                 arm_record: dict | None = None, *, hand_scale: float):
+                 arm_record: dict | None = None, *, hand_scale: float, context: str = "posture"):
         super().__init__(xcsf, joint_scale_deg, info, arm_record)
+        if context not in CONTEXTS:
+            raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, got {context!r}")
+        self.context = context
         if not (isinstance(hand_scale, (int, float)) and not isinstance(hand_scale, bool)
                 and math.isfinite(hand_scale) and hand_scale > 0):
             raise ValueError(f"hand_scale must be a positive number (hand units), got {hand_scale!r}")
@@ -76,15 +94,32 @@ class ArmInverseModel(ArmModel):
         # radians of joint change per hand unit = W * radians(joint scale) / hand scale
         self._to_maps = math.radians(self.joint_scale_deg) / self.hand_scale
 
-    def training_pairs(self, context, joint_change_deg, hand_change):
-        """(hand change / ``hand_scale``, joint change / ``joint_scale_deg``): joint change predicted
-        from hand change."""
-        return hand_change / self.hand_scale, joint_change_deg / self.joint_scale_deg
+    def training_sample(self, context, joint_change_deg, hand_change):
+        """(hand change / ``hand_scale``, joint change / ``joint_scale_deg``, the condition input):
+        joint change predicted from hand change; the condition input is the posture context, with
+        ``context='posture+direction'`` followed by the hand change's ``direction_context``."""
+        if self.context == "posture+direction":
+            context = np.hstack([context, direction_context(hand_change)])
+        return hand_change / self.hand_scale, joint_change_deg / self.joint_scale_deg, context
 
-    def inverse_maps(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def inverse_maps(self, posture_deg: ArrayLike, direction: ArrayLike | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(B (M, n, d) in radians per hand unit, numerosity (M,), fitness (M,)) of the match set at a
-        posture in degrees (checked as ``local_models`` checks it)."""
-        lm = self.local_models(posture_deg)
+        posture in degrees (checked as ``local_models`` checks it); a model with
+        ``context='posture+direction'`` needs the wanted hand ``direction`` (d,), any length (others
+        ignore it)."""
+        if self.context == "posture":
+            lm = self.local_models(posture_deg)
+        else:
+            if direction is None:
+                raise ValueError("this inverse model's conditions see the wanted hand direction "
+                                 "(context 'posture+direction'): give direction=goal - hand")
+            d = _finite(direction, "direction")
+            if d.shape != (self.hand_dims,):
+                raise ValueError(f"direction must have shape ({self.hand_dims},), got {d.shape}")
+            p = self._one_posture(posture_deg)
+            lm = self.xcsf.local_models(np.concatenate([(p - self._ranges[:, 0]) / self._span,
+                                                        direction_context(d)]))
         return lm["weights"][:, :, 1:] * self._to_maps, lm["numerosity"].astype(float), lm["fitness"]
 
     def predict_joint_change(self, posture_deg: ArrayLike, hand_change: ArrayLike) -> np.ndarray:
@@ -94,19 +129,19 @@ class ArmInverseModel(ArmModel):
         if x.ndim == 0 or x.shape[-1] != self.hand_dims or x.size != p.shape[0] * self.hand_dims:
             raise ValueError(f"hand_change must hold {self.hand_dims} coordinates per posture ({p.shape[0]} "
                              f"postures), got shape {x.shape}")
-        y = self.xcsf.predict(x.reshape(-1, self.hand_dims) / self.hand_scale,
-                              context=arm.normalise_posture(p, self._ranges))
-        return y * self.joint_scale_deg
+        x = x.reshape(-1, self.hand_dims)
+        u, _y, context = self.training_sample(arm.normalise_posture(p, self._ranges), np.zeros_like(p), x)
+        return self.xcsf.predict(u, context=context) * self.joint_scale_deg
 
     def summary(self) -> dict:
         return {**super().summary(), "hand_scale": self.hand_scale}
 
     def record(self) -> dict:
-        return {**super().record(), "hand_scale": self.hand_scale}
+        return {**super().record(), "hand_scale": self.hand_scale, "context": self.context}
 
     @staticmethod
-    def _xcsf_shape(n, d):
-        return d, n, n
+    def _xcsf_shape(n, d, context="posture"):
+        return d, n + (d if context == "posture+direction" else 0), n
 
     @classmethod
     def _read_entry(cls, path, model, entry):
@@ -117,7 +152,10 @@ class ArmInverseModel(ArmModel):
         hand = entry.get("hand_scale")
         if not (isinstance(hand, (int, float)) and not isinstance(hand, bool) and math.isfinite(hand) and hand > 0):
             raise ModelLoadError(f"{path} (arm record): hand_scale must be a positive number, got {hand!r}")
-        return scale, info, record, {"hand_scale": float(hand)}
+        context = entry.get("context", "posture")
+        if context not in CONTEXTS:
+            raise ModelLoadError(f"{path} (arm record): context must be one of {', '.join(CONTEXTS)}, got {context!r}")
+        return scale, info, record, {"hand_scale": float(hand), "context": context}
 
 
 def _finite(x, name: str) -> np.ndarray:

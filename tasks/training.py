@@ -127,7 +127,7 @@ def _train(model: ArmModel, n_iter: int, rng: np.random.Generator, train_border:
             if callback is not None:
                 n = min(n, callback_every - (t % callback_every))
             ctx, change, hand = arm_model.sample_training_data(n, train_border, rng, plant=plant)
-            errors = _partial_fit(est, *model.training_pairs(ctx, change, hand), ctx)
+            errors = _partial_fit(est, *model.training_sample(ctx, change, hand))
             if callback is not None:
                 pending.append(errors)
             done += n
@@ -171,12 +171,14 @@ def sample_rng(seed: int) -> np.random.Generator:
 
 def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float | None = None,
                    compaction_iteration: int | None = None, plant_mode: str = "kinematic",
-                   arm: arm_model.ArmLike = None, inverse: bool = False,
+                   arm: arm_model.ArmLike = None, inverse: bool = False, inverse_context: str = "posture",
                    **xcsf_kwargs) -> ArmModel:
     """An untrained forward model of ``arm`` (an MJCF path; None: the paper's arm): XCSF seeded with
     ``default_rng([seed, 1])``, ``eps0`` by default the arm's (``PAPER_EPS0`` scaled), ``info``
     filled in. ``inverse=True``: the direct inverse model (``tasks.inverse_model``) instead, eps0 by
-    default ``INVERSE_EPS0`` (in its target units, joint change / 0.18 degrees, on every arm)."""
+    default ``INVERSE_EPS0`` (in its target units, joint change / 0.18 degrees, on every arm), its
+    condition on ``inverse_context`` ('posture', or 'posture+direction': also the hand change's
+    direction, ``tasks.inverse_model.CONTEXTS``)."""
     seed = int(seed)
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
@@ -194,8 +196,10 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
             "eps0": eps0, "compaction_iteration": compaction_iteration, **xcsf_kwargs}
     record = PAPER_ARM if arm_model.is_paper_arm(physics) else record_arm(physics)
     if inverse:
-        return ArmInverseModel(est, JOINT_SCALE_DEG, {**info, "inverse": True}, record,
-                               hand_scale=hand_scale_of(physics.spec.reach))
+        return ArmInverseModel(est, JOINT_SCALE_DEG, {**info, "inverse": True, "inverse_context": inverse_context},
+                               record, hand_scale=hand_scale_of(physics.spec.reach), context=inverse_context)
+    if inverse_context != "posture":
+        raise ValueError(f"inverse_context={inverse_context!r} is for an inverse model (inverse=True)")
     return ArmForwardModel(est, JOINT_SCALE_DEG, info, record)
 
 
@@ -206,7 +210,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
                     chunk: int = DEFAULT_CHUNK, checkpoint: str | os.PathLike | None = None,
                     checkpoint_every: int = 10_000, resume: bool = False,
                     on_resume: Callable[[int], None] | None = None, inverse: bool = False,
-                    **xcsf_kwargs) -> ArmModel:
+                    inverse_context: str = "posture", **xcsf_kwargs) -> ArmModel:
     """Trains a forward model from scratch for ``n_iter`` iterations (one fresh sample each).
 
     ``seed`` seeds both the sample stream (``sample_rng``: ``default_rng([seed, 0])``) and XCSF
@@ -238,7 +242,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
         if not directory.is_dir():
             raise FileNotFoundError(f"cannot write checkpoints: folder {directory} does not exist")
     model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, arm, inverse,
-                           **xcsf_kwargs)
+                           inverse_context, **xcsf_kwargs)
     rng = sample_rng(seed)
     config = {"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
               "eps0": model.info["eps0"], "compaction_iteration": compaction_iteration,
@@ -249,6 +253,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
         config["arm"] = model.arm_record
     if inverse:  # (so that forward models' checkpoints keep theirs)
         config["inverse"] = True
+        config["inverse_context"] = inverse_context
     run = {"kind": CHECKPOINT_KIND, "config": jsonable(config)}
     remaining, pending = n_iter, []
     if checkpoint is not None and resume and os.path.exists(checkpoint):
@@ -280,7 +285,8 @@ def _resume(path, run):
     try:
         args = (est, saved.state["joint_scale_deg"], saved.state["info"], saved.state.get("arm_record"))
         inverse = run["config"].get("inverse", False)
-        model = ArmInverseModel(*args, hand_scale=saved.state["hand_scale"]) if inverse else ArmForwardModel(*args)
+        model = (ArmInverseModel(*args, hand_scale=saved.state["hand_scale"], context=run["config"]["inverse_context"])
+                 if inverse else ArmForwardModel(*args))
     except (KeyError, TypeError, ValueError) as e:
         raise ModelFileError(f"checkpoint {path} has invalid arm metadata: {e}") from None
     pending = saved.arrays.get("pending_errors")
@@ -298,6 +304,6 @@ def prediction_error(model: ArmModel, n_test: int, rng: np.random.Generator,
         raise ValueError(f"n_test must be >= 1, got {n_test}")
     ctx, change, hand = arm_model.sample_training_data(n_test, _check_border("train_border", train_border), rng,
                                                        plant=_plant(plant_mode, model))
-    x, y = model.training_pairs(ctx, change, hand)
-    return float(np.mean(np.abs(model.xcsf.predict(x, context=ctx) - y)))
+    x, y, context = model.training_sample(ctx, change, hand)
+    return float(np.mean(np.abs(model.xcsf.predict(x, context=context) - y)))
 

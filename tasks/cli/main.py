@@ -69,6 +69,8 @@ def build_parser() -> Parser:
     t.add_argument("--inverse", action="store_true",
                    help="learn the direct inverse model (joint change from hand change; for --method "
                         "inverse-xcsf) from the same babbling, eps0 by default 0.15 of the 0.18-degree joint scale")
+    t.add_argument("--inverse-context", choices=("posture", "posture+direction"), default=None,
+                   help="what the inverse model's conditions see (default posture; needs --inverse)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (one file)")
     t.add_argument("--checkpoint", metavar="PATH", default=None,
@@ -191,6 +193,8 @@ def cmd_train(a) -> int:
     out = _out_file(a.out, reserved=(SIDECAR_SUFFIX,))
     if a.checkpoint_every is not None and a.checkpoint is None:
         raise UsageError("--checkpoint-every needs --checkpoint PATH")
+    if a.inverse_context is not None and not a.inverse:
+        raise UsageError("--inverse-context needs --inverse")
     ckpt = None
     if a.checkpoint is not None:
         ckpt = _out_file(a.checkpoint, "--checkpoint", reserved=(SIDECAR_SUFFIX,))
@@ -208,7 +212,7 @@ def cmd_train(a) -> int:
                             compaction_iteration=a.compaction, plant_mode=a.plant, arm=a.arm,
                             progress=not a.no_progress,
                             checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
-                            on_resume=on_resume, inverse=a.inverse)
+                            on_resume=on_resume, inverse=a.inverse, inverse_context=a.inverse_context or "posture")
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
     model.save(out)

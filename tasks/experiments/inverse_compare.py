@@ -5,7 +5,7 @@ several test borders: success, path efficiency, steps, population size, predicti
 oracle (the true Jacobian) once per border as the ceiling.
 
     python -m tasks.experiments.inverse_compare --iterations 10000 20000 60000 100000 \\
-        --test-borders 0.3 0.1 --out results/inverse/compare.json
+        --test-borders 0.3 0.1 --contexts posture posture+direction --out results/inverse/compare.json
 
 Prints the table (``tasks.results.format_table`` per training length) and writes the JSON.
 """
@@ -31,6 +31,8 @@ __all__ = ["FORWARD_METHODS", "INVERSE_VARIANTS", "compare_inverse", "babbling_n
 FORWARD_METHODS = ("zero", "transpose", "pinv")
 #: the inverse method's rows: (row name, controller keywords)
 INVERSE_VARIANTS = (("inverse-xcsf", {}), ("inverse-xcsf/no-null", {"null_gain": 0.0}))
+#: row-name suffix of an inverse model's context (``tasks.inverse_model.CONTEXTS``)
+CONTEXT_TAGS = {"posture": "", "posture+direction": "[dir]"}
 
 
 def babbling_noise_floor(n: int = 5000, seed: int = 0, train_border: float = 0.1, arm=None) -> float:
@@ -48,10 +50,11 @@ def babbling_noise_floor(n: int = 5000, seed: int = 0, train_border: float = 0.1
 
 
 def compare_inverse(iterations=(10_000, 20_000, 60_000, 100_000), test_borders=(0.3, 0.1), seed: int = 0,
-                    train_border: float = 0.1, arm=None, stream=sys.stdout) -> dict:
+                    train_border: float = 0.1, arm=None, stream=sys.stdout, contexts=("posture",)) -> dict:
     """The comparison (module docstring) as a JSON-able dict: ``rows`` (one per training length,
     border and method: its summary plus ``iterations``, ``border``, ``model``, ``macro``,
-    ``prediction_error``), ``noise_floor`` of the inverse targets, the configuration."""
+    ``prediction_error``), ``noise_floor`` of the inverse targets, the configuration. ``contexts``:
+    one inverse model per context (``CONTEXT_TAGS`` marks its rows), all from the same samples."""
     iterations = sorted(int(i) for i in iterations)
     if not iterations or iterations[0] < 1:
         raise ValueError(f"iterations must be positive counts, got {iterations}")
@@ -60,8 +63,10 @@ def compare_inverse(iterations=(10_000, 20_000, 60_000, 100_000), test_borders=(
     for b, ts in tests.items():
         s, _ = run_suite(None, "oracle", ts, arm=arm)
         rows.append({"iterations": None, "border": b, "model": None, "macro": None, **s})
-    models = {"forward": make_arm_model(seed, train_border, arm=arm),
-              "inverse": make_arm_model(seed, train_border, arm=arm, inverse=True)}
+    models = {"forward": make_arm_model(seed, train_border, arm=arm)}
+    for c in contexts:
+        models["inverse" + CONTEXT_TAGS[c]] = make_arm_model(seed, train_border, arm=arm, inverse=True,
+                                                             inverse_context=c)
     rngs = {kind: sample_rng(seed) for kind in models}  # the same samples for both
     for it in iterations:
         train_s = {}
@@ -74,7 +79,8 @@ def compare_inverse(iterations=(10_000, 20_000, 60_000, 100_000), test_borders=(
         summaries = []
         for b, ts in tests.items():
             runs = [(m, "forward", m, {}) for m in FORWARD_METHODS] + [
-                (name, "inverse", "inverse-xcsf", kw) for name, kw in INVERSE_VARIANTS]
+                (name + CONTEXT_TAGS[c], "inverse" + CONTEXT_TAGS[c], "inverse-xcsf", kw)
+                for c in contexts for name, kw in INVERSE_VARIANTS]
             for name, kind, method, kw in runs:
                 model = models[kind]
                 s, _ = run_suite(model, method, ts, arm=arm, controller_kwargs=kw)
@@ -83,14 +89,14 @@ def compare_inverse(iterations=(10_000, 20_000, 60_000, 100_000), test_borders=(
                              "prediction_error": errors[kind], "train_s": train_s[kind], **s})
                 summaries.append({**s, "method": f"{name} @{b:g}"})
         if stream is not None:
-            stream.write(format_table(summaries, title=(
-                f"{it} iterations: forward {models['forward'].n_macro} macro (error {errors['forward']:.3g}), "
-                f"inverse {models['inverse'].n_macro} macro (error {errors['inverse']:.3g})")) + "\n\n")
+            stream.write(format_table(summaries, title=f"{it} iterations: " + ", ".join(
+                f"{k} {m.n_macro} macro (error {errors[k]:.3g})" for k, m in models.items())) + "\n\n")
             stream.flush()
     floor = babbling_noise_floor(seed=seed, train_border=train_border, arm=arm)
     return {"arm": str(arm_model.arm_physics(arm).spec.path.name), "seed": seed, "train_border": train_border,
             "iterations": iterations, "test_borders": list(test_borders), "noise_floor": floor,
-            "inverse_eps0": models["inverse"].info["eps0"], "rows": rows}
+            "contexts": list(contexts), "inverse_eps0": models["inverse" + CONTEXT_TAGS[contexts[0]]].info["eps0"],
+            "rows": rows}
 
 
 def summary_table(result: dict) -> str:
@@ -109,8 +115,9 @@ def summary_table(result: dict) -> str:
             lines.append(f"{method:<22}{b:>7g}" + f"{cell(cells[None]):>15}" * len(its))
         else:
             lines.append(f"{method:<22}{b:>7g}" + "".join(f"{cell(cells[i]):>15}" for i in its))
+    kinds = dict.fromkeys(r["model"] for r in result["rows"] if r["model"] is not None)
     macro = {k: [next(r["macro"] for r in result["rows"] if r["iterations"] == i and r["model"] == k) for i in its]
-             for k in ("forward", "inverse")}
+             for k in kinds}
     for k, v in macro.items():
         lines.append(f"{'macro (' + k + ')':<29}" + "".join(f"{m:>15}" for m in v))
     lines.append(f"noise floor of the inverse targets: {result['noise_floor']:.4f} (eps0 {result['inverse_eps0']:g})")
@@ -124,12 +131,14 @@ def main(argv=None) -> int:
     p.add_argument("--iterations", type=int, nargs="+", default=[10_000, 20_000, 60_000, 100_000])
     p.add_argument("--test-borders", type=float, nargs="+", default=[0.3, 0.1])
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--contexts", nargs="+", choices=tuple(CONTEXT_TAGS), default=["posture"],
+                   help="one inverse model per context (default: posture)")
     p.add_argument("--arm", default=None, help="an MJCF file or shipped arm name (default: the paper's arm)")
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
     out = check_output_file(a.out, "--out")
     arm = None if a.arm is None else str(arm_model.arm_physics(a.arm).spec.path)
-    result = compare_inverse(a.iterations, a.test_borders, a.seed, arm=arm)
+    result = compare_inverse(a.iterations, a.test_borders, a.seed, arm=arm, contexts=tuple(a.contexts))
     print(summary_table(result))
     write_json(out, result, indent=1)
     print(f"written: {out}")

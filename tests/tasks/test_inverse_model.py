@@ -13,7 +13,7 @@ from control.direct_inverse import LocalInverse
 from tasks import arm, reaching
 from tasks.closed_loop import run_suite
 from tasks.forward_model import ArmForwardModel, ModelLoadError
-from tasks.inverse_model import ArmInverseModel, hand_scale_of, load_arm_model
+from tasks.inverse_model import ArmInverseModel, direction_context, hand_scale_of, load_arm_model
 from tasks.training import make_arm_model, prediction_error, train_arm_model
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -111,6 +111,25 @@ def test_untrained_inverse_model_is_set_up_for_its_arm():
     assert isinstance(m, ArmInverseModel) and m.info["eps0"] == 0.15 and m.info["inverse"]
     assert m.hand_scale == pytest.approx(hand_scale_of(3.6)) == pytest.approx(np.radians(0.18) * 3.6)
     ctx, change, hand = arm.sample_training_data(4, 0.1, np.random.default_rng(0))
-    x, y = m.training_pairs(ctx, change, hand)
+    x, y, context = m.training_sample(ctx, change, hand)
     np.testing.assert_array_equal(x, hand / m.hand_scale)
     np.testing.assert_array_equal(y, change / 0.18)
+    assert context is ctx
+
+
+def test_direction_context_conditions_on_the_hand_change_direction():
+    # (no training: the k = 5 kernels of this mode would be a second compile; the mode's numbers
+    # come from tasks.experiments.inverse_compare --contexts)
+    m = make_arm_model(0, inverse=True, inverse_context="posture+direction")
+    ctx, change, hand = arm.sample_training_data(4, 0.1, np.random.default_rng(0))
+    x, y, context = m.training_sample(ctx, change, hand)
+    unit = hand / np.linalg.norm(hand, axis=1, keepdims=True)
+    np.testing.assert_array_equal(context[:, :3], ctx)
+    np.testing.assert_allclose(context[:, 3:], (unit + 1) / 2)
+    np.testing.assert_array_equal(direction_context(np.zeros((1, 2))), [[0.5, 0.5]])
+    with pytest.raises(ValueError, match="give direction=goal - hand"):
+        m.inverse_maps(POSTURES[0])
+    with pytest.raises(ValueError, match=r"direction must have shape \(2,\)"):
+        m.inverse_maps(POSTURES[0], [1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="inverse_context"):
+        make_arm_model(0, inverse_context="posture+direction")
