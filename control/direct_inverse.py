@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from control import _kernels as _k
-from control.inverse import DEFAULT_JOINT_RANGES_DEG, SECONDARY, Controller, NoLocalModel, joint_ranges, posture_goal
+from control.inverse import DEFAULT_JOINT_RANGES_DEG, Controller, NoLocalModel, _vector, set_null_space_goal
 
 __all__ = ["LocalInverse"]
 
@@ -39,19 +39,7 @@ class LocalInverse(Controller):
             raise ValueError("the direct inverse model maps a hand change onto every joint; it cannot hold "
                              f"joints still (locked_joints={tuple(locked_joints)}): use pinv on a forward model")
         super().__init__(step_deg, norm)
-        if not (np.isfinite(null_gain) and null_gain >= 0):
-            raise ValueError(f"null_gain must be >= 0, got {null_gain!r}")
-        if not isinstance(secondary, str) or secondary not in SECONDARY:
-            raise ValueError(f"secondary must be one of {', '.join(map(repr, SECONDARY))}, got {secondary!r}")
-        ranges = joint_ranges(joint_ranges_deg)
-        self.null_gain = float(null_gain)
-        self.joint_ranges_deg = ranges
-        self.secondary = secondary
-        self.posture_goal_deg = posture_goal(posture_goal_deg, secondary, ranges)
-        self._lo = np.ascontiguousarray(ranges[:, 0])
-        self._hi = np.ascontiguousarray(ranges[:, 1])
-        self._kind = SECONDARY[secondary]
-        self._target = np.zeros(len(ranges)) if self.posture_goal_deg is None else self.posture_goal_deg
+        set_null_space_goal(self, null_gain, joint_ranges_deg, secondary, posture_goal_deg)
 
     @property
     def batched(self) -> bool:
@@ -71,8 +59,8 @@ class LocalInverse(Controller):
         if len(self._lo) != n:
             raise ValueError(f"the maps move {n} joints but joint_ranges_deg has {len(self._lo)}: give the arm's "
                              "ranges (LocalInverse(joint_ranges_deg=...))")
-        posture = _finite_vector(posture_deg, n, "posture_deg", B.shape)
-        d = _finite_vector(goal, dims, "goal", B.shape) - _finite_vector(hand, dims, "hand", B.shape)
+        posture = _vector(posture_deg, n, "posture_deg")
+        d = _vector(goal, dims, "goal") - _vector(hand, dims, "hand")
         u = B @ d
         if self.null_gain > 0 and self._kind != _k.SECONDARY_NONE:
             z = _k.secondary_gradient(self._kind, np.ascontiguousarray(posture), self._target, self._lo, self._hi)
@@ -105,11 +93,3 @@ def _checked_maps(maps, numerosity, fitness):
         raise ValueError("numerosity must be non-negative with a positive sum")
     return out
 
-
-def _finite_vector(x, n, name, shape):
-    a = np.asarray(x, dtype=float)
-    if a.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},) to go with maps of shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} contains NaN or infinite values: {a}")
-    return a

@@ -462,22 +462,10 @@ class PseudoInverse(Controller):
                  joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG, *, secondary="limits", posture_goal_deg=None,
                  locked_joints=()):
         super().__init__(step_deg, norm, locked_joints=locked_joints)
-        ranges = joint_ranges(joint_ranges_deg)
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be >= 0, got {damping!r}")
-        if not (np.isfinite(null_gain) and null_gain >= 0):
-            raise ValueError(f"null_gain must be >= 0, got {null_gain!r}")
-        if not isinstance(secondary, str) or secondary not in SECONDARY:
-            raise ValueError(f"secondary must be one of {', '.join(map(repr, SECONDARY))}, got {secondary!r}")
         self.damping = float(damping)
-        self.null_gain = float(null_gain)
-        self.joint_ranges_deg = ranges
-        self.secondary = secondary
-        self.posture_goal_deg = posture_goal(posture_goal_deg, secondary, ranges)
-        self._lo = np.ascontiguousarray(ranges[:, 0])
-        self._hi = np.ascontiguousarray(ranges[:, 1])
-        self._kind = SECONDARY[secondary]
-        self._target = np.zeros(len(ranges)) if self.posture_goal_deg is None else self.posture_goal_deg
+        set_null_space_goal(self, null_gain, joint_ranges_deg, secondary, posture_goal_deg)
         self._free_parameters = {}
 
     def limit_gradient(self, posture_deg):
@@ -525,6 +513,25 @@ class PseudoInverse(Controller):
         lo, hi, target = self._joint_parameters(3)
         return _k.pseudo_inverse_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, lo, hi,
                                        self._kind, target, self.step_deg, self.norm == "l1")
+
+
+def set_null_space_goal(controller, null_gain, joint_ranges_deg, secondary, posture_goal_deg) -> None:
+    """Checks and sets a controller's null-space goal (``PseudoInverse`` and the direct inverse's
+    ``LocalInverse``): ``null_gain``, ``joint_ranges_deg``, ``secondary``, ``posture_goal_deg`` and the
+    arrays the kernels take (``_lo``, ``_hi``, ``_kind``, ``_target``); ValueError naming a bad one."""
+    ranges = joint_ranges(joint_ranges_deg)
+    if not (np.isfinite(null_gain) and null_gain >= 0):
+        raise ValueError(f"null_gain must be >= 0, got {null_gain!r}")
+    if not isinstance(secondary, str) or secondary not in SECONDARY:
+        raise ValueError(f"secondary must be one of {', '.join(map(repr, SECONDARY))}, got {secondary!r}")
+    controller.null_gain = float(null_gain)
+    controller.joint_ranges_deg = ranges
+    controller.secondary = secondary
+    controller.posture_goal_deg = posture_goal(posture_goal_deg, secondary, ranges)
+    controller._lo = np.ascontiguousarray(ranges[:, 0])
+    controller._hi = np.ascontiguousarray(ranges[:, 1])
+    controller._kind = SECONDARY[secondary]
+    controller._target = np.zeros(len(ranges)) if controller.posture_goal_deg is None else controller.posture_goal_deg
 
 
 def joint_ranges(joint_ranges_deg) -> np.ndarray:
