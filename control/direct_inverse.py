@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from control import _kernels as _k
-from control.inverse import DEFAULT_JOINT_RANGES_DEG, Controller, NoLocalModel, _vector, set_null_space_goal
+from control.inverse import DEFAULT_JOINT_RANGES_DEG, Controller, NoLocalModel, set_null_space_goal
 
 __all__ = ["LocalInverse"]
 
@@ -48,48 +48,55 @@ class LocalInverse(Controller):
 
     def mean_map(self, maps, numerosity, fitness) -> np.ndarray:
         """The match set's fitness-weighted mean map (n, d) (numerosity weights if every fitness is 0)."""
-        B, num, fit = _checked_maps(maps, numerosity, fitness)
-        w = fit if fit.sum() > 0 else num
-        return np.einsum("m,mij->ij", w / w.sum(), B)
+        B, num, fit = _checked(maps, numerosity, fitness)[:3]
+        return _mean(B, num, fit)
 
     def raw_command(self, maps, numerosity, fitness, posture_deg, hand, goal):
         """The joint change in degrees before rescaling: ``B d`` plus the null-space term."""
-        B = self.mean_map(maps, numerosity, fitness)
-        n, dims = B.shape
+        B, num, fit, posture, hand, goal = _checked(maps, numerosity, fitness, posture_deg, hand, goal)
+        n = B.shape[1]
         if len(self._lo) != n:
             raise ValueError(f"the maps move {n} joints but joint_ranges_deg has {len(self._lo)}: give the arm's "
                              "ranges (LocalInverse(joint_ranges_deg=...))")
-        posture = _vector(posture_deg, n, "posture_deg")
-        d = _vector(goal, dims, "goal") - _vector(hand, dims, "hand")
-        u = B @ d
+        mean = _mean(B, num, fit)
+        u = mean @ (goal - hand)
         if self.null_gain > 0 and self._kind != _k.SECONDARY_NONE:
-            z = _k.secondary_gradient(self._kind, np.ascontiguousarray(posture), self._target, self._lo, self._hi)
-            null = np.eye(n) - B @ np.linalg.pinv(B)
+            z = _k.secondary_gradient(self._kind, posture, self._target, self._lo, self._hi)
+            null = np.eye(n) - mean @ np.linalg.pinv(mean)  # I - B B^+: off the range of B
             u = u + self.null_gain * np.linalg.norm(u) * (null @ z)
         return np.degrees(u)
 
 
-def _checked_maps(maps, numerosity, fitness):
-    B = np.asarray(maps, dtype=float)
+def _mean(B, num, fit):
+    w = fit if fit.sum() > 0 else num
+    return np.einsum("m,mij->ij", w / w.sum(), B)
+
+
+_MESSAGES = {_k.BAD_J: "maps contain NaN or infinite values", _k.BAD_NUM: "numerosity contains NaN or infinite values",
+             _k.BAD_FIT: "fitness contains NaN or infinite values", _k.BAD_POSTURE: "posture_deg contains NaN or infinite values",
+             _k.BAD_HAND: "hand contains NaN or infinite values", _k.BAD_GOAL: "goal contains NaN or infinite values",
+             _k.NEG_NUM: "numerosity must be non-negative with a positive sum", _k.NEG_FIT: "fitness must be non-negative"}
+
+
+def _checked(maps, numerosity, fitness, posture_deg=None, hand=None, goal=None):
+    """The inputs as contiguous float arrays (posture, hand and goal: defaults of the right shape when
+    not given), or the ValueError naming the problem (``NoLocalModel`` for an empty match set).
+    Shapes here, values in one compiled pass (``control._kernels.first_bad_input``)."""
+    B = np.ascontiguousarray(maps, dtype=float)
     if B.size == 0:
         raise NoLocalModel("no classifier for this posture: the match set is empty (M=0)")
     if B.ndim != 3 or B.shape[2] not in (2, 3) or B.shape[1] < 1:
         raise ValueError(f"maps must have shape (M, n, d): n joints, d = 2 or 3 hand dimensions (the paper's "
                          f"arm: (M, 3, 2)), got {B.shape}")
-    if not np.all(np.isfinite(B)):
-        raise ValueError("maps contain NaN or infinite values")
-    out = [B]
-    for x, name in ((numerosity, "numerosity"), (fitness, "fitness")):
-        a = np.asarray(x, dtype=float)
-        if a.shape != (B.shape[0],):
-            raise ValueError(f"{name} must have shape ({B.shape[0]},) to go with maps of shape {B.shape}, "
-                             f"got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} contains NaN or infinite values: {a}")
-        if np.any(a < 0):
-            raise ValueError(f"{name} must be non-negative, got {a}")
-        out.append(a)
-    if out[1].sum() <= 0:
-        raise ValueError("numerosity must be non-negative with a positive sum")
-    return out
-
+    m, n, d = B.shape
+    arrays = [B]
+    for x, size, name in ((numerosity, m, "numerosity"), (fitness, m, "fitness"), (posture_deg, n, "posture_deg"),
+                          (hand, d, "hand"), (goal, d, "goal")):
+        a = np.zeros(size) if x is None else np.ascontiguousarray(x, dtype=float)
+        if a.shape != (size,):
+            raise ValueError(f"{name} must have shape ({size},) to go with maps of shape {B.shape}, got {a.shape}")
+        arrays.append(a)
+    code = _k.first_bad_input(*arrays)
+    if code != _k.OK:
+        raise ValueError(_MESSAGES[code])
+    return arrays

@@ -92,7 +92,7 @@ MUTANTS = [
     ("M29", "tasks/inverse_model.py", "self._to_maps = math.radians(self.joint_scale_deg) / self.hand_scale",
      "self._to_maps = self.joint_scale_deg / self.hand_scale", "inverse maps per degree, not per radian",
      ["tests/tasks/test_inverse_model.py"]),
-    ("M30", "control/direct_inverse.py", "null = np.eye(n) - B @ np.linalg.pinv(B)", "null = np.eye(n) - B @ B.T",
+    ("M30", "control/direct_inverse.py", "null = np.eye(n) - mean @ np.linalg.pinv(mean)", "null = np.eye(n) - mean @ mean.T",
      "inverse's null-space projector without the pseudo-inverse", ["tests/control/test_direct_inverse.py"]),
     ("M31", "control/direct_inverse.py", "w = fit if fit.sum() > 0 else num", "w = num",
      "inverse maps averaged by numerosity", ["tests/control/test_direct_inverse.py"]),
