@@ -133,3 +133,27 @@ def test_direction_context_conditions_on_the_hand_change_direction():
         m.inverse_maps(POSTURES[0], [1.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="inverse_context"):
         make_arm_model(0, inverse_context="posture+direction")
+
+
+def test_commands_train_an_inverse_model_and_refuse_the_wrong_kind(inverse20k, forward_file, tmp_path, capsys):
+    from tasks.cli.main import main
+
+    model = tmp_path / "inv.npz"
+    assert main(["train", "--inverse", "--iterations", "1000", "--no-progress", "--out", str(model)]) == 0
+    out = capsys.readouterr().out
+    assert "joint-change error" in out and isinstance(load_arm_model(model), ArmInverseModel)
+    inverse20k.save(model)
+    tests = tmp_path / "tests.json"
+    tests.write_text('[{"start": [30, 60, 60], "goal": [1.5, 3.0]}]')
+    assert main(["reach", "--model", str(model), "--method", "inverse-xcsf", "--tests", str(tests),
+                 "--out", str(tmp_path / "r.json")]) == 0
+    assert "reached=1" in capsys.readouterr().out
+    for argv, words in (
+            (["reach", "--model", str(model), "--method", "pinv", "--out", str(tmp_path / "r.json")], "is an inverse model"),
+            (["reach", "--model", str(forward_file), "--method", "inverse-xcsf", "--out", str(tmp_path / "r.json")],
+             "is a forward model"),
+            (["train", "--inverse-context", "posture", "--iterations", "10", "--out", str(tmp_path / "x.npz")],
+             "--inverse-context needs --inverse")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert words in err and err.count("\n") == 1, err
