@@ -61,8 +61,10 @@ DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "arm_timings.json")
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
 from control.methods import METHODS as REGISTRY  # noqa: E402
 
-METHODS = tuple(REGISTRY)
-SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].needs_model)
+#: the methods on a forward model or on none (inverse-xcsf needs an inverse model: its own benchmark
+#: is tasks.experiments.inverse_compare)
+METHODS = tuple(m for m in REGISTRY if REGISTRY[m].model_kind in (None, "forward"))
+SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].model_kind == "forward")
 BORDERS = (0.3, 0.1)
 SWEEP = {"runs": 10, "iterations": 120_000, "eval_every": 10_000}
 
@@ -190,7 +192,7 @@ def _suite(model, method, border, engine="auto"):
         s, records = run_suite(model, method, tests, engine=engine)
     steps = sum(r["steps"] for r in records)
     if engine == "auto":
-        engine = "lockstep" if REGISTRY[method].needs_model else "sequential"
+        engine = "lockstep" if REGISTRY[method].model_kind == "forward" else "sequential"
     return {"method": method, "engine": engine, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
             "steps": steps, "us_per_step": 1e6 * c.wall / max(steps, 1),
             "cpu_us_per_step": 1e6 * c.cpu / max(steps, 1), "n_success": s["n_success"],

@@ -158,6 +158,10 @@ def fig56_specs(runs: int = 10, iterations: int = 120_000, compaction: int | Non
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
         raise ValueError(f"unknown or no methods {bad}; valid: {', '.join(METHODS)}")
+    inverse = [m for m in methods if METHODS[m].model_kind == "inverse"]
+    if inverse:
+        raise ValueError(f"the runs train forward models; {', '.join(inverse)} needs an inverse model (its "
+                         "learning curve: python -m tasks.experiments.inverse_compare)")
     if not test_borders:
         raise ValueError("at least one test border is needed")
     config = {"iterations": _positive("iterations", iterations), "compaction": _compaction(compaction),
