@@ -157,3 +157,10 @@ def test_commands_train_an_inverse_model_and_refuse_the_wrong_kind(inverse20k, f
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert words in err and err.count("\n") == 1, err
+
+
+def test_forward_model_runs_refuse_inverse_xcsf(tmp_path, capsys):
+    from tasks.cli.main import main
+
+    assert main(["fig56", "--methods", "inverse-xcsf", "--runs", "1", "--out", str(tmp_path / "f")]) == 2
+    assert "needs an inverse model" in capsys.readouterr().err
