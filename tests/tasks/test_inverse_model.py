@@ -164,3 +164,23 @@ def test_forward_model_runs_refuse_inverse_xcsf(tmp_path, capsys):
 
     assert main(["fig56", "--methods", "inverse-xcsf", "--runs", "1", "--out", str(tmp_path / "f")]) == 2
     assert "needs an inverse model" in capsys.readouterr().err
+
+
+def test_an_interrupted_inverse_training_resumes_bit_for_bit(tmp_path):
+    ckpt = tmp_path / "inv.ckpt"
+
+    def crash_at_3000(model, iteration, errors):
+        if iteration == 3000:
+            raise KeyboardInterrupt  # after the checkpoint of iteration 2000
+
+    kwargs = dict(n_iter=4000, seed=1, n_max=400, inverse=True, checkpoint=ckpt, checkpoint_every=2000,
+                  callback_every=1000)
+    with pytest.raises(KeyboardInterrupt):
+        train_arm_model(**kwargs, callback=crash_at_3000)
+    resumed_at = []
+    resumed = train_arm_model(**kwargs, callback=lambda *a: None, resume=True, on_resume=resumed_at.append)
+    whole = train_arm_model(4000, seed=1, n_max=400, inverse=True)
+    assert resumed_at == [2000] and isinstance(resumed, ArmInverseModel)
+    assert resumed.hand_scale == whole.hand_scale and resumed.context == whole.context
+    for a, b in zip(resumed.xcsf.population_, whole.xcsf.population_):
+        np.testing.assert_array_equal(a, b)
