@@ -61,9 +61,11 @@ DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "arm_timings.json")
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
 from control.methods import METHODS as REGISTRY  # noqa: E402
 
-METHODS = tuple(REGISTRY)
+#: the methods on a forward model or on none (inverse-xcsf needs an inverse model: its own benchmark
+#: is tasks.experiments.inverse_compare)
+METHODS = tuple(m for m in REGISTRY if REGISTRY[m].model_kind in (None, "forward"))
 # the learning-curve sweep times the paper's per-step controllers; a planner (whole_model) builds a graph per model
-SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].needs_model and not REGISTRY[m].whole_model)
+SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].model_kind == "forward" and not REGISTRY[m].whole_model)
 BORDERS = (0.3, 0.1)
 SWEEP = {"runs": 10, "iterations": 120_000, "eval_every": 10_000}
 
@@ -191,7 +193,7 @@ def _suite(model, method, border, engine="auto"):
         s, records = run_suite(model, method, tests, engine=engine)
     steps = sum(r["steps"] for r in records)
     if engine == "auto":
-        engine = "lockstep" if REGISTRY[method].needs_model else "sequential"
+        engine = "lockstep" if REGISTRY[method].model_kind == "forward" else "sequential"
     return {"method": method, "engine": engine, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
             "steps": steps, "us_per_step": 1e6 * c.wall / max(steps, 1),
             "cpu_us_per_step": 1e6 * c.cpu / max(steps, 1), "n_success": s["n_success"],
