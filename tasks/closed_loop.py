@@ -28,7 +28,7 @@ import logging
 import math
 import sys
 import time
-from typing import IO, Any, Protocol, Sequence
+from typing import IO, Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -112,11 +112,14 @@ def _check_budget(max_steps, radius):
     return max_steps
 
 
-def run_episode(env: Any, source: JacobianSource, controller: Controller) -> dict:
+def run_episode(env: Any, source: JacobianSource, controller: Controller,
+                observe: Callable[[dict, dict], None] | None = None) -> dict:
     """Runs one episode of a reaching environment (``tasks.reaching.load``) in a plain dm_env loop;
     returns its record. The agent: the local models at the observed posture (``source``: a model,
     or ``jacobian_source`` of the method), the controller's command toward the observed target.
-    The controller is ``reset()`` first."""
+    The controller is ``reset()`` first. ``observe(before, after)``, where given, sees the
+    observations before and after every step taken (how an agent learns while acting:
+    ``tasks.adapt``)."""
     task = env.task
     controller.reset()
     ts = env.reset()
@@ -130,6 +133,8 @@ def run_episode(env: Any, source: JacobianSource, controller: Controller) -> dic
             outcome = "no_model"
             break
         ts = env.step(u)
+        if observe is not None:
+            observe(obs, ts.observation)
     return make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
                        np.array(task.postures), np.array(task.hands), task.success_radius)
 

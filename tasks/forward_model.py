@@ -80,6 +80,11 @@ SIDECAR_SUFFIX = ".arm.json"
 JOINT_SCALE_BOUNDS = (1e-6, 180.0)
 #: The sidecar's ``info`` entries that must agree with the XCSF parameters of its model.
 _CHECKED_INFO = ("n_max", "eps0", "compaction_iteration")
+#: The arm record's optional entry of the ranges (n, 2), degrees, over which postures are normalised
+#: for XCSF's conditions, where they differ from the arm's joint ranges: a model that learned one
+#: body and was carried over to a body with narrower ranges (``ArmForwardModel.for_changed_body``)
+#: keeps the frame its classifiers were made in. Absent: the arm's ranges.
+CONTEXT_RANGES_KEY = "context_ranges_deg"
 
 
 class ModelLoadError(ValueError):
@@ -137,11 +142,15 @@ def _check_arm_record(record, where: str) -> dict:
         ok = (isinstance(record["file"], str) and record["hand_dims"] in (2, 3) and len(names) >= 1
               and all(isinstance(n, str) for n in names) and ranges.shape == (len(names), 2)
               and np.all(np.isfinite(ranges)) and np.all(ranges[:, 1] > ranges[:, 0]))
+        if ok and CONTEXT_RANGES_KEY in record:  # a model adapted to a changed body (tasks.adapt)
+            frame = np.asarray(record[CONTEXT_RANGES_KEY], dtype=float)
+            ok = (frame.shape == ranges.shape and np.all(np.isfinite(frame)) and np.all(frame[:, 1] > frame[:, 0]))
     except (KeyError, TypeError, ValueError):
         ok = False
     if not ok:
         raise ModelLoadError(f"{where}: its arm record is damaged (needs file, joint_names, ranges_deg of "
-                             f"[low, high] per joint, hand_dims 2 or 3), got {record!r}")
+                             f"[low, high] per joint, hand_dims 2 or 3; {CONTEXT_RANGES_KEY}, where there, "
+                             f"[low, high] per joint), got {record!r}")
     return record
 
 
@@ -166,7 +175,9 @@ class ArmForwardModel:
         self.hand_dims = int(self.arm_record["hand_dims"])
         self._n = len(self.joint_names)
         self._ranges = np.asarray(self.arm_record["ranges_deg"], dtype=float)
-        self._span = self._ranges[:, 1] - self._ranges[:, 0]
+        #: the frame of XCSF's condition input (``CONTEXT_RANGES_KEY``): low ends and widths
+        self._frame = np.asarray(self.arm_record.get(CONTEXT_RANGES_KEY, self._ranges), dtype=float)
+        self._low, self._span = self._frame[:, 0].copy(), self._frame[:, 1] - self._frame[:, 0]
         self._low_slack = (self._ranges[:, 0] - RANGE_SLACK_DEG).tolist()
         self._high_slack = (self._ranges[:, 1] + RANGE_SLACK_DEG).tolist()
         # hand change per radian = W / (joint_scale in radians)
@@ -238,7 +249,7 @@ class ArmForwardModel:
         """The XCSF match set at a posture (degrees): see ``XCSF.local_models``. A posture outside the
         joint ranges (see ``RANGE_SLACK_DEG``), NaN, or not n angles raises ValueError."""
         p = self._one_posture(posture_deg)
-        return self.xcsf.local_models((p - self._ranges[:, 0]) / self._span)  # = arm.normalise_posture
+        return self.xcsf.local_models((p - self._low) / self._span)  # = arm.normalise_posture
 
     def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (M, d, n) per RADIAN, numerosity (M,), fitness (M,)) of the match set at a posture.
@@ -256,7 +267,7 @@ class ArmForwardModel:
         p = self._postures(postures_deg)
         if p.ndim != 2:
             raise ValueError(f"postures_deg must have shape (k, {self._n}), got {p.shape}")
-        lm = self.xcsf.local_models_batch((p - self._ranges[:, 0]) / self._span)
+        lm = self.xcsf.local_models_batch((p - self._low) / self._span)
         w = lm["weights"]
         return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"], lm["offsets"])
 
@@ -272,7 +283,50 @@ class ArmForwardModel:
             raise ValueError(f"joint_change_deg must hold {n} joint changes per posture ({p.shape[0]} "
                              f"postures), got shape {u.shape}")
         u = u.reshape(-1, n)
-        return self.xcsf.predict(u / self.joint_scale_deg, context=arm.normalise_posture(p, self._ranges))
+        return self.xcsf.predict(u / self.joint_scale_deg, context=self.context(p))
+
+    def context(self, postures_deg: ArrayLike) -> np.ndarray:
+        """XCSF's condition input for postures (k, n) in degrees: normalised over the model's frame
+        (the arm's ranges, or ``CONTEXT_RANGES_KEY`` where the record has it)."""
+        return arm.normalise_posture(postures_deg, self._frame)
+
+    def learn(self, postures_deg: ArrayLike, joint_changes_deg: ArrayLike, hand_changes: ArrayLike) -> np.ndarray:
+        """XCSF learns from movements: from each posture (k, n), the joint change made (k, n,
+        degrees) and the hand change observed (k, d), in order, scaled as training scales its samples
+        (the context ``context``, the change over ``joint_scale_deg``); returns the online errors
+        (per movement, the prediction's mean absolute error before learning from it). For learning
+        while acting (``tasks.adapt``)."""
+        p = self._postures(postures_deg).reshape(-1, self._n)
+        u = np.asarray(joint_changes_deg, dtype=float)
+        h = np.asarray(hand_changes, dtype=float)
+        if u.shape != p.shape or h.shape != (p.shape[0], self.hand_dims):
+            raise ValueError(f"learn takes k postures and joint changes (k, {self._n}) and hand changes "
+                             f"(k, {self.hand_dims}), got {p.shape}, {u.shape} and {h.shape}")
+        if not (np.isfinite(u).all() and np.isfinite(h).all()):
+            raise ValueError("learn: joint and hand changes must be finite")
+        return self.xcsf.partial_fit(u / self.joint_scale_deg, h, context=self.context(p)).train_errors_
+
+    def for_changed_body(self, physics: arm.ArmPhysics, note: dict | None = None) -> "ArmForwardModel":
+        """A copy of this model (its XCSF copied) that records the changed body of ``physics``: the
+        same joints and hand space, another file, other limbs, ranges within this model's frame.
+        Its conditions keep this model's frame (``CONTEXT_RANGES_KEY`` where the ranges differ), so
+        every classifier still covers the postures it covered. ``note`` goes to ``info['adapted']``."""
+        import copy
+
+        spec = physics.spec
+        if tuple(spec.joint_names) != self.joint_names or spec.hand_dims != self.hand_dims:
+            raise ValueError(f"a changed body keeps its joints and hand space: the model is of "
+                             f"{self.describe_arm()}, the body is {spec.describe()}")
+        record = record_arm(physics)
+        frame = self._frame
+        ranges = np.asarray(record["ranges_deg"], dtype=float)
+        if np.any(ranges[:, 0] < frame[:, 0] - 1e-9) or np.any(ranges[:, 1] > frame[:, 1] + 1e-9):
+            raise ValueError(f"the changed body's ranges {np.round(ranges, 6).tolist()} reach outside the "
+                             f"model's {np.round(frame, 6).tolist()}: a changed body may narrow a range, not widen it")
+        if not np.allclose(ranges, frame, rtol=0, atol=1e-6):
+            record[CONTEXT_RANGES_KEY] = frame.tolist()
+        info = {**self.info, "adapted": {"from": jsonable(self.arm_record), **(note or {})}}
+        return ArmForwardModel(copy.deepcopy(self.xcsf), self.joint_scale_deg, info, record)
 
     # -- shortcuts
     @property

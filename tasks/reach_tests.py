@@ -44,6 +44,7 @@ __all__ = [
     "ReachTest",
     "check_test",
     "suite_tests",
+    "level_tests",
     "suite_file",
     "write_suite",
     "closest_distances",
@@ -129,15 +130,26 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike
         if test_border == DEFAULT_TEST_BORDER and committed.is_file():
             return load_tests(committed, arm=physics)
         return random_tests(SUITE_SIZE, test_border, np.random.default_rng(SUITE_SEED), arm=physics)
-    lo, hi = arm_model.shrink_ranges(test_border).T
+    return level_tests(test_border, physics)
+
+
+def level_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike = None) -> list[ReachTest]:
+    """The paper's suite built on any arm (the paper's arm: its 78 tests, ``suite_tests``): starts
+    with each joint at the low end, centre or high end of its range shrunk by the border (3^n);
+    goals the arm's own hand at the all-low, all-centre and all-high postures, each from the starts
+    other than its own posture; goal-major, starts with the first joint slowest. For the paper's
+    arm with a changed body (``tasks.adapt``): the same tests, the goals where that body's hand is."""
+    physics = arm_model.arm_physics(arm)
+    n = physics.spec.n_joints
+    lo, hi = arm_model.shrink_ranges(test_border, arm_model.control_ranges(physics)).T
     levels = np.stack([lo, (lo + hi) / 2, hi])  # (level, joint)
-    goals = arm_model.hand_positions(levels)  # row l: every joint at level l
+    goals = arm_model.hand_positions(levels, physics)  # row l: every joint at level l
     tests = []
     for g in range(3):
-        for lv in itertools.product(range(3), repeat=3):
-            if lv == (g, g, g):
+        for lv in itertools.product(range(3), repeat=n):
+            if lv == (g,) * n:
                 continue
-            start = levels[list(lv), [0, 1, 2]]
+            start = levels[list(lv), list(range(n))]
             tests.append(ReachTest(start, goals[g], len(tests), levels[g]))
     return tests
 

@@ -48,7 +48,8 @@ from tasks import arm as arm_model, reachability
 from tasks.arm_spec import ArmSpec
 from tasks.reach_tests import (DEFAULT_TEST_BORDER, SUCCESS_RADIUS, SUITE_SEED, SUITE_SIZE, ReachTest,
                                check_test, closest_distances, load_tests, random_tests, save_tests,
-                               success_radius, success_radius_or_default, suite_file, suite_tests, write_suite)
+                               success_radius, success_radius_or_default, suite_file, suite_tests, level_tests,
+                               write_suite)
 
 __all__ = [
     "SUCCESS_RADIUS",
@@ -67,6 +68,7 @@ __all__ = [
     "decide_outcomes",
     "ReachTest",
     "suite_tests",
+    "level_tests",
     "load_tests",
     "save_tests",
     "random_tests",

@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 
 from tasks import arm as arm_model
-from tasks.forward_model import JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, record_arm
+from tasks.forward_model import CONTEXT_RANGES_KEY, JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, record_arm
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
 
@@ -66,6 +66,14 @@ def _plant(plant_mode, model: ArmForwardModel | None = None):
         # the paper's arm: sample_training_data's cached kinematic plant (fast path)
         return None if path is None else arm_model.Plant("kinematic", physics=arm_model.utility_physics(path))
     return arm_model.Plant("dynamic", physics=None if path is None else arm_model.load_physics(path))
+
+
+def _model_context(model: ArmForwardModel, ctx: np.ndarray, plant) -> np.ndarray:
+    """Samples' contexts (normalised over the plant's ranges) in the model's frame: the same array
+    unless the model keeps another frame (a model carried over to a body with narrower ranges)."""
+    if CONTEXT_RANGES_KEY not in model.arm_record:
+        return ctx
+    return model.context(arm_model.denormalise_posture(ctx, plant.ranges_deg))
 
 
 def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
@@ -125,7 +133,7 @@ def _train(model: ArmForwardModel, n_iter: int, rng: np.random.Generator, train_
             if callback is not None:
                 n = min(n, callback_every - (t % callback_every))
             ctx, change, hand = arm_model.sample_training_data(n, train_border, rng, plant=plant)
-            errors = _partial_fit(est, change / model.joint_scale_deg, hand, ctx)
+            errors = _partial_fit(est, change / model.joint_scale_deg, hand, _model_context(model, ctx, plant))
             if callback is not None:
                 pending.append(errors)
             done += n
@@ -282,8 +290,9 @@ def prediction_error(model: ArmForwardModel, n_test: int, rng: np.random.Generat
     n_test = int(n_test)
     if n_test < 1:
         raise ValueError(f"n_test must be >= 1, got {n_test}")
+    plant = _plant(plant_mode, model)
     ctx, change, hand = arm_model.sample_training_data(n_test, _check_border("train_border", train_border), rng,
-                                                       plant=_plant(plant_mode, model))
-    pred = model.xcsf.predict(change / model.joint_scale_deg, context=ctx)
+                                                       plant=plant)
+    pred = model.xcsf.predict(change / model.joint_scale_deg, context=_model_context(model, ctx, plant))
     return float(np.mean(np.abs(pred - hand)))
 
