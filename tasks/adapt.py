@@ -32,7 +32,7 @@ from tasks import arm as arm_model, closed_loop, reaching
 from tasks.forward_model import ArmForwardModel
 from tasks.reaching import DEFAULT_MAX_STEPS, ReachTest
 
-__all__ = ["Babbling", "MovementLearner", "act_and_learn", "evaluate"]
+__all__ = ["SAMPLE_POSTURES", "Babbling", "MovementLearner", "is_fitted", "act_and_learn", "evaluate"]
 
 log = logging.getLogger(__name__)
 
@@ -65,6 +65,23 @@ class Babbling:
 #: Where a movement's sample is placed: the posture it started from, or halfway (the default: there
 #: the hand change is the Jacobian times the joint change up to third order, no curvature term).
 SAMPLE_POSTURES = ("midpoint", "start")
+
+
+def is_fitted(model: ArmForwardModel) -> bool:
+    """Whether the model's XCSF has learned anything yet (a fresh model has no population)."""
+    return getattr(model.xcsf, "population_", None) is not None
+
+
+class _Unfitted:
+    """The model as the loop's Jacobian source: an empty match set until it has learned its first
+    movement (a fresh model), the model's own afterwards."""
+
+    def __init__(self, model: ArmForwardModel):
+        self.model = model
+        self._empty = (np.zeros((0, model.hand_dims, model.n_joints)), np.zeros(0), np.zeros(0))
+
+    def jacobians(self, posture_deg):
+        return self.model.jacobians(posture_deg) if is_fitted(self.model) else self._empty
 
 
 class _Budget(Exception):
@@ -142,6 +159,7 @@ def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequenc
     closed_loop.check_model_arm(model, physics)
     controller = Babbling(closed_loop.arm_controller(m, physics), noise_deg, rng)
     learner = MovementLearner(model, n_steps, learn_every, every, on_step, at, rescale)
+    source = _Unfitted(model)
     episodes = []
     bar = None
     if progress:
@@ -155,7 +173,7 @@ def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequenc
                                     max_steps=max_steps)
                 before = learner.steps
                 try:
-                    record = closed_loop.run_episode(env, model, controller, observe=learner.observe)
+                    record = closed_loop.run_episode(env, source, controller, observe=learner.observe)
                 except _Budget:
                     break
                 finally:
@@ -183,6 +201,9 @@ def evaluate(model: ArmForwardModel, tests: Sequence[ReachTest], arm: arm_model.
              radius: float | None = None, max_steps: int = DEFAULT_MAX_STEPS) -> dict:
     """The tests on a frozen copy of ``model`` (learning goes on in the original): success rate,
     mean path efficiency of the successful tests, outcomes."""
+    if not is_fitted(model):  # nothing learned yet: no test can start
+        return {"success_rate": 0.0, "n_success": 0, "n_tests": len(tests), "path_efficiency": None,
+                "outcomes": {**{o: 0 for o in reaching.OUTCOMES}, "no_model": len(tests)}}
     frozen = copy.deepcopy(model)
     summary, _ = closed_loop.run_suite(frozen, method, tests, arm=arm, radius=radius, max_steps=max_steps,
                                        trajectories=False)

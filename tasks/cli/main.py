@@ -13,6 +13,8 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
   transpose, pinv and oracle, prints the table, writes the model and the results.
 - ``fig4`` / ``fig56``: the paper's Figure 4 and Figures 5/6 (``tasks.experiments.arm_runs``).
+- ``adapt --change limb:2:+20% --out DIR``: the body changes and XCSF learns while acting
+  (``tasks.experiments.adapt_runs``; curves PNG + JSON).
 
 Every bad input ends with one line ``xcsf-arm: error: <what is wrong>`` on stderr and exit status 2;
 set XCSF_ARM_DEBUG=1 to get the traceback of an unexpected error instead.
@@ -32,7 +34,7 @@ from pathlib import Path
 
 from control.methods import METHODS
 from tasks.modes import PLANT_MODES
-from tasks.cli import render as render_cli
+from tasks.cli import adapt as adapt_cli, render as render_cli
 from tasks.cli._args import Parser, UsageError, add_arm_option, border, compaction, degrees, integer, run_command
 
 PROG = "xcsf-arm"
@@ -51,6 +53,7 @@ def build_parser() -> Parser:
     p.add_argument("-v", "--verbose", action="store_true", help="log progress messages")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     render_cli.add_render_parser(sub)
+    adapt_cli.add_adapt_parser(sub)
 
     t = sub.add_parser("train", help="learn a forward model of the arm")
     add_arm_option(t)
@@ -430,7 +433,7 @@ def cmd_fig56(a) -> int:
 
 
 COMMANDS = {"train": cmd_train, "reach": cmd_reach, "compare": cmd_compare, "demo": cmd_demo, "fig4": cmd_fig4,
-            "fig56": cmd_fig56}
+            "fig56": cmd_fig56, "adapt": adapt_cli.cmd_adapt}
 COMMANDS.update({c: render_cli.run_render for c in render_cli.COMMANDS})
 
 
