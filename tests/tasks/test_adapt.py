@@ -65,6 +65,12 @@ def test_a_range_change_narrows_the_joint_and_its_servo_about_the_centre(tmp_pat
     np.testing.assert_allclose(np.degrees(m.jnt_range[1]), [37.5, 112.5], atol=1e-9)
     np.testing.assert_allclose(np.degrees(m.actuator_ctrlrange[1]), [37.5, 112.5], atol=1e-9)
     np.testing.assert_allclose(np.degrees(m.jnt_range[[0, 2]]), [[-60, 150], [-10, 150]], atol=1e-9)
+    explicit = tmp_path / "explicit.xml"  # a servo with its own control range (radians), none inherited
+    explicit.write_text(PAPER.read_text().replace('<position kp="6400" inheritrange="1"/>', '<position kp="6400"/>')
+                        .replace('<position name="elbow" joint="elbow" class="elbow"/>',
+                                 '<position name="elbow" joint="elbow" class="elbow" ctrlrange="0 2.6179938779914944"/>'))
+    m = mujoco.MjModel.from_xml_path(str(write_changed_arm(explicit, ["range:elbow:0.5"], tmp_path / "c2.xml")))
+    np.testing.assert_allclose(np.degrees(m.actuator_ctrlrange[1]), [37.5, 112.5], atol=1e-9)
     physics = arm.load_physics(path)  # the plant keeps the arm inside the new range
     physics.set_posture([0, 111.5, 0])
     physics.move(np.array([0, 1.8, 0]), "kinematic")
