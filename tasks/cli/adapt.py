@@ -33,7 +33,7 @@ def _noise(text):
 
 
 def add_adapt_parser(sub) -> None:
-    from tasks.experiments.adapt_runs import CONDITIONS
+    from tasks.experiments.adapt_runs import ACT_ON, CONDITIONS
 
     p = sub.add_parser("adapt", help="the arm's body changes; XCSF learns while acting (curves, PNG + JSON)",
                        description="Changes the arm (a modified MJCF), carries the model over and lets it learn "
@@ -61,6 +61,9 @@ def add_adapt_parser(sub) -> None:
                                                      "(default: off, the local models re-fit)")
     p.add_argument("--test-border", type=border, default=0.3, metavar="B")
     p.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS))
+    p.add_argument("--act-on", choices=ACT_ON, default="suite",
+                   help="what the arm runs while it learns: the suite (default) or 200 random tests of the "
+                        "changed body (the suite is then evaluated on tests never practised)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for adapt.json, adapt.png, the arm, models")
 
@@ -75,7 +78,8 @@ def cmd_adapt(a) -> int:
     result = adapt_experiment(a.change, out, seeds=range(a.seeds), arm=a.arm, base_model=a.model,
                               base_iterations=a.base_iterations, steps=a.steps, eval_every=a.eval_every,
                               method=a.method, noise_deg=a.noise, learn_every=a.learn_every, ga=a.ga,
-                              test_border=a.test_border, conditions=a.conditions, progress=not a.no_progress,
+                              test_border=a.test_border, conditions=a.conditions, act_on=a.act_on,
+                              progress=not a.no_progress,
                               command="xcsf-arm " + " ".join(shlex.quote(x) for x in sys.argv[1:]))
     sys.stdout.write(format_adapt(result) + "\n")
     return 0

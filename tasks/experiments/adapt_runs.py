@@ -14,6 +14,9 @@ change, for four conditions, over several seeds.
 - ``scratch_babbling``: a fresh model trained on the paper's babbling samples of the changed body
   (``tasks.training.continue_training``: one sample per movement step), the paper's way.
 
+The arm practises on the suite itself (``act_on='suite'``, as the issue puts it) or on random tests
+of the changed body (``'random'``: the suite is evaluated on tests never practised).
+
 Every ``eval_every`` movements the suite runs on a frozen copy of each learning model: the suite of
 the original arm rebuilt on the changed body (``changed_suite``: for the paper's arm its 78 tests at
 the border, goals where the changed hand is; for other arms their 100 random tests drawn on the
@@ -35,11 +38,14 @@ from tasks.forward_model import ArmForwardModel
 from xcsf._files import write_json
 from xcsf.retune import set_learning_params
 
-__all__ = ["CONDITIONS", "GOAL_SUCCESS", "changed_suite", "adapt_seed", "aggregate", "adapt_experiment"]
+__all__ = ["CONDITIONS", "ACT_ON", "GOAL_SUCCESS", "changed_suite", "practice_tests", "adapt_seed", "aggregate", "adapt_experiment"]
 
 log = logging.getLogger(__name__)
 
 CONDITIONS = ("learning", "frozen", "scratch_acting", "scratch_babbling")
+#: What the arm may run while it learns (``practice_tests``), and how many random tests.
+ACT_ON = ("suite", "random")
+PRACTICE_SIZE = 200
 #: The issue's goal: back to this success rate (at test border 0.3) within 20,000 movements.
 GOAL_SUCCESS = 0.95
 #: Fresh samples of the prediction error at each evaluation.
@@ -78,11 +84,22 @@ def _base_model(seed, base_arm, base_iterations, base_model, out: Path) -> ArmFo
     return model
 
 
+def practice_tests(act_on: str, tests, changed, test_border: float, seed: int) -> list:
+    """What the arm runs while it learns: the suite itself (``'suite'``, as the issue puts it), or
+    ``PRACTICE_SIZE`` random tests of the changed body drawn per seed (``'random'``: the suite is
+    then evaluated on tests the arm never practised)."""
+    if act_on == "suite":
+        return tests
+    return reaching.random_tests(PRACTICE_SIZE, test_border, np.random.default_rng([seed, 4]), arm=changed)
+
+
 def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps: int, eval_every: int,
                method: str, noise_deg: float, learn_every: int, ga: bool, radius: float,
-               conditions: Sequence[str], out: Path, progress: bool = False) -> dict:
+               conditions: Sequence[str], out: Path, progress: bool = False, act_on: str = "suite",
+               test_border: float = reaching.DEFAULT_TEST_BORDER) -> dict:
     """One seed's curves (``{condition: [point, ...]}``, a point per evaluation) on the changed body."""
     physics = arm_model.load_physics(changed)
+    practice = practice_tests(act_on, tests, changed, test_border, seed)
     curves: dict[str, list] = {}
     note = {"change": changed.name, "seed": seed}
     eps0, n_max = base.info.get("eps0"), base.info.get("n_max", 6400)
@@ -102,7 +119,7 @@ def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps:
         if condition in ("learning", "scratch_acting"):
             if condition == "learning" and not ga:
                 set_learning_params(model.xcsf, theta_ga=GA_OFF)
-            adapt.act_and_learn(model, physics, tests, steps, np.random.default_rng([seed, 2]), method=method,
+            adapt.act_and_learn(model, physics, practice, steps, np.random.default_rng([seed, 2]), method=method,
                                 noise_deg=noise_deg, learn_every=learn_every, every=eval_every, on_step=record,
                                 radius=radius, progress=progress)
             if condition == "learning":
@@ -157,7 +174,8 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
                      arm: arm_model.ArmLike = None, base_model=None, base_iterations: int = 60_000,
                      steps: int = 20_000, eval_every: int = 1000, method: str = "pinv", noise_deg: float = 0.5,
                      learn_every: int = 10, ga: bool = False, test_border: float = reaching.DEFAULT_TEST_BORDER,
-                     conditions: Sequence[str] = CONDITIONS, progress: bool = False, command: str | None = None) -> dict:
+                     conditions: Sequence[str] = CONDITIONS, act_on: str = "suite", progress: bool = False,
+                     command: str | None = None) -> dict:
     """The whole experiment (module docstring) into ``out_dir``: the changed arm (``changed_arm.xml``),
     the base and adapted models, ``adapt.json`` (configuration, every seed's curves, the aggregate)
     and ``adapt.png``. Returns what ``adapt.json`` holds."""
@@ -171,6 +189,8 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
             raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
     if not seeds:
         raise ValueError("adapt_experiment needs at least one seed")
+    if act_on not in ACT_ON:
+        raise ValueError(f"act_on must be one of {ACT_ON}, got {act_on!r}")
     if base_model is not None and len(seeds) != 1:
         raise ValueError("a given base model is one model: run it with one seed")
     out = Path(out_dir)
@@ -184,14 +204,15 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
               "base_model": None if base_model is None else str(base_model), "steps": int(steps),
               "eval_every": int(eval_every), "method": method, "noise_deg": float(noise_deg),
               "learn_every": int(learn_every), "ga_while_adapting": bool(ga), "test_border": float(test_border),
-              "n_tests": len(tests), "success_radius": radius, "conditions": list(conditions),
+              "n_tests": len(tests), "success_radius": radius, "conditions": list(conditions), "act_on": act_on,
               "sample": "midpoint posture, joint change scaled to 0.18 degrees", "command": command}
     runs = {}
     for seed in seeds:
         base = _base_model(int(seed), arm, int(base_iterations), base_model, out)
         runs[int(seed)] = adapt_seed(int(seed), changed, tests, base, steps=int(steps), eval_every=int(eval_every),
                                      method=method, noise_deg=noise_deg, learn_every=int(learn_every), ga=ga,
-                                     radius=radius, conditions=conditions, out=out, progress=progress)
+                                     radius=radius, conditions=conditions, out=out, progress=progress,
+                                     act_on=act_on, test_border=test_border)
         result = {"config": config, "runs": {str(s): r for s, r in runs.items()}, "aggregate": aggregate(runs)}
         write_json(out / "adapt.json", result, indent=1)  # after every seed: a partial run is usable
     from tasks.plots.adapt import plot_adapt

@@ -246,3 +246,20 @@ def test_the_adapt_command_writes_curves_and_refuses_bad_changes(base, tmp_path,
     assert "learning" in capsys.readouterr().out
     assert main(["adapt", "--change", "limb:2:+20", "--out", str(out)]) == 2
     assert "+P% or -P%" in capsys.readouterr().err
+
+
+def test_the_arm_practises_on_the_suite_or_on_random_tests_of_the_changed_body(tmp_path):
+    from tasks.experiments import adapt_runs
+
+    path = write_changed_arm(PAPER, ["tool:0.3"], tmp_path / "changed.xml")
+    suite = adapt_runs.changed_suite(None, path, 0.3)
+    paper = reaching.suite_tests(0.3)
+    assert len(suite) == 78 and all(np.allclose(a.start, b.start, rtol=0, atol=1e-9) for a, b in zip(suite, paper))
+    np.testing.assert_allclose(suite[0].goal, _planar_hand(suite[0].goal_posture, np.array([1.4, 1.4, 1.1])), atol=1e-12)
+    assert adapt_runs.practice_tests("suite", suite, path, 0.3, 0) is suite
+    practice = adapt_runs.practice_tests("random", suite, path, 0.3, 0)
+    assert len(practice) == adapt_runs.PRACTICE_SIZE
+    postures = np.array([t.goal_posture for t in practice])
+    np.testing.assert_allclose([t.goal for t in practice], _hands(path, postures), atol=1e-12)
+    with pytest.raises(ValueError, match="act_on"):
+        adapt_runs.adapt_experiment(["tool:0.3"], tmp_path / "x", act_on="elsewhere")
