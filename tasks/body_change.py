@@ -15,8 +15,9 @@ A change is written as text, the way the command line takes it (``parse_change``
   control range with it.
 
 ``write_changed_arm(arm_path, changes, out_path)`` applies changes in order to a copy of the file
-(an XML edit: the rest of the file, its defaults and comments stay as they are; numbers are written
-with full precision; included and asset files are referred to by absolute path) and checks the
+(an XML edit: the rest of the file and its defaults stay as they are, its comments are dropped, a
+first line names the change; numbers are written with full precision; included and asset files are
+referred to by absolute path) and checks the
 result is an arm of the testbed's convention with the same joints (``ArmSpec.from_mjcf``). Joint
 names stay; a bad change is refused with a ValueError that says what is wrong.
 """

@@ -209,6 +209,7 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
     runs = {}
     for seed in seeds:
         base = _base_model(int(seed), arm, int(base_iterations), base_model, out)
+        base.check_arm(arm_model.arm_physics(arm).spec)  # a model of the arm that changed, not another
         runs[int(seed)] = adapt_seed(int(seed), changed, tests, base, steps=int(steps), eval_every=int(eval_every),
                                      method=method, noise_deg=noise_deg, learn_every=int(learn_every), ga=ga,
                                      radius=radius, conditions=conditions, out=out, progress=progress,

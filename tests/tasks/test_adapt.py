@@ -263,3 +263,12 @@ def test_the_arm_practises_on_the_suite_or_on_random_tests_of_the_changed_body(t
     np.testing.assert_allclose([t.goal for t in practice], _hands(path, postures), atol=1e-12)
     with pytest.raises(ValueError, match="act_on"):
         adapt_runs.adapt_experiment(["tool:0.3"], tmp_path / "x", act_on="elsewhere")
+
+
+def test_a_given_model_must_be_of_the_arm_that_changes(base, tmp_path):
+    from tasks.experiments import adapt_runs
+
+    base.save(tmp_path / "paper.npz")
+    with pytest.raises(ValueError, match="train a model on this arm"):
+        adapt_runs.adapt_experiment(["limb:elbow:+20%"], tmp_path / "x", seeds=[0], arm=ARM4,
+                                    base_model=tmp_path / "paper.npz", steps=10)
