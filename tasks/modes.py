@@ -4,6 +4,10 @@
 - ``'dynamic'``: the position servos are given the wanted posture and the arm is simulated until it
   has settled.
 
-A module of its own so that the command lines can offer the choice without importing MuJoCo.
+And the conditions of ``xcsf-arm adapt`` with what the arm may practise on while it learns
+(``tasks.experiments.adapt_runs``). A module of its own so that the command lines can offer the
+choices without importing MuJoCo.
 """
 PLANT_MODES = ("kinematic", "dynamic")
+ADAPT_CONDITIONS = ("learning", "frozen", "scratch_acting", "scratch_babbling")
+ADAPT_PRACTICE = ("suite", "random")

@@ -9,6 +9,7 @@ import sys
 
 from control.methods import METHODS
 from tasks.cli._args import add_arm_option, border, integer
+from tasks.modes import ADAPT_CONDITIONS as CONDITIONS, ADAPT_PRACTICE as ACT_ON
 
 __all__ = ["add_adapt_parser", "cmd_adapt"]
 
@@ -33,8 +34,6 @@ def _noise(text):
 
 
 def add_adapt_parser(sub) -> None:
-    from tasks.experiments.adapt_runs import ACT_ON, CONDITIONS
-
     p = sub.add_parser("adapt", help="the arm's body changes; XCSF learns while acting (curves, PNG + JSON)",
                        description="Changes the arm (a modified MJCF), carries the model over and lets it learn "
                                    "from the movements it makes while it runs the suite; compares with no learning "

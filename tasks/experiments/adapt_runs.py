@@ -35,6 +35,7 @@ import numpy as np
 from tasks import adapt, arm as arm_model, reaching, training
 from tasks.body_change import parse_change, write_changed_arm
 from tasks.forward_model import ArmForwardModel
+from tasks.modes import ADAPT_CONDITIONS, ADAPT_PRACTICE
 from xcsf._files import write_json
 from xcsf.retune import set_learning_params
 
@@ -42,9 +43,9 @@ __all__ = ["CONDITIONS", "ACT_ON", "GOAL_SUCCESS", "changed_suite", "practice_te
 
 log = logging.getLogger(__name__)
 
-CONDITIONS = ("learning", "frozen", "scratch_acting", "scratch_babbling")
+CONDITIONS = ADAPT_CONDITIONS
 #: What the arm may run while it learns (``practice_tests``), and how many random tests.
-ACT_ON = ("suite", "random")
+ACT_ON = ADAPT_PRACTICE
 PRACTICE_SIZE = 200
 #: The issue's goal: back to this success rate (at test border 0.3) within 20,000 movements.
 GOAL_SUCCESS = 0.95
