@@ -20,8 +20,9 @@ def _cell(stats: dict, fmt: str) -> str:
 
 def rows(folder: Path) -> list[str]:
     result = json.loads((folder / "adapt.json").read_text())
-    change = ", ".join(result["config"]["changes"]) + (" (practice: random tests)"
-                                                       if result["config"].get("act_on") == "random" else "")
+    config = result["config"]
+    change = ", ".join(config["changes"]) + (" (practice: random tests)" if config.get("act_on") == "random" else "") \
+        + (" (GA on while adapting)" if config.get("ga_while_adapting") else "")
     out = []
     for condition, curve in result["aggregate"].items():
         picks = [0] if condition == "frozen" else sorted({1, len(curve["steps"]) - 1})
