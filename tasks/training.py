@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from tasks import arm as arm_model
-from tasks.forward_model import JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, ArmModel, record_arm
+from tasks.forward_model import CONTEXT_RANGES_KEY, JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, ArmModel, record_arm
 from tasks.inverse_model import INVERSE_EPS0, ArmInverseModel, hand_scale_of
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
@@ -68,6 +68,14 @@ def _plant(plant_mode, model: ArmModel | None = None):
         # the paper's arm: sample_training_data's cached kinematic plant (fast path)
         return None if path is None else arm_model.Plant("kinematic", physics=arm_model.utility_physics(path))
     return arm_model.Plant("dynamic", physics=None if path is None else arm_model.load_physics(path))
+
+
+def _model_context(model: ArmModel, ctx: np.ndarray, plant) -> np.ndarray:
+    """Samples' contexts (normalised over the plant's ranges) in the model's frame: the same array
+    unless the model keeps another frame (a model carried over to a body with narrower ranges)."""
+    if CONTEXT_RANGES_KEY not in model.arm_record:
+        return ctx
+    return model.context(arm_model.denormalise_posture(ctx, plant.ranges_deg))
 
 
 def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
@@ -127,7 +135,7 @@ def _train(model: ArmModel, n_iter: int, rng: np.random.Generator, train_border:
             if callback is not None:
                 n = min(n, callback_every - (t % callback_every))
             ctx, change, hand = arm_model.sample_training_data(n, train_border, rng, plant=plant)
-            errors = _partial_fit(est, *model.training_sample(ctx, change, hand))
+            errors = _partial_fit(est, *model.training_sample(_model_context(model, ctx, plant), change, hand))
             if callback is not None:
                 pending.append(errors)
             done += n
@@ -302,8 +310,9 @@ def prediction_error(model: ArmModel, n_test: int, rng: np.random.Generator,
     n_test = int(n_test)
     if n_test < 1:
         raise ValueError(f"n_test must be >= 1, got {n_test}")
+    plant = _plant(plant_mode, model)
     ctx, change, hand = arm_model.sample_training_data(n_test, _check_border("train_border", train_border), rng,
-                                                       plant=_plant(plant_mode, model))
-    x, y, context = model.training_sample(ctx, change, hand)
+                                                       plant=plant)
+    x, y, context = model.training_sample(_model_context(model, ctx, plant), change, hand)
     return float(np.mean(np.abs(model.xcsf.predict(x, context=context) - y)))
 
