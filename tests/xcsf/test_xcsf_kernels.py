@@ -176,7 +176,12 @@ def _blocked_members(weights, gain, center, error, set_size, experience, mset, n
                                    micro_total, pv, size(kdim), size(pdim))
 
 
-@pytest.mark.parametrize("p", range(2, 11))
+#: each p compiles its own unrolled update (about 10 s in CI): the shapes the project runs (p = 3
+#: to 8: the functions, the paper's and the 3-D arms, lin5), the smallest, and one beyond
+BLOCKED_P = (2, 3, 4, 5, 6, 8, 10)
+
+
+@pytest.mark.parametrize("p", BLOCKED_P)
 @pytest.mark.parametrize("m", [1, 3])
 @pytest.mark.parametrize("classic", [True, False])
 def test_blocked_update_equals_one_rls_update_per_member(p, m, classic):
