@@ -15,6 +15,11 @@ call for a model compiles (or loads from numba's cache) the kernels for its ``k`
 The iterations after the compaction switch run in a kernel of their own (``compact_kernel``),
 so that a run which never compacts never compiles the compaction kinds (about a third of the
 learning kernel's compile time).
+The per-iteration steps that depend on ``k`` and ``p`` (``learn_from_set``, ``update_set``) are
+inlined into the kernels at numba's level (``njit_inline``) rather than compiled as functions of
+their own: numba optimises and generates machine code for every compiled function together with
+everything it calls, so each such level in between costs a compile of its whole subtree (cold
+compile of a 2-D fit: 54 s -> 32 s of CPU; a further shape: 18 s -> 12 s; same results bit for bit).
 """
 import numpy as np
 from llvmlite import ir
@@ -241,7 +246,7 @@ def update_members(weights, gain, center, error, set_size, experience, mset, n_m
     return all_ok
 
 
-@njit
+@njit_inline
 def update_set(pop, prm, mset, n_match, x, phi, target, out, inp, kappa, pv, k, p):
     """The system prediction for the match set (into ``out``, from the classifiers as they are
     before this update), then experience, RLS weights, error, set-size estimate and fitness of
@@ -346,7 +351,7 @@ def sample_input(prm, phis, row, phi, p):
             phi[j] = phis[row, j - 1]
 
 
-@njit
+@njit_inline
 def learn_from_set(pop, prm, mset, n_match, x, phi, y, pred, inp, kappa, pv, t, micro_buf, votes,
                    d2buf, rng, k, p):
     """The iteration on the set ``mset[:n_match]``: covering if it is empty, the update (the system
