@@ -6,7 +6,7 @@ second loads them from that cache (warm).
 
 * ``fit2d``: ``XCSF().fit`` of 3,000 samples of a 2-D function, stopped after its first
   iteration (``n_iter=1``): the process's whole life is import, data, compilation, one iteration.
-* ``arm``: ``python -m tasks.cli train --iterations 2000 --out <tmp>/m.npz`` as a user runs it
+* ``arm``: ``python -m tasks.cli.main train --iterations 2000 --out <tmp>/m.npz`` as a user runs it
   (``xcsf-arm train``); its time includes the 2,000 iterations, the prediction error on 5,000
   fresh samples (which compiles the prediction kernel) and writing the model, so it is an upper
   bound of the time to the first iteration.
@@ -58,7 +58,7 @@ def main(argv=None):
                 env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(tmp, "numba"),
                            PYTHONPATH=ROOT, MUJOCO_GL="disable")
                 cmd = ([sys.executable, "-c", FIT2D] if name == "fit2d" else
-                       [sys.executable, "-m", "tasks.cli", "train", "--iterations", "2000",
+                       [sys.executable, "-m", "tasks.cli.main", "train", "--iterations", "2000",
                         "--out", os.path.join(tmp, "m.npz")])
                 for start in ("cold", "warm"):
                     r = {"command": name, "start": start, "repeat": rep, **timed(cmd, env)}
