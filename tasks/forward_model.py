@@ -460,7 +460,8 @@ class ArmForwardModel(ArmModel):
                              f"(k, {self.hand_dims}), got {p.shape}, {u.shape} and {h.shape}")
         if not (np.isfinite(u).all() and np.isfinite(h).all()):
             raise ValueError("learn: joint and hand changes must be finite")
-        return self.xcsf.partial_fit(u / self.joint_scale_deg, h, context=self.context(p)).train_errors_
+        x, y, context = self.training_sample(self.context(p), u, h)
+        return self.xcsf.partial_fit(x, y, context=context).train_errors_
 
     def for_changed_body(self, physics: arm.ArmPhysics, note: dict | None = None) -> "ArmForwardModel":
         """A copy of this model (its XCSF copied) that records the changed body of ``physics``: the

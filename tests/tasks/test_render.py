@@ -83,16 +83,21 @@ with render.Renderer(320, 240) as small:
 """
 
 
-@pytest.fixture(scope="module")
-def rendered(tmp_path_factory):
-    out = tmp_path_factory.mktemp("render")
-    proc = _run(_RENDER_JOB, out)
+def rendered_result(job, out, *args):
+    """Runs a render job in its own process (``_run``) and returns its result.json, with ``dir``;
+    skips where the machine has no EGL (the job says so instead of rendering)."""
+    proc = _run(job, out, *args)
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = json.loads((out / "result.json").read_text())
     if "unavailable" in res:
         pytest.skip(f"no EGL on this machine: {res['unavailable']}")
     res["dir"] = out
     return res
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    return rendered_result(_RENDER_JOB, tmp_path_factory.mktemp("render"))
 
 
 def _project(cam, point, width, height):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tasks import render
-from tests.tasks.test_render import ROOT, _is_green, _project, _run
+from tests.tasks.test_render import ROOT, _is_green, _project, rendered_result
 
 _POSTURE_7 = [20.0, -40.0, 0.0, 30.0, 0.0, 20.0, 0.0]  # the hand in front of its limb, unhidden
 _START_7 = [70.0, 20.0, 0.0, 80.0, 0.0, 0.0, 0.0]
@@ -79,14 +79,8 @@ res["goal"] = goal.tolist()
 
 @pytest.fixture(scope="module")
 def rendered_3d(tmp_path_factory):
-    out = tmp_path_factory.mktemp("render3d")
-    proc = _run(_RENDER_3D_JOB, out, ROOT, json.dumps(_POSTURE_7), json.dumps(_START_7))
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    res = json.loads((out / "result.json").read_text())
-    if "unavailable" in res:
-        pytest.skip(f"no EGL on this machine: {res['unavailable']}")
-    res["dir"] = out
-    return res
+    return rendered_result(_RENDER_3D_JOB, tmp_path_factory.mktemp("render3d"), ROOT,
+                           json.dumps(_POSTURE_7), json.dumps(_START_7))
 
 
 def _is_hand_red(px):
