@@ -27,10 +27,20 @@ def n_angles(k, kind):
     return k * (k - 1) // 2 if kind == ELLIPSOID else 0
 
 
+@njit_inline
+def identity(k):
+    """``np.eye(k)``, by loops: numba's ``np.eye`` compiles half a dozen helpers of its own."""
+    eye = np.empty((k, k))
+    for r in range(k):
+        for c in range(k):
+            eye[r, c] = 1.0 if r == c else 0.0
+    return eye
+
+
 @njit
 def rotation_matrix(angles, k):
     """``R = G(0,1) G(0,2) ... G(k-2,k-1)``: the plane rotations applied in lexicographic order."""
-    rot = np.eye(k)
+    rot = identity(k)
     a = 0
     for i in range(k):
         for j in range(i + 1, k):
@@ -106,7 +116,13 @@ def ellipsoid_distance2(x, center, transform, i, k):
 def largest_singular_value(m):
     """Spectral norm of a small square matrix (Jacobi eigenvalues of ``m^T m``; no LAPACK needed)."""
     k = m.shape[0]
-    a = m.T @ m
+    a = np.empty((k, k))            # m^T m, by loops: numba's matrix product would compile BLAS glue
+    for p in range(k):
+        for q in range(k):
+            acc = 0.0
+            for r in range(k):
+                acc += m[r, p] * m[r, q]
+            a[p, q] = acc
     for _sweep in range(60):
         off = 0.0
         for p in range(k):
@@ -172,7 +188,7 @@ def contains(c_out, s_out, a_out, c_in, s_in, ang_in, kind):
     if kind == ELLIPSOID:
         rot_in = rotation_matrix(ang_in, k)
     else:
-        rot_in = np.eye(k)
+        rot_in = identity(k)
     m = np.empty((k, k))
     for i in range(k):
         for j in range(k):

@@ -10,7 +10,7 @@ import numpy as np
 from numba.extending import overload
 
 from ._jit import njit
-from .conditions import ELLIPSOID, contains, rotation_matrix, write_transform
+from .conditions import ELLIPSOID, contains, identity, rotation_matrix, write_transform
 from .population import COMPACTING, N_MACRO, N_MICRO, commit_new_row, copy_row, delete_excess, remove_row
 from .rls import reset_gain
 
@@ -106,7 +106,7 @@ def mutate(pop, prm, i, rng):
         if prm.kind == ELLIPSOID:
             rot = rotation_matrix(pop.angle[i], k)
         else:
-            rot = np.eye(k)
+            rot = identity(k)
         for r in range(k):
             step = 0.0
             for d in range(k):

@@ -261,7 +261,7 @@ def update_set(pop, prm, mset, n_match, x, phi, target, out, inp, kappa, pv, k, 
     if not prm.classic:
         for j in range(p):
             inp[j] = phi[j]
-    micro_total = 0
+    micro_total = np.int64(0)   # not the literal 0: that would compile update_members a second time
     for a in range(n_match):
         micro_total += numerosity[mset[a]]
     update_members(weights, gain, pop.center, pop.error, pop.set_size, pop.experience, mset,

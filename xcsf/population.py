@@ -252,6 +252,21 @@ def deletion_vote(pop, prm, i, mean_fitness):
     return vote
 
 
+@njit_inline
+def first_above(cumulative, n, point):
+    """The first ``i < n`` with ``cumulative[i] > point`` (``n`` if none), for non-decreasing
+    ``cumulative``: ``np.searchsorted(cumulative[:n], point, side="right")`` by bisection (numba's
+    searchsorted would compile five helpers of its own for this one call)."""
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if cumulative[mid] <= point:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 @njit
 def delete_excess(pop, prm, rng, votes):
     """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``.
@@ -287,7 +302,7 @@ def delete_excess(pop, prm, rng, votes):
             acc += vote
             votes[i] = acc
         point = rng.random() * acc
-        victim = min(np.searchsorted(votes[:n], point, side="right"), n - 1)
+        victim = min(first_above(votes, n, point), n - 1)
         if pop.numerosity[victim] > 1:
             # a micro-classifier leaves; fitness is kept per macro-classifier as in XCS
             pop.numerosity[victim] -= 1

@@ -7,10 +7,10 @@ import numba
 import numpy as np
 import pytest
 
-from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2,
-                             rotation_matrix, write_transform)
+from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2, identity,
+                             largest_singular_value, rotation_matrix, write_transform)
 from xcsf.evolution import tournament
-from xcsf.population import Params, allocate, delete_excess, remove_row
+from xcsf.population import Params, allocate, delete_excess, first_above, remove_row
 from xcsf.rls import reset_gain, rls_update
 
 
@@ -386,3 +386,27 @@ def test_classic_mode_learns_a_linear_function_to_rounding_error():
     model = XCSF(n_max=400, random_state=0, subsumption=False).fit(x, 0.3 + x @ w)
     xt = rng.uniform(size=(2000, 3))
     assert np.abs(model.predict(xt) - (0.3 + xt @ w)).mean() < 1e-9
+
+
+def test_the_roulette_bisection_is_numpy_searchsorted_to_the_right():
+    """``first_above`` (the deletion roulette's lookup) against ``np.searchsorted(side="right")``,
+    with ties (numerosity-weighted votes repeat) and points on, below and past the values."""
+    g = np.random.default_rng(5)
+    for _ in range(200):
+        n = int(g.integers(1, 40))
+        cum = np.cumsum(g.integers(0, 3, n).astype(float))      # zeros make runs of ties
+        buf = np.concatenate([cum, g.random(5) * 1e9])          # beyond n: must be ignored
+        for point in (-1.0, 0.0, cum[0], cum[-1], cum[-1] + 1, g.random() * (cum[-1] + 1),
+                      cum[int(g.integers(n))]):
+            assert first_above(buf, n, point) == np.searchsorted(cum, point, side="right")
+
+
+def test_the_small_matrix_helpers_against_numpy():
+    """``identity`` is ``np.eye``; ``largest_singular_value`` (m^T m by loops, Jacobi) is numpy's
+    spectral norm, for the shapes conditions have (k = 1 to 8)."""
+    g = np.random.default_rng(6)
+    for k in range(1, 9):
+        np.testing.assert_array_equal(identity(k), np.eye(k))
+        for _ in range(10):
+            m = g.normal(size=(k, k)) * g.uniform(0.1, 10)
+            assert largest_singular_value(m) == pytest.approx(np.linalg.norm(m, 2), rel=1e-12)
