@@ -311,7 +311,7 @@ def compaction_step(pop, prm, mset, n_match, ga_set, x, phi, target, out, scratc
     if mode == CLOSEST_MATCHED:
         n_set = closest(pop, prm, ga_set, d2buf)
         system_prediction(pop, prm, ga_set, n_set, x, phi, out, inp, k, p)
-        n_in = 0
+        n_in = np.int64(0)          # not the literal 0: see update_set's micro_total
         for a in range(n_set):
             if d2buf[ga_set[a]] < 1.0:
                 mset[n_in] = ga_set[a]
