@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit, njit_inline
+from ._jit import njit, njit_inline, njit_vec
 from .conditions import write_transform
 from .rls import reset_gain
 
@@ -244,12 +244,35 @@ def find_same_condition(center, stretch, angle, new):
 
 
 @njit_inline
-def deletion_vote(pop, prm, i, mean_fitness):
-    micro_fitness = pop.fitness[i] / pop.numerosity[i]
-    vote = pop.set_size[i] * pop.numerosity[i]
-    if pop.experience[i] > prm.theta_del and micro_fitness < prm.delta * mean_fitness:
+def deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak, mean_fitness):
+    """XCS's deletion vote of row ``i``: ``as * num``, times ``mean_F / (F / num)`` if the
+    classifier is experienced (``> theta_del``) and its micro-fitness is below ``weak``
+    (``delta * mean_F``). A numerosity of 1 divides and multiplies by 1, exactly."""
+    num = numerosity[i]
+    micro_fitness = fitness[i] / num
+    vote = set_size[i] * num
+    if experience[i] > theta_del and micro_fitness < weak:
         vote *= mean_fitness / micro_fitness
     return vote
+
+
+@njit_vec
+def cumulative_votes(fitness, set_size, numerosity, experience, n, theta_del, delta, mean_fitness,
+                     votes):
+    """The running sum of the deletion votes of rows ``< n`` into ``votes[:n]``; returns the total.
+
+    Two passes: the votes first, with no dependence between rows (numpy's error model: no
+    zero-division branches), then their sum in row order, the one chain of additions. In one loop
+    the chain waited for each vote's branches and divisions: twice the time per row."""
+    weak = delta * mean_fitness
+    for i in range(n):
+        votes[i] = deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak,
+                                 mean_fitness)
+    acc = 0.0
+    for i in range(n):
+        acc += votes[i]
+        votes[i] = acc
+    return acc
 
 
 @njit_inline
@@ -280,27 +303,12 @@ def delete_excess(pop, prm, rng, votes):
     total_f = 0.0
     for i in range(n):
         total_f += pop.fitness[i]
-    fitness, set_size, numerosity, experience = pop.fitness, pop.set_size, pop.numerosity, pop.experience
-    theta_del, delta = prm.theta_del, prm.delta
     while pop.meta[N_MICRO] > prm.n_max:
         n = pop.meta[N_MACRO]
-        mean_f = total_f / pop.meta[N_MICRO]
-        # deletion_vote, written out over single arrays; a numerosity of 1 (most classifiers)
-        # skips the division and the multiplication, whose results would be the same
-        acc = 0.0
-        weak = delta * mean_f
-        for i in range(n):
-            num = numerosity[i]
-            if num == 1:
-                micro_fitness = fitness[i]
-                vote = set_size[i]
-            else:
-                micro_fitness = fitness[i] / num
-                vote = set_size[i] * num
-            if experience[i] > theta_del and micro_fitness < weak:
-                vote *= mean_f / micro_fitness
-            acc += vote
-            votes[i] = acc
+        acc = cumulative_votes(pop.fitness, pop.set_size, pop.numerosity, pop.experience, n,
+                               prm.theta_del, prm.delta, total_f / pop.meta[N_MICRO], votes)
+        if not acc < np.inf:   # a zero micro-fitness (python's error model raised here before)
+            raise ZeroDivisionError("deletion vote of a classifier with zero fitness")
         point = rng.random() * acc
         victim = min(first_above(votes, n, point), n - 1)
         if pop.numerosity[victim] > 1:

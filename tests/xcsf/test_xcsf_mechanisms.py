@@ -299,6 +299,18 @@ def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
     assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2
 
 
+def test_deletion_of_a_zero_fitness_classifier_raises_as_before():
+    """An experienced classifier with fitness 0 has an infinite vote (mean_F / 0): the deletion
+    raises ZeroDivisionError, which the estimator reports as FloatingPointError; an inexperienced
+    one keeps its plain vote."""
+    with pytest.raises(ZeroDivisionError):
+        delete_excess(population([1.0, 0.0], [1, 1], experience=[100, 100]), params(n_max=1),
+                      np.random.default_rng(0), np.zeros(64))
+    pop = population([1.0, 0.0], [1, 1], experience=[100, 5])
+    delete_excess(pop, params(n_max=1), np.random.default_rng(0), np.zeros(64))
+    assert pop.meta[0] == 1 and pop.meta[1] == 1
+
+
 @numba.njit
 def _delete_excess_reference(pop, prm, rng, votes):
     """Deletion as ``deletion_vote`` states it, with every division and multiplication done."""
