@@ -1,0 +1,212 @@
+"""Where one learning iteration's time goes as N grows: matching, the match set's update, the GA.
+
+Run with the project venv, on a machine as quiet as you can find::
+
+    .venv/bin/python benchmarks/scaling_breakdown.py [--n-values 1600 6400 25600] [--window 20000]
+        [--seed 0] [--out docs/benchmarks/scaling_breakdown.json]
+
+Classic XCSF on y = sin(2 pi (x1 + x2)), the estimator's defaults (as ``scaling.py``). Each N is
+trained on fresh samples until its population is full plus as many iterations again (the steady
+state), then copies of that population are timed over ``--window`` fresh samples (CPU time):
+
+- ``full``: ``partial_fit`` in chunks of 1,000, as in ``scaling.py``;
+- ``no GA``: the same with ``theta_ga`` infinite (matching, covering, the update; nothing is born
+  or deleted); ``GA = full - no GA``;
+- ``matching``: ``learning.match`` alone for each input, in one compiled loop;
+- ``update = no GA - matching`` (the RLS and parameter updates of the match set and the rest of
+  the loop);
+- ``GA events``: iterations whose match set ran the GA, counted over 2,000 single steps of another
+  copy (a GA stamps the set and both offspring with the iteration);
+- ``deletion``: ``population.delete_excess`` removing two micro-classifiers (a GA event's two), in
+  a compiled loop; ``identical-condition scan``: ``find_same_condition`` over all rows (a child
+  that equals no row), the merge check of each offspring.
+
+``GA per event = GA / events``; of it, ``2 x scan + deletion`` is the part that grows with N
+whatever the match set. The last row compares each time with the previous N: cost that grows no
+faster than the match set would have ``time ratio <= [M] ratio``.
+
+Prints the table and writes the rows as JSON (``--out``).
+"""
+from __future__ import annotations
+
+import os
+
+for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ[_k] = "1"
+
+import argparse  # noqa: E402
+import copy  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+from scaling import loadavg, machine_meta, make_data, shown, warm_up, write_json  # noqa: E402
+from xcsf import XCSF  # noqa: E402
+from xcsf import learning  # noqa: E402
+from xcsf import population as P  # noqa: E402
+from xcsf._jit import size, static  # noqa: E402
+
+DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "scaling_breakdown.json")
+CHUNK = 1000
+REPS = 400
+
+
+@numba.njit
+def _matching(pop, prm, xs, mset, d2buf, kdim):
+    k = size(kdim)
+    total = 0
+    for s in range(xs.shape[0]):
+        total += learning.match(pop, prm, xs[s], k, mset, d2buf)
+    return total
+
+
+@numba.njit
+def _deletions(pop, prm, rng, votes, reps):
+    for _ in range(reps):
+        pop.meta[P.N_MICRO] += 2
+        pop.numerosity[0] += 2
+        P.delete_excess(pop, prm, rng, votes)
+
+
+@numba.njit
+def _scans(pop, new, reps):
+    found = 0
+    for _ in range(reps):
+        found += P.find_same_condition(pop.center, pop.stretch, pop.angle, new)
+    return found
+
+
+def _cpu(fn, *args):
+    c0 = time.process_time()
+    fn(*args)
+    return time.process_time() - c0
+
+
+def _stream(model, rng, n):
+    x, y = make_data(2, n, int(rng.integers(1 << 31)))
+    for s in range(0, n, CHUNK):
+        model.partial_fit(x[s:s + CHUNK], y[s:s + CHUNK])
+
+
+def _ga_events(model, rng, steps=2000):
+    x, y = make_data(2, steps, int(rng.integers(1 << 31)))
+    events = 0
+    for s in range(steps):
+        t = model.n_iter_
+        model.partial_fit(x[s:s + 1], y[s:s + 1])
+        n = model.population_.meta[P.N_MACRO]
+        events += bool(np.any(model.population_.timestamp[:n] == t))
+    return events / steps
+
+
+def breakdown(n_max: int, window: int, seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    model = XCSF(n_max=n_max, eps0=0.01, random_state=seed)
+    while not hasattr(model, "population_") or model.n_micro_ < n_max:
+        _stream(model, rng, CHUNK)
+    full_at = model.n_iter_
+    _stream(model, rng, full_at)
+    base = model
+    load = loadavg()[0]
+    per_it = lambda seconds: seconds / window * 1e6   # noqa: E731  (us per iteration)
+
+    full, no_ga = copy.deepcopy(base), copy.deepcopy(base)
+    no_ga.params_ = no_ga.params_._replace(theta_ga=float("inf"))
+    x, y = make_data(2, window, seed + 2)
+    t_full = t_no_ga = 0.0
+    for s in range(0, window, CHUNK):   # interleaved, so that a change of the machine's speed
+        for model_, add in ((full, True), (no_ga, False)):          # hits both alike
+            c0 = time.process_time()
+            model_.partial_fit(x[s:s + CHUNK], y[s:s + CHUNK])
+            if add:
+                t_full += time.process_time() - c0
+            else:
+                t_no_ga += time.process_time() - c0
+    full, t_no_ga = per_it(t_full), per_it(t_no_ga)
+
+    pop, prm = base.population_, base.params_
+    k = pop.center.shape[1]
+    cap = pop.center.shape[0]
+    xs = np.random.default_rng(seed + 1).random((window, k))
+    mset, d2buf = np.empty(cap, np.int64), np.empty(cap)
+    _matching(pop, prm, xs[:10], mset, d2buf, static(k))
+    c0 = time.process_time()
+    matched = _matching(pop, prm, xs, mset, d2buf, static(k))
+    t_match = per_it(time.process_time() - c0)
+
+    votes = np.empty(cap)
+    dele = copy.deepcopy(pop)
+    _deletions(dele, prm, np.random.default_rng(0), votes, 1)
+    t_del = _cpu(_deletions, dele, prm, np.random.default_rng(1), votes, REPS) / REPS * 1e6
+    n = pop.meta[P.N_MACRO]
+    scan = copy.deepcopy(pop)
+    P.copy_row(scan, 0, n)
+    scan.center[n, 0] = -1.0          # equals no row: the scan runs to the end
+    _scans(scan, n, 1)
+    t_scan = _cpu(_scans, scan, n, REPS) / REPS * 1e6
+
+    events = _ga_events(copy.deepcopy(base), rng)
+    ga = full - t_no_ga
+    return {
+        "n_max": n_max, "population_full_at": int(full_at), "macro_size": int(n),
+        "mean_match_set": matched / window, "window": window,
+        "us_full": full, "us_no_ga": t_no_ga, "us_matching": t_match,
+        "us_update": t_no_ga - t_match, "us_ga": ga, "ga_events_per_iteration": events,
+        "us_ga_per_event": ga / events if events else None,
+        "us_deletion_two": t_del, "us_identical_condition_scan": t_scan,
+        "us_growing_with_n_per_event": t_del + 2 * t_scan,
+        "ns_per_row_deletion_two": t_del / n * 1e3, "loadavg_before": load,
+    }
+
+
+def table(rows):
+    head = ["N", "macro", "mean [M]", "full us", "matching", "update", "GA", "GA events/it",
+            "GA us/event", "deletion (2)", "scan", "time ratio", "[M] ratio", "load"]
+    lines = [head]
+    prev = None
+    for r in rows:
+        ratio = "-" if prev is None else f"{r['us_full'] / prev['us_full']:.2f}x"
+        mratio = "-" if prev is None else f"{r['mean_match_set'] / prev['mean_match_set']:.2f}x"
+        ev = r["us_ga_per_event"]
+        lines.append([f"{r['n_max']}", f"{r['macro_size']}", f"{r['mean_match_set']:.0f}",
+                      f"{r['us_full']:.1f}", f"{r['us_matching']:.1f}", f"{r['us_update']:.1f}",
+                      f"{r['us_ga']:.1f}", f"{r['ga_events_per_iteration']:.3f}",
+                      "-" if ev is None else f"{ev:.1f}", f"{r['us_deletion_two']:.1f}",
+                      f"{r['us_identical_condition_scan']:.1f}", ratio, mratio,
+                      f"{r['loadavg_before']:.2f}"])
+        prev = r
+    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    out = ["  ".join(c.rjust(w) for c, w in zip(l, widths)) for l in lines]
+    out.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n-values", type=int, nargs="+", default=[1600, 6400, 25600])
+    ap.add_argument("--window", type=int, default=20_000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=DEFAULT_OUT)
+    args = ap.parse_args(argv)
+    meta = machine_meta(sys.argv)
+    meta["warmup_seconds"] = warm_up(args.seed)
+    rows = []
+    for n_max in args.n_values:
+        rows.append(breakdown(n_max, args.window, args.seed))
+        print(f"N = {n_max}: {rows[-1]['us_full']:.1f} us per iteration", flush=True)
+    print(table(rows))
+    write_json(args.out, {"meta": meta, "rows": rows})
+    print(f"wrote {shown(args.out)}")
+
+
+if __name__ == "__main__":
+    main()
