@@ -12,7 +12,9 @@ samples, seed 0), then, on the trained model:
   matching alone (``learning.match_sets``: 2,000 samples in one compiled call);
 * measures the core's peak: a numba loop of 32 independent multiply-add chains over 4 doubles
   (the kernels are compiled without fast-math, so LLVM does not fuse ``a * b + c``: the relevant
-  peak is separate multiplies and adds; the FMA peak is printed too).
+  peak is separate multiplies and adds; the FMA peak is printed too). The peak is measured again
+  right before and right after each row's timings, and the row is set against their mean: this
+  shared machine's speed has been seen to change by 1.7x between runs minutes apart.
 
 Prints a table and writes ``docs/benchmarks/limits.json`` (``--out``)::
 
@@ -21,7 +23,6 @@ Prints a table and writes ``docs/benchmarks/limits.json`` (``--out``)::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -34,6 +35,7 @@ ROOT = os.path.dirname(HERE)
 sys.path[:0] = [HERE, ROOT]
 
 import problems  # noqa: E402
+from scaling import write_json  # noqa: E402
 from xcsf import XCSF, learning  # noqa: E402
 
 
@@ -50,7 +52,7 @@ _mul_add_chains = numba.njit(_chains)                 # as the kernels compile: 
 _fma_chains = numba.njit(fastmath=True)(_chains)      # a * b + c fused into one FMA
 
 
-def peak(kernel, reps=200_000):
+def peak(kernel, reps=50_000):
     kernel(10, 0.999, 1e-3)
     best = 1e9
     for _ in range(5):
@@ -81,6 +83,7 @@ def row(problem, n_max, iterations, seed=0):
     cond = (xt[:2000] - model.condition_low_) / model.condition_scale_
     cond = np.ascontiguousarray(cond)
     learning.match_sets(pop, prm, cond[:10], work_i, work_f)
+    before = peak(_mul_add_chains)
     t = time.process_time()
     rows, offsets = learning.match_sets(pop, prm, cond, work_i, work_f)   # one call: no Python
     match_s = (time.process_time() - t) / len(cond)
@@ -89,12 +92,14 @@ def row(problem, n_max, iterations, seed=0):
     t = time.process_time()
     model.partial_fit(x[iterations:], y[iterations:])
     iter_s = (time.process_time() - t) / 20_000
+    after = peak(_mul_add_chains)
     flops_match = n_macro * (2 * k * k + k)
     flops_update = n_match * update_flops(p, m)
     return {"problem": problem, "n_max": n_max, "k": k, "p": p, "m": m, "n_macro": n_macro,
             "mean_match_set": round(n_match, 1), "flops_match": flops_match,
             "flops_update": round(flops_update), "flops_iteration": round(flops_match + flops_update),
-            "us_per_iteration": iter_s * 1e6, "us_matching": match_s * 1e6}
+            "us_per_iteration": iter_s * 1e6, "us_matching": match_s * 1e6,
+            "peak_before": before, "peak_after": after, "peak_flops_mul_add": 0.5 * (before + after)}
 
 
 def main(argv=None):
@@ -106,23 +111,23 @@ def main(argv=None):
     a = ap.parse_args(argv)
     peak_ma, peak_fma = peak(_mul_add_chains), peak(_fma_chains)
     rows = [row(pr, n, a.iterations) for pr in a.problems for n in a.n_max]
-    print(f"peak (one core): {peak_ma / 1e9:.1f} Gflop/s with separate multiply and add "
-          f"(the kernels' code), {peak_fma / 1e9:.1f} Gflop/s with FMA")
+    print(f"peak (one core, at the start): {peak_ma / 1e9:.1f} Gflop/s with separate multiply and "
+          f"add (the kernels' code), {peak_fma / 1e9:.1f} Gflop/s with FMA; each row against its own "
+          f"(before and after: {min(r['peak_before'] for r in rows) / 1e9:.1f}-"
+          f"{max(r['peak_after'] for r in rows) / 1e9:.1f} Gflop/s)")
     head = (f"{'problem':8} {'N':>5} {'N_macro':>7} {'|M|':>6} {'flops/it':>9} {'us/it':>7} "
             f"{'us at peak':>10} {'x of peak':>9} {'us match':>8} {'match flops at peak':>19}")
     print(head)
     for r in rows:
-        r["us_at_peak"] = r["flops_iteration"] / peak_ma * 1e6
+        top = r["peak_flops_mul_add"]
+        r["us_at_peak"] = r["flops_iteration"] / top * 1e6
         r["times_the_limit"] = r["us_per_iteration"] / r["us_at_peak"]
-        r["us_matching_at_peak"] = r["flops_match"] / peak_ma * 1e6
+        r["us_matching_at_peak"] = r["flops_match"] / top * 1e6
         print(f"{r['problem']:8} {r['n_max']:5d} {r['n_macro']:7d} {r['mean_match_set']:6.1f} "
               f"{r['flops_iteration']:9,d} {r['us_per_iteration']:7.1f} {r['us_at_peak']:10.2f} "
               f"{r['times_the_limit']:9.1f} {r['us_matching']:8.1f} {r['us_matching_at_peak']:19.2f}")
-    os.makedirs(os.path.dirname(a.out), exist_ok=True)
-    with open(a.out, "w") as f:
-        json.dump({"peak_flops_mul_add": peak_ma, "peak_flops_fma": peak_fma,
-                   "loadavg_before": os.getloadavg()[0], "rows": rows}, f, indent=1)
-        f.write("\n")
+    write_json(a.out, {"peak_flops_mul_add": peak_ma, "peak_flops_fma": peak_fma,
+                       "loadavg_before": os.getloadavg()[0], "rows": rows})
 
 
 if __name__ == "__main__":

@@ -32,6 +32,13 @@ Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untim
 
 The shares of the second run are the numbers to quote; the profile shows which functions are inside.
 Per step means per test and step (the suite's total steps).
+
+Distance to the arithmetic limit (``limits.py`` for learning): the flops of a step are counted for
+the matching (``N_macro (2 k^2 + k)``, as in ``limits.py``) and the Jacobian (per match-set member a
+multiply-add per weight, ``2 m (p - 1)``, and the fitness sum), with the mean match-set size over
+the suite's postures (a third, counting run); the controller's few hundred flops and MuJoCo's
+kinematics are not counted. At the core's multiply-add peak (``limits.peak``) they would take
+``us at peak``; ``x peak`` is the measured time per step over it.
 """
 
 from __future__ import annotations
@@ -144,6 +151,62 @@ def breakdown(model, method, tests, engine) -> dict:
             "share": {k: v / wall for k, v in parts.items()}}
 
 
+def mean_match_set(model, method, tests) -> float:
+    """Mean match-set size per posture over one lockstep run of the suite."""
+    from tasks.closed_loop import run_suite
+    from xcsf import learning
+
+    original, sizes = learning.match_sets, [0, 0]
+
+    def counted(*args, **kw):
+        rows, offsets = original(*args, **kw)
+        sizes[0] += int(offsets[-1])
+        sizes[1] += len(offsets) - 1
+        return rows, offsets
+
+    learning.match_sets = counted
+    try:
+        run_suite(model, method, tests, engine="lockstep")
+    finally:
+        learning.match_sets = original
+    return sizes[0] / max(sizes[1], 1)
+
+
+def limit(model, rows, match_size, peak_before) -> dict:
+    """Flops of one suite step against the core's multiply-add peak (see the module's docstring),
+    the mean of ``peak_before`` (measured before the runs) and the peak now."""
+    from limits import _mul_add_chains, peak
+
+    peak_after = peak(_mul_add_chains)
+    pop = model.xcsf.population_
+    k, m, p = pop.center.shape[1], pop.weights.shape[1], pop.weights.shape[2]
+    matching = model.n_macro * (2 * k * k + k)
+    jacobian = match_size * (2 * m * (p - 1) + 1)
+    top = 0.5 * (peak_before + peak_after)
+    out = {"peak_flops_mul_add": top, "peak_before": peak_before, "peak_after": peak_after, "k": k, "m": m, "p": p, "mean_match_set": match_size,
+           "flops_matching": matching, "flops_jacobian": jacobian, "rows": []}
+    for r in rows:
+        at_peak = 1e6 * (matching + jacobian) / top
+        out["rows"].append({"method": r["method"], "engine": r["engine"], "us_per_step": r["us_per_step"],
+                            "us_at_peak": at_peak, "x_peak": r["us_per_step"] / at_peak,
+                            "matching_us": r["us_per_step_by_part"]["matching"],
+                            "matching_us_at_peak": 1e6 * matching / top})
+    return out
+
+
+def limit_table(lim) -> str:
+    head = ["method", "engine", "flops/step", "us/step", "us at peak", "x peak", "matching us (at peak)"]
+    flops = lim["flops_matching"] + lim["flops_jacobian"]
+    lines = [head] + [[r["method"], r["engine"], f"{flops:,.0f}", f"{r['us_per_step']:.1f}",
+                       f"{r['us_at_peak']:.2f}", f"{r['x_peak']:.1f}",
+                       f"{r['matching_us']:.1f} ({r['matching_us_at_peak']:.2f})"] for r in lim["rows"]]
+    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    out = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths)))
+           for l in lines]
+    out.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
 def profile(model, method, tests, top, engine) -> dict:
     from tasks.closed_loop import run_suite
 
@@ -211,6 +274,8 @@ def main(argv=None) -> int:
         for engine in a.engines:
             run_suite(model, method, tests[:3], max_steps=50, engine=engine)
 
+    from limits import _mul_add_chains, peak
+    peak_before = peak(_mul_add_chains)
     profiles, shares = [], []
     for engine in a.engines:
         for method in a.methods:
@@ -218,8 +283,9 @@ def main(argv=None) -> int:
             profiles.append(profile(model, method, tests, a.top, engine))
             print(f"{method}, {engine}: breakdown ...", file=sys.stderr, flush=True)
             shares.append(breakdown(model, method, tests, engine))
+    lim = limit(model, shares, mean_match_set(model, a.methods[0], tests), peak_before)
     meta["loadavg_end"] = loadavg()
-    write_json(a.out, {"meta": meta, "breakdown": shares, "profiles": profiles})
+    write_json(a.out, {"meta": meta, "breakdown": shares, "profiles": profiles, "limit": lim})
 
     print(f"model: {meta['model']} ({how}; {model.n_iter:,} iterations, {model.n_macro:,} macro-classifiers), "
           f"78 tests at test border {a.border:g}")
@@ -230,6 +296,10 @@ def main(argv=None) -> int:
             print(p["text"][key])
     print("\n=== per-step breakdown without the profiler (wall time) ===")
     print(share_table(shares))
+    print(f"\n=== distance to the arithmetic limit (peak {lim['peak_flops_mul_add'] / 1e9:.1f} Gflop/s: "
+          f"{lim['peak_before'] / 1e9:.1f} before the runs, {lim['peak_after'] / 1e9:.1f} after; "
+          f"k = {lim['k']}, {model.n_macro:,} classifiers, mean match set {lim['mean_match_set']:.0f}) ===")
+    print(limit_table(lim))
     print(f"load average (1, 5, 15 min): start {meta['loadavg_start']}, end {meta['loadavg_end']}")
     print(f"\nwritten to {shown(a.out)}")
     return 0
