@@ -112,6 +112,9 @@ def breakdown(n_max: int, window: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     model = XCSF(n_max=n_max, eps0=0.01, random_state=seed)
     while not hasattr(model, "population_") or model.n_micro_ < n_max:
+        if getattr(model, "n_iter_", 0) >= 100 * n_max:
+            raise SystemExit(f"N = {n_max}: the population is not full after "
+                             f"{model.n_iter_:,} iterations; no steady state to time")
         _stream(model, rng, CHUNK)
     full_at = model.n_iter_
     _stream(model, rng, full_at)
