@@ -7,7 +7,9 @@ Run with the project venv, on a machine as quiet as you can find::
 
 Classic XCSF on y = sin(2 pi (x1 + x2)), the estimator's defaults (as ``scaling.py``). Each N is
 trained on fresh samples until its population is full plus as many iterations again (the steady
-state), then copies of that population are timed over ``--window`` fresh samples (CPU time):
+state), then copies of that population are timed over ``--window`` fresh samples (CPU time), all N
+in the same rounds of 1,000 iterations (the machine's speed may change during a run; so it changes
+every row alike, and the ratios between rows hold):
 
 - ``full``: ``partial_fit`` in chunks of 1,000, as in ``scaling.py``;
 - ``no GA``: the same with ``theta_ga`` infinite (matching, covering, the update; nothing is born
@@ -18,12 +20,13 @@ state), then copies of that population are timed over ``--window`` fresh samples
 - ``GA events``: iterations whose match set ran the GA, counted over 2,000 single steps of another
   copy (a GA stamps the set and both offspring with the iteration);
 - ``deletion``: ``population.delete_excess`` removing two micro-classifiers (a GA event's two), in
-  a compiled loop; ``identical-condition scan``: ``find_same_condition`` over all rows (a child
-  that equals no row), the merge check of each offspring.
+  a compiled loop, after an untimed call (caches warm);
+- ``identical-condition scan``: ``find_same_condition`` over all rows (a child that equals no
+  row), the merge check of each offspring.
 
 ``GA per event = GA / events``; of it, ``2 x scan + deletion`` is the part that grows with N
-whatever the match set. The last row compares each time with the previous N: cost that grows no
-faster than the match set would have ``time ratio <= [M] ratio``.
+whatever the match set. Each row's ``time ratio`` is its full time over the previous N's: a cost
+that grows no faster than the match set would have ``time ratio <= [M] ratio``.
 
 Prints the table and writes the rows as JSON (``--out``).
 """
@@ -85,12 +88,6 @@ def _scans(pop, new, reps):
     return found
 
 
-def _cpu(fn, *args):
-    c0 = time.process_time()
-    fn(*args)
-    return time.process_time() - c0
-
-
 def _stream(model, rng, n):
     x, y = make_data(2, n, int(rng.integers(1 << 31)))
     for s in range(0, n, CHUNK):
@@ -108,7 +105,8 @@ def _ga_events(model, rng, steps=2000):
     return events / steps
 
 
-def breakdown(n_max: int, window: int, seed: int) -> dict:
+def steady_model(n_max: int, seed: int) -> XCSF:
+    """A model trained on fresh samples until its population is full, then as long again."""
     rng = np.random.default_rng(seed)
     model = XCSF(n_max=n_max, eps0=0.01, random_state=seed)
     while not hasattr(model, "population_") or model.n_micro_ < n_max:
@@ -118,57 +116,95 @@ def breakdown(n_max: int, window: int, seed: int) -> dict:
         _stream(model, rng, CHUNK)
     full_at = model.n_iter_
     _stream(model, rng, full_at)
-    base = model
+    model.full_at_ = full_at
+    return model
+
+
+class _Timings:
+    """The copies and work arrays of one N, and its CPU seconds per measurement."""
+
+    def __init__(self, base, seed, window):
+        self.base = base
+        self.full, self.no_ga = copy.deepcopy(base), copy.deepcopy(base)
+        self.no_ga.params_ = self.no_ga.params_._replace(theta_ga=float("inf"))
+        self.x, self.y = make_data(2, window, seed + 2)
+        pop = base.population_
+        k, cap = pop.center.shape[1], pop.center.shape[0]
+        self.kdim = static(k)
+        self.xs = np.random.default_rng(seed + 1).random((window, k))
+        self.mset, self.d2buf, self.votes = np.empty(cap, np.int64), np.empty(cap), np.empty(cap)
+        self.deletion = copy.deepcopy(pop)
+        self.n = int(pop.meta[P.N_MACRO])
+        self.scan = copy.deepcopy(pop)
+        P.copy_row(self.scan, 0, self.n)
+        self.scan.center[self.n, 0] = -1.0       # equals no row: the scan runs to the end
+        self.cpu = dict.fromkeys(("full", "no_ga", "matching", "deletion", "scan"), 0.0)
+        self.matched = 0
+        self.run_matching(slice(0, 10), count=False)   # compile (or load) the harnesses
+        _deletions(self.deletion, base.params_, np.random.default_rng(0), self.votes, 1)
+        _scans(self.scan, self.n, 1)
+
+    def _timed(self, key, fn, *args):
+        c0 = time.process_time()
+        out = fn(*args)
+        self.cpu[key] += time.process_time() - c0
+        return out
+
+    def run_chunk(self, s):
+        self._timed("full", self.full.partial_fit, self.x[s:s + CHUNK], self.y[s:s + CHUNK])
+        self._timed("no_ga", self.no_ga.partial_fit, self.x[s:s + CHUNK], self.y[s:s + CHUNK])
+
+    def run_matching(self, rows, count=True):
+        pop, prm = self.base.population_, self.base.params_
+        m = self._timed("matching", _matching, pop, prm, self.xs[rows], self.mset, self.d2buf,
+                        self.kdim)
+        if count:
+            self.matched += m
+        else:
+            self.cpu["matching"] = 0.0
+
+    def run_harnesses(self, reps, seed):
+        """The deletion and the scan, each after one untimed call: with its rows in the caches, as
+        after the match set's update (the other N's rounds in between would leave them cold)."""
+        prm = self.base.params_
+        _deletions(self.deletion, prm, np.random.default_rng(seed), self.votes, 1)
+        _scans(self.scan, self.n, 1)
+        self._timed("deletion", _deletions, self.deletion, prm, np.random.default_rng(seed),
+                    self.votes, reps)
+        self._timed("scan", _scans, self.scan, self.n, reps)
+
+
+def breakdown(n_values, window: int, seed: int) -> list:
+    """One row per N. Every N is timed in the same rounds, chunk by chunk, so that a change of the
+    machine's speed during the run hits all N alike and the ratios between rows hold."""
+    models = [steady_model(n, seed) for n in n_values]
     load = loadavg()[0]
-    per_it = lambda seconds: seconds / window * 1e6   # noqa: E731  (us per iteration)
-
-    full, no_ga = copy.deepcopy(base), copy.deepcopy(base)
-    no_ga.params_ = no_ga.params_._replace(theta_ga=float("inf"))
-    x, y = make_data(2, window, seed + 2)
-    t_full = t_no_ga = 0.0
-    for s in range(0, window, CHUNK):   # interleaved, so that a change of the machine's speed
-        for model_, add in ((full, True), (no_ga, False)):          # hits both alike
-            c0 = time.process_time()
-            model_.partial_fit(x[s:s + CHUNK], y[s:s + CHUNK])
-            if add:
-                t_full += time.process_time() - c0
-            else:
-                t_no_ga += time.process_time() - c0
-    full, t_no_ga = per_it(t_full), per_it(t_no_ga)
-
-    pop, prm = base.population_, base.params_
-    k = pop.center.shape[1]
-    cap = pop.center.shape[0]
-    xs = np.random.default_rng(seed + 1).random((window, k))
-    mset, d2buf = np.empty(cap, np.int64), np.empty(cap)
-    _matching(pop, prm, xs[:10], mset, d2buf, static(k))
-    c0 = time.process_time()
-    matched = _matching(pop, prm, xs, mset, d2buf, static(k))
-    t_match = per_it(time.process_time() - c0)
-
-    votes = np.empty(cap)
-    dele = copy.deepcopy(pop)
-    _deletions(dele, prm, np.random.default_rng(0), votes, 1)
-    t_del = _cpu(_deletions, dele, prm, np.random.default_rng(1), votes, REPS) / REPS * 1e6
-    n = pop.meta[P.N_MACRO]
-    scan = copy.deepcopy(pop)
-    P.copy_row(scan, 0, n)
-    scan.center[n, 0] = -1.0          # equals no row: the scan runs to the end
-    _scans(scan, n, 1)
-    t_scan = _cpu(_scans, scan, n, REPS) / REPS * 1e6
-
-    events = _ga_events(copy.deepcopy(base), rng)
-    ga = full - t_no_ga
-    return {
-        "n_max": n_max, "population_full_at": int(full_at), "macro_size": int(n),
-        "mean_match_set": matched / window, "window": window,
-        "us_full": full, "us_no_ga": t_no_ga, "us_matching": t_match,
-        "us_update": t_no_ga - t_match, "us_ga": ga, "ga_events_per_iteration": events,
-        "us_ga_per_event": ga / events if events else None,
-        "us_deletion_two": t_del, "us_identical_condition_scan": t_scan,
-        "us_growing_with_n_per_event": t_del + 2 * t_scan,
-        "ns_per_row_deletion_two": t_del / n * 1e3, "loadavg_before": load,
-    }
+    timings = [_Timings(m, seed, window) for m in models]
+    rounds = window // CHUNK
+    for r in range(rounds):
+        for t in timings:
+            t.run_chunk(r * CHUNK)
+            t.run_matching(slice(r * CHUNK, (r + 1) * CHUNK))
+            t.run_harnesses(max(1, REPS // rounds), seed + r)
+    reps = rounds * max(1, REPS // rounds)
+    rows = []
+    for n_max, t in zip(n_values, timings):
+        per_it = {k: v / window * 1e6 for k, v in t.cpu.items()}   # us per iteration
+        events = _ga_events(copy.deepcopy(t.base), np.random.default_rng(seed + 3))
+        ga = per_it["full"] - per_it["no_ga"]
+        t_del = t.cpu["deletion"] / reps * 1e6
+        t_scan = t.cpu["scan"] / reps * 1e6
+        rows.append({
+            "n_max": n_max, "population_full_at": int(t.base.full_at_), "macro_size": t.n,
+            "mean_match_set": t.matched / window, "window": window,
+            "us_full": per_it["full"], "us_no_ga": per_it["no_ga"], "us_matching": per_it["matching"],
+            "us_update": per_it["no_ga"] - per_it["matching"], "us_ga": ga,
+            "ga_events_per_iteration": events, "us_ga_per_event": ga / events if events else None,
+            "us_deletion_two": t_del, "us_identical_condition_scan": t_scan,
+            "us_growing_with_n_per_event": t_del + 2 * t_scan,
+            "ns_per_row_deletion_two": t_del / t.n * 1e3, "loadavg_before": load,
+        })
+    return rows
 
 
 def table(rows):
@@ -202,10 +238,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     meta = machine_meta(sys.argv)
     meta["warmup_seconds"] = warm_up(args.seed)
-    rows = []
-    for n_max in args.n_values:
-        rows.append(breakdown(n_max, args.window, args.seed))
-        print(f"N = {n_max}: {rows[-1]['us_full']:.1f} us per iteration", flush=True)
+    rows = breakdown(args.n_values, args.window, args.seed)
     print(table(rows))
     write_json(args.out, {"meta": meta, "rows": rows})
     print(f"wrote {shown(args.out)}")
