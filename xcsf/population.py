@@ -262,8 +262,9 @@ def cumulative_votes(fitness, set_size, numerosity, experience, n, theta_del, de
     """The running sum of the deletion votes of rows ``< n`` into ``votes[:n]``; returns the total.
 
     Two passes: the votes first, with no dependence between rows (numpy's error model: no
-    zero-division branches), then their sum in row order, the one chain of additions. In one loop
-    the chain waited for each vote's branches and divisions: twice the time per row."""
+    zero-division branches), then their sum in row order, the one chain of additions, which in a
+    single loop waited for each row's branches and divisions (at N = 25600 the two passes take
+    11-25% less time; at 6400 the same, ``benchmarks/README.md``)."""
     weak = delta * mean_fitness
     for i in range(n):
         votes[i] = deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak,
@@ -294,8 +295,8 @@ def first_above(cumulative, n, point):
 def delete_excess(pop, prm, rng, votes):
     """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``.
 
-    ``votes`` is a work array (at least the capacity) for the cumulative deletion votes; one pass
-    over the population per deleted micro-classifier, and the fitness sum is kept up to date.
+    ``votes`` is a work array (at least the capacity) for the cumulative deletion votes
+    (``cumulative_votes``, once per deleted micro-classifier); the fitness sum is kept up to date.
     """
     if pop.meta[N_MICRO] <= prm.n_max:
         return
