@@ -132,7 +132,8 @@ class _Timings:
         k, cap = pop.center.shape[1], pop.center.shape[0]
         self.kdim = static(k)
         self.xs = np.random.default_rng(seed + 1).random((window, k))
-        self.mset, self.d2buf, self.votes = np.empty(cap, np.int64), np.empty(cap), np.empty(cap)
+        self.mset, self.d2buf = np.empty(cap, np.int64), np.empty(cap)
+        self.votes = np.empty(P.votes_length(cap))
         self.deletion = copy.deepcopy(pop)
         self.n = int(pop.meta[P.N_MACRO])
         self.scan = copy.deepcopy(pop)

@@ -256,24 +256,72 @@ def deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak,
     return vote
 
 
-@njit_vec
-def cumulative_votes(fitness, set_size, numerosity, experience, n, theta_del, delta, mean_fitness,
-                     votes):
-    """The running sum of the deletion votes of rows ``< n`` into ``votes[:n]``; returns the total.
+#: Rows per block of the deletion roulette: the votes are summed block by block in four lanes
+#: (independent chains of additions), and a draw walks the blocks' running sums, then one block.
+BLOCK = 256
 
-    Two passes: the votes first, with no dependence between rows (numpy's error model: no
-    zero-division branches), then their sum in row order, the one chain of additions, which in a
-    single loop waited for each row's branches and divisions (at N = 25600 the two passes take
-    11-25% less time; at 6400 the same, ``benchmarks/README.md``)."""
+
+def votes_length(capacity):
+    """Length of the deletion's work array for a population of ``capacity`` rows: a vote per row,
+    then a running sum per block."""
+    return capacity + (capacity + BLOCK - 1) // BLOCK
+
+
+@njit_inline
+def lane_sum(a, lo, hi):
+    """``a[lo:hi].sum()`` in four interleaved lanes, combined as (l0 + l1) + (l2 + l3): a fixed
+    order, so the same bits on every machine, and four chains of additions instead of one."""
+    s0 = s1 = s2 = s3 = 0.0
+    i = lo
+    while i + 4 <= hi:
+        s0 += a[i]
+        s1 += a[i + 1]
+        s2 += a[i + 2]
+        s3 += a[i + 3]
+        i += 4
+    while i < hi:
+        s0 += a[i]
+        i += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit_vec
+def block_votes(fitness, set_size, numerosity, experience, n, theta_del, delta, mean_fitness,
+                votes):
+    """The deletion votes of rows ``< n`` into ``votes[:n]`` and the running sums of their blocks
+    of ``BLOCK`` rows into ``votes[n:n + blocks]``; returns the total.
+
+    The votes come first, with no dependence between rows (numpy's error model: no zero-division
+    branches), then ``lane_sum`` per block. One running sum over all rows, in row order, would be a
+    single chain of additions, each waiting for the last. This order changes the sums' last bits,
+    so a draw within rounding of the boundary between two rows could pick the other one: the same
+    roulette, and in the checks of ``benchmarks/README.md`` no draw did."""
     weak = delta * mean_fitness
     for i in range(n):
         votes[i] = deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak,
                                  mean_fitness)
     acc = 0.0
-    for i in range(n):
-        acc += votes[i]
-        votes[i] = acc
+    for b in range((n + BLOCK - 1) // BLOCK):
+        acc += lane_sum(votes, b * BLOCK, min(n, b * BLOCK + BLOCK))
+        votes[n + b] = acc
     return acc
+
+
+@njit_inline
+def roulette_pick(votes, n, point):
+    """The row the draw ``point`` (in ``[0, total)``) lands on, from ``block_votes``' array: the
+    first block whose running sum passes it, then the first row of that block whose running sum
+    (from the blocks before) does; the block's last row if rounding leaves none."""
+    blocks = (n + BLOCK - 1) // BLOCK
+    sums = votes[n:n + blocks]
+    b = min(first_above(sums, blocks, point), blocks - 1)
+    acc = sums[b - 1] if b > 0 else 0.0
+    stop = min(n, b * BLOCK + BLOCK)
+    for i in range(b * BLOCK, stop):
+        acc += votes[i]
+        if acc > point:
+            return i
+    return stop - 1
 
 
 @njit_inline
@@ -295,23 +343,22 @@ def first_above(cumulative, n, point):
 def delete_excess(pop, prm, rng, votes):
     """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``.
 
-    ``votes`` is a work array (at least the capacity) for the cumulative deletion votes
-    (``cumulative_votes``, once per deleted micro-classifier); the fitness sum is kept up to date.
+    ``votes`` is a work array of at least ``votes_length(capacity)`` for the votes and their block
+    sums (``block_votes``, once per deleted micro-classifier); the fitness sum is kept up to date.
     """
     if pop.meta[N_MICRO] <= prm.n_max:
         return
     n = pop.meta[N_MACRO]
-    total_f = 0.0
-    for i in range(n):
-        total_f += pop.fitness[i]
+    if votes.shape[0] < n + (n + BLOCK - 1) // BLOCK:
+        raise ValueError("the deletion's work array is shorter than votes_length(rows)")
+    total_f = lane_sum(pop.fitness, 0, n)
     while pop.meta[N_MICRO] > prm.n_max:
         n = pop.meta[N_MACRO]
-        acc = cumulative_votes(pop.fitness, pop.set_size, pop.numerosity, pop.experience, n,
-                               prm.theta_del, prm.delta, total_f / pop.meta[N_MICRO], votes)
-        if not acc < np.inf:   # a zero micro-fitness (python's error model raised here before)
+        total = block_votes(pop.fitness, pop.set_size, pop.numerosity, pop.experience, n,
+                            prm.theta_del, prm.delta, total_f / pop.meta[N_MICRO], votes)
+        if not total < np.inf:   # a zero micro-fitness (python's error model raised here before)
             raise ZeroDivisionError("deletion vote of a classifier with zero fitness")
-        point = rng.random() * acc
-        victim = min(first_above(votes, n, point), n - 1)
+        victim = roulette_pick(votes, n, rng.random() * total)
         if pop.numerosity[victim] > 1:
             # a micro-classifier leaves; fitness is kept per macro-classifier as in XCS
             pop.numerosity[victim] -= 1

@@ -10,7 +10,8 @@ import pytest
 from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2, identity,
                              largest_singular_value, rotation_matrix, write_transform)
 from xcsf.evolution import tournament
-from xcsf.population import Params, allocate, delete_excess, first_above, remove_row
+from xcsf.population import (BLOCK, Params, allocate, block_votes, delete_excess, first_above, lane_sum,
+                             remove_row, roulette_pick, votes_length)
 from xcsf.rls import reset_gain, rls_update
 
 
@@ -309,6 +310,41 @@ def test_deletion_of_a_zero_fitness_classifier_raises_as_before():
     pop = population([1.0, 0.0], [1, 1], experience=[100, 5])
     delete_excess(pop, params(n_max=1), np.random.default_rng(0), np.zeros(64))
     assert pop.meta[0] == 1 and pop.meta[1] == 1
+
+
+def test_lane_sum_adds_in_four_lanes_in_a_fixed_order():
+    """(l0 + l1) + (l2 + l3), lane j over the rows j, j + 4, ...; the tail goes to lane 0. Chosen
+    so that this order and the row order give different sums."""
+    a = np.array([1e16, 1.0, -1e16, 1.0, 3.0, 0.5, 0.25, 0.125, 7.0])
+    lanes = [a[0] + a[4] + a[8], a[1] + a[5], a[2] + a[6], a[3] + a[7]]
+    assert lane_sum(a, 0, 9) == (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+    assert lane_sum(a, 0, 4) == 0.0 and sum(a[:4].tolist()) == 1.0   # the row order differs
+    assert lane_sum(a, 2, 3) == -1e16 and lane_sum(a, 5, 5) == 0.0
+
+
+@pytest.mark.parametrize("n", [1, 3, BLOCK - 1, BLOCK, BLOCK + 1, 3 * BLOCK + 17])
+def test_roulette_pick_is_the_first_row_whose_running_vote_passes_the_draw(n):
+    """Against np.searchsorted over np.cumsum of the same votes, for draws away from the rows'
+    boundaries (there the two orders of addition may round apart), across block boundaries."""
+    g = np.random.default_rng(n)
+    fitness, set_size = 0.5 + g.random(n), 1.0 + 20 * g.random(n)
+    numerosity, experience = g.integers(1, 4, n), g.integers(0, 50, n)
+    votes = np.zeros(votes_length(n))
+    total = block_votes(fitness, set_size, numerosity, experience, n, 20.0, 0.1, 1.0, votes)
+    cum = np.cumsum(votes[:n])
+    assert total == pytest.approx(cum[-1], rel=1e-12)
+    edges = np.concatenate([[0.0], cum])
+    for point in np.concatenate([[0.0, total * (1 - 1e-9)], g.random(300) * total]):
+        i = int(np.searchsorted(cum, point, side="right"))
+        if min(abs(point - edges[i]), abs(edges[i + 1] - point)) > 1e-9 * total:
+            assert roulette_pick(votes, n, point) == i
+
+
+def test_deletion_refuses_a_short_work_array():
+    pop = population([1.0] * 300, [1] * 300)
+    with pytest.raises(ValueError, match="votes_length"):
+        delete_excess(pop, params(n_max=299), np.random.default_rng(0), np.zeros(300))
+    assert votes_length(300) == 302 and votes_length(256) == 257
 
 
 @numba.njit
