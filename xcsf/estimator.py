@@ -36,8 +36,7 @@ from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, Condi
 from .checkpoint import check_checkpoint_file, check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
 from .io import ModelFile, ModelFileError, read_model_file, write_model_file
-from .population import (COMPACTING, COMPACTIONS, N_MACRO, N_MICRO, Params, Population, allocate, in_layout,
-                         votes_length)
+from .population import COMPACTING, COMPACTIONS, N_MACRO, N_MICRO, Params, Population, allocate, in_layout, votes_length
 
 __all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "ModelInUseError",
            "ConditionRangeWarning"]
@@ -215,10 +214,9 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def _work(self):
         cap = self.population_.center.shape[0]
-        n_f = cap + votes_length(cap)   # distances, then the deletion's votes
-        if getattr(self, "_work_f", None) is None or self._work_f.shape[0] != n_f:
+        if getattr(self, "_work_f", None) is None or self._work_f.shape[0] != cap + votes_length(cap):
             self._work_i = np.zeros(2 * cap, np.int64)
-            self._work_f = np.zeros(n_f)
+            self._work_f = np.zeros(cap + votes_length(cap))   # distances, then the deletion's votes
         return self._work_i, self._work_f
 
     def _exclusive(self, what: str, wait: bool = True) -> Held:  # see xcsf._concurrency
