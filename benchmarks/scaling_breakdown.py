@@ -141,9 +141,7 @@ class _Timings:
         self.scan.center[self.n, 0] = -1.0       # equals no row: the scan runs to the end
         self.cpu = dict.fromkeys(("full", "no_ga", "matching", "deletion", "scan"), 0.0)
         self.matched = 0
-        self.run_matching(slice(0, 10), count=False)   # compile (or load) the harnesses
-        _deletions(self.deletion, base.params_, np.random.default_rng(0), self.votes, 1)
-        _scans(self.scan, self.n, 1)
+        _matching(pop, base.params_, self.xs[:10], self.mset, self.d2buf, self.kdim)   # compile
 
     def _timed(self, key, fn, *args):
         c0 = time.process_time()
@@ -155,14 +153,10 @@ class _Timings:
         self._timed("full", self.full.partial_fit, self.x[s:s + CHUNK], self.y[s:s + CHUNK])
         self._timed("no_ga", self.no_ga.partial_fit, self.x[s:s + CHUNK], self.y[s:s + CHUNK])
 
-    def run_matching(self, rows, count=True):
+    def run_matching(self, rows):
         pop, prm = self.base.population_, self.base.params_
-        m = self._timed("matching", _matching, pop, prm, self.xs[rows], self.mset, self.d2buf,
-                        self.kdim)
-        if count:
-            self.matched += m
-        else:
-            self.cpu["matching"] = 0.0
+        self.matched += self._timed("matching", _matching, pop, prm, self.xs[rows], self.mset,
+                                    self.d2buf, self.kdim)
 
     def run_harnesses(self, reps, seed):
         """The deletion and the scan, each after one untimed call: with its rows in the caches, as

@@ -263,8 +263,15 @@ BLOCK = 256
 
 def votes_length(capacity):
     """Length of the deletion's work array for a population of ``capacity`` rows: a vote per row,
-    then a running sum per block."""
+    then a running sum per block (``n_blocks``; plain Python here, so the estimator compiles
+    nothing to size its work arrays)."""
     return capacity + (capacity + BLOCK - 1) // BLOCK
+
+
+@njit_inline
+def n_blocks(n):
+    """Blocks of ``BLOCK`` rows that cover ``n`` rows."""
+    return (n + BLOCK - 1) // BLOCK
 
 
 @njit_inline
@@ -301,7 +308,7 @@ def block_votes(fitness, set_size, numerosity, experience, n, theta_del, delta, 
         votes[i] = deletion_vote(fitness, set_size, numerosity, experience, i, theta_del, weak,
                                  mean_fitness)
     acc = 0.0
-    for b in range((n + BLOCK - 1) // BLOCK):
+    for b in range(n_blocks(n)):
         acc += lane_sum(votes, b * BLOCK, min(n, b * BLOCK + BLOCK))
         votes[n + b] = acc
     return acc
@@ -312,7 +319,7 @@ def roulette_pick(votes, n, point):
     """The row the draw ``point`` (in ``[0, total)``) lands on, from ``block_votes``' array: the
     first block whose running sum passes it, then the first row of that block whose running sum
     (from the blocks before) does; the block's last row if rounding leaves none."""
-    blocks = (n + BLOCK - 1) // BLOCK
+    blocks = n_blocks(n)
     sums = votes[n:n + blocks]
     b = min(first_above(sums, blocks, point), blocks - 1)
     acc = sums[b - 1] if b > 0 else 0.0
@@ -349,7 +356,7 @@ def delete_excess(pop, prm, rng, votes):
     if pop.meta[N_MICRO] <= prm.n_max:
         return
     n = pop.meta[N_MACRO]
-    if votes.shape[0] < n + (n + BLOCK - 1) // BLOCK:
+    if votes.shape[0] < n + n_blocks(n):
         raise ValueError("the deletion's work array is shorter than votes_length(rows)")
     total_f = lane_sum(pop.fitness, 0, n)
     while pop.meta[N_MICRO] > prm.n_max:
