@@ -23,15 +23,19 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from tasks import arm, reaching  # noqa: E402
+from tasks import reaching  # noqa: E402
+
+from tasks import paper_arm
+
+from tasks.physics import load_physics
 from tasks.anchors import MinkInverse  # noqa: E402
 from tasks.closed_loop import TrueJacobian, run_episode, run_suite  # noqa: E402
 from tasks.results import summarise_records  # noqa: E402
 
 
 def _mink_suite(tests):
-    physics = arm.load_physics()
-    controller = MinkInverse(arm.MODEL_PATH)
+    physics = load_physics()
+    controller = MinkInverse(paper_arm.MODEL_PATH)
     t0 = time.perf_counter()
     records = [run_episode(reaching.load("reach", test=t, physics=physics), TrueJacobian(physics), controller)
                for t in tests]

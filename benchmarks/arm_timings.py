@@ -249,7 +249,7 @@ def main(argv=None) -> int:
     if not 0 <= a.early < a.iterations:
         ap.error("--early must be in [0, --iterations)")
 
-    from tasks import arm
+    from tasks.babbling import sample_training_data
     from tasks.training import continue_training, make_arm_model, sample_rng
 
     meta = machine_meta(sys.argv[1:] if argv is None else argv)
@@ -262,7 +262,7 @@ def main(argv=None) -> int:
 
     print("sampling ...", file=sys.stderr, flush=True)
     with Clock() as c:
-        arm.sample_training_data(a.iterations, 0.1, np.random.default_rng(12345))
+        sample_training_data(a.iterations, 0.1, np.random.default_rng(12345))
     out["sampling"] = {"samples": a.iterations, "wall_s": c.wall, "cpu_s": c.cpu, "loadavg": round(c.load, 2)}
 
     model = make_arm_model(a.seed, 0.1, a.n_max)

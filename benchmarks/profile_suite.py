@@ -70,7 +70,7 @@ PARTS = ("matching", "match-set arrays", "controller", "plant", "loop overhead")
 
 
 def load_or_train(path, iterations, seed):
-    from tasks.forward_model import ArmForwardModel
+    from tasks.learned.forward import ArmForwardModel
     from tasks.training import train_arm_model
 
     if path and os.path.exists(path):
@@ -118,7 +118,7 @@ class _Timers:
 
 def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
-    from tasks import arm
+    from tasks.physics import ArmPhysics, Plant
     from tasks.closed_loop import run_suite
     from xcsf import learning
 
@@ -127,12 +127,12 @@ def breakdown(model, method, tests, engine) -> dict:
             t.wrap(learning, "match_sets", "matching")
             t.wrap(model, "jacobians_batch", "jacobians")  # instance attribute: this model only
             t.wrap(inverse.Controller, "commands", "controller")
-            t.wrap(arm.Plant, "step_many", "plant")
+            t.wrap(Plant, "step_many", "plant")
         else:  # one call per test and step
             t.wrap(learning, "match_set", "matching")
             t.wrap(model, "jacobians", "jacobians")
             t.wrap(inverse.Controller, "__call__", "controller")
-            t.wrap(arm.ArmPhysics, "move", "plant")
+            t.wrap(ArmPhysics, "move", "plant")
         load = os.getloadavg()[0]
         gc.collect()  # a full collection of the previous run's garbage would otherwise land in this one
         w0, c0 = time.perf_counter(), time.process_time()

@@ -49,9 +49,9 @@ def _time_config(width, height, n_frames, antialias):
     traj = _sweep(n_frames)
     goal = [-1.0, 2.0]
     with render.Renderer(width, height, antialias=antialias) as r:
-        from tasks import arm
+        from tasks.physics import hand_positions
 
-        hands = arm.hand_positions(traj, physics=r.physics)
+        hands = hand_positions(traj, physics=r.physics)
         r.frame(traj[0], goal, hands[:1], "warm-up")  # first frame compiles shaders
         t0 = time.perf_counter()
         frames = [r.frame(traj[k], goal, hands[:k + 1],

@@ -1,11 +1,11 @@
 """Inverse control of an arm from a learned (or true) local linear forward model (numpy, with the
-inner loops compiled by numba): the controllers (``inverse``), the control from a learned direct
-inverse model (``direct_inverse``) and the method registry (``methods``)."""
+inner loops compiled by numba): the arm a controller knows (``context``), the controllers
+(``inverse``), the control from a learned direct inverse model (``direct_inverse``), the planners
+(``planning``, ``planned``) and the methods that need nothing else (``methods``)."""
 
+from .context import ArmContext, Kinematics
 from .direct_inverse import LocalInverse
-
 from .inverse import (
-    DEFAULT_JOINT_RANGES_DEG,
     Controller,
     NoLocalModel,
     OracleInverse,
@@ -15,10 +15,11 @@ from .inverse import (
     rescale,
     step_direction,
 )
-from .methods import INVERSE, LEARNED, METHODS, TRUE, Method, get_method, make_controller
+from .methods import INVERSE, LEARNED, METHODS, TRUE, Method
 
 __all__ = [
-    "DEFAULT_JOINT_RANGES_DEG",
+    "ArmContext",
+    "Kinematics",
     "Controller",
     "LocalInverse",
     "NoLocalModel",
@@ -33,6 +34,4 @@ __all__ = [
     "METHODS",
     "TRUE",
     "Method",
-    "get_method",
-    "make_controller",
 ]

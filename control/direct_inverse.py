@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from control import _kernels as _k
-from control.inverse import DEFAULT_JOINT_RANGES_DEG, Controller, NoLocalModel, set_null_space_goal
+from control.inverse import Controller, NoLocalModel, set_null_space_goal
 
 __all__ = ["LocalInverse"]
 
@@ -33,8 +33,8 @@ class LocalInverse(Controller):
     be locked: the maps were learned with every joint free, so their command moves all of them.
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", null_gain=2.0, joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG, *,
-                 secondary="limits", posture_goal_deg=None, locked_joints=()):
+    def __init__(self, step_deg=1.8, norm="l2", null_gain=2.0, *, joint_ranges_deg, secondary="limits",
+                 posture_goal_deg=None, locked_joints=()):
         if tuple(locked_joints):
             raise ValueError("the direct inverse model maps a hand change onto every joint; it cannot hold "
                              f"joints still (locked_joints={tuple(locked_joints)}): use pinv on a forward model")

@@ -26,7 +26,6 @@ from numpy.typing import ArrayLike
 from control import _kernels as _k
 
 __all__ = [
-    "DEFAULT_JOINT_RANGES_DEG",
     "NoLocalModel",
     "step_direction",
     "rescale",
@@ -36,9 +35,6 @@ __all__ = [
     "PseudoInverse",
     "OracleInverse",
 ]
-
-#: Shoulder, elbow, wrist ranges in degrees (paper footnote 3, SPEC section 3).
-DEFAULT_JOINT_RANGES_DEG = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
 
 _NORMS = ("l2", "l1")
 
@@ -176,6 +172,11 @@ class Controller:
 
     def reset(self):
         """Forget per-episode state (none by default)."""
+
+    def episode_info(self) -> dict | None:
+        """What the episode so far cost beyond its steps (a planner's planning time and plans), for
+        its record; None for a controller with nothing to add."""
+        return None
 
     def _free_joints(self, n):
         """Indices of the joints that may move on an arm of ``n`` joints (None: all of them), or the
@@ -458,9 +459,8 @@ class PseudoInverse(Controller):
     free joints only.
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", damping=0.05, null_gain=2.0,
-                 joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG, *, secondary="limits", posture_goal_deg=None,
-                 locked_joints=()):
+    def __init__(self, step_deg=1.8, norm="l2", damping=0.05, null_gain=2.0, *, joint_ranges_deg,
+                 secondary="limits", posture_goal_deg=None, locked_joints=()):
         super().__init__(step_deg, norm, locked_joints=locked_joints)
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be >= 0, got {damping!r}")
@@ -574,8 +574,7 @@ class OracleInverse(PseudoInverse):
     Only the default damping differs (0.01: an exact map needs less regularisation).
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", damping=0.01, null_gain=2.0,
-                 joint_ranges_deg=DEFAULT_JOINT_RANGES_DEG, *, secondary="limits", posture_goal_deg=None,
-                 locked_joints=()):
-        super().__init__(step_deg, norm, damping, null_gain, joint_ranges_deg, secondary=secondary,
+    def __init__(self, step_deg=1.8, norm="l2", damping=0.01, null_gain=2.0, *, joint_ranges_deg,
+                 secondary="limits", posture_goal_deg=None, locked_joints=()):
+        super().__init__(step_deg, norm, damping, null_gain, joint_ranges_deg=joint_ranges_deg, secondary=secondary,
                          posture_goal_deg=posture_goal_deg, locked_joints=locked_joints)

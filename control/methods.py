@@ -1,52 +1,69 @@
-"""The method registry: a control method's name, resolved once, into what it needs and how to
-build its controller. The command lines, the reaching suite, the renders and the experiments take
-their list of methods from ``METHODS``; adding a method is one entry.
+"""The control methods that need nothing beyond ``control``: a name each, what the method is fed,
+and how its controller is built.
 
-What a method needs (``Method.jacobians``): ``LEARNED`` local models (the match set of a learned
+Every method's factory has one signature, ``factory(context, model, **options)``: the arm
+(``control.context.ArmContext``: joint ranges, damping, locked joints, true kinematics), the learned
+model where the method needs one (None otherwise; a planner reads the whole model, the others are
+fed its match sets step by step) and the method's own options, whose names ``Method.options``
+lists. So the testbed builds every controller the same way, without looking into a signature.
+
+What a method is fed (``Method.needs``): ``LEARNED`` local models (the match set of a learned
 forward model at the current posture), the plant's ``TRUE`` Jacobian (as a one-classifier match
 set), or ``INVERSE`` local inverse maps (the match set of a learned direct inverse model: joint
-change per hand change, (M, n, d)). The third kind is its own because it is fed other arrays (the
-maps go the other way) from another kind of model (a forward model cannot serve it, nor it a
-forward method): ``Method.model_kind`` says which model a method needs, so the commands refuse the
-wrong one by name. The closed loop (``tasks.closed_loop``) provides each; nothing here knows of XCSF
-or MuJoCo. A planner needs more than the match set of each step: the whole model before the first step (to
-build its posture graph). ``Method.whole_model`` says so, and the loop then hands the model to the
-controller's factory (``model=``) as well as the match sets to the controller.
+change per hand change, (M, n, d)). ``Method.model_kind`` says which learned model that is, so a
+model of the other kind is refused by name. The testbed's full list, with the methods that need
+MuJoCo or a learned model's structure (mink, the planners), is assembled in ``tasks.methods``;
+importing it changes nothing here.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from types import MappingProxyType
+from typing import Any, Callable, Mapping
 
+from .context import ArmContext
 from .direct_inverse import LocalInverse
 from .inverse import Controller, OracleInverse, PseudoInverse, TransposeInverse, ZeroJointInverse
 
-__all__ = ["LEARNED", "TRUE", "INVERSE", "Method", "METHODS", "get_method", "make_controller", "register"]
+__all__ = ["LEARNED", "TRUE", "INVERSE", "MODEL_KINDS", "Method", "METHODS"]
 
 LEARNED = "learned"
 TRUE = "true"
 INVERSE = "inverse"
-#: the model each kind of need is fed from (None: the plant's true Jacobian, no model)
-_MODEL_KINDS = {LEARNED: "forward", TRUE: None, INVERSE: "inverse"}
+#: the learned model each need is fed from (None: the plant's true Jacobian, no model)
+MODEL_KINDS = {LEARNED: "forward", TRUE: None, INVERSE: "inverse"}
+
+#: A method's factory: ``factory(context, model, **options) -> Controller``.
+Factory = Callable[..., Controller]
 
 
 @dataclass(frozen=True)
 class Method:
-    """One control method: ``name``, what it is fed (``jacobians``: LEARNED, TRUE or INVERSE), the
-    ``controller`` factory (keyword arguments go to it), a one-line ``description``;
-    ``whole_model``: the factory takes the learned forward model itself (``model=``), a planner's need."""
+    """One control method.
+
+    Parameters
+    ----------
+    name : str
+        The name commands and records use.
+    needs : str
+        What it is fed: ``LEARNED``, ``TRUE`` or ``INVERSE`` (module docstring).
+    factory : callable
+        ``factory(context, model, **options)`` builds its controller.
+    description : str
+        One line for ``--help`` and tables.
+    options : tuple of str
+        The option names ``factory`` takes beyond the context and the model.
+    """
 
     name: str
-    jacobians: str
-    controller: Callable[..., Controller] = field(repr=False)
+    needs: str
+    factory: Factory = field(repr=False)
     description: str = ""
-    whole_model: bool = False
+    options: tuple = ()
 
     def __post_init__(self):
-        if self.jacobians not in _MODEL_KINDS:
-            raise ValueError(f"a method's jacobians must be one of {', '.join(_MODEL_KINDS)}, got {self.jacobians!r}")
-        if self.whole_model and self.jacobians != LEARNED:
-            raise ValueError(f"method {self.name!r}: whole_model needs a learned forward model (jacobians={LEARNED!r})")
+        if self.needs not in MODEL_KINDS:
+            raise ValueError(f"a method's needs must be one of {', '.join(MODEL_KINDS)}, got {self.needs!r}")
 
     @property
     def needs_model(self) -> bool:
@@ -56,45 +73,78 @@ class Method:
     @property
     def model_kind(self) -> str | None:
         """'forward' (a learned forward model), 'inverse' (a learned inverse model) or None (no model)."""
-        return _MODEL_KINDS[self.jacobians]
+        return MODEL_KINDS[self.needs]
 
-    def build(self, **kwargs) -> Controller:
-        return self.controller(**kwargs)
+    def build(self, context: ArmContext, model: Any = None, **options) -> Controller:
+        """The method's controller for the arm of ``context``.
 
-
-METHODS: dict[str, Method] = {m.name: m for m in (
-    Method("zero", LEARNED, ZeroJointInverse,
-           "the paper's inversion (a): solve for two joints with the third at zero, the zero joint in turn"),
-    Method("transpose", LEARNED, TransposeInverse,
-           "the paper's inversion (b): iterated transpose descent on the local models"),
-    Method("pinv", LEARNED, PseudoInverse,
-           "damped pseudo-inverse of the mean local model, null space away from the joint limits"),
-    Method("oracle", TRUE, OracleInverse,
-           "the pseudo-inverse on the plant's true Jacobian: the closed loop's ceiling"),
-    Method("inverse-xcsf", INVERSE, LocalInverse,
-           "a learned direct inverse model (XCSF: joint change from hand change), no inversion at run time"),
-)}
-
-
-def register(method: Method) -> Method:
-    """Adds a method to ``METHODS`` (a layer above registers what needs more than ``control``, e.g.
-    ``tasks`` its ``mink`` on MuJoCo); a second method of the same name is refused."""
-    if not isinstance(method, Method):
-        raise TypeError(f"register takes a Method, got {type(method).__name__}")
-    if method.name in METHODS and METHODS[method.name] is not method:
-        raise ValueError(f"a method named {method.name!r} is registered already")
-    METHODS[method.name] = method
-    return method
+        Raises
+        ------
+        TypeError
+            ``context`` is not an ``ArmContext``.
+        ValueError
+            An option the method does not take (the message lists those it does), or a bad value.
+        """
+        if not isinstance(context, ArmContext):
+            raise TypeError(f"method {self.name!r} is built for an ArmContext, got {type(context).__name__}")
+        unknown = sorted(set(options) - set(self.options))
+        if unknown:
+            raise ValueError(f"method {self.name!r} takes no option {', '.join(map(repr, unknown))}; its options: "
+                             f"{', '.join(self.options) or 'none'}")
+        return self.factory(context, model, **options)
 
 
-def get_method(name: str) -> Method:
-    """The registry entry of ``name``, or ValueError listing the valid names."""
-    try:
-        return METHODS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown method {name!r}; valid: {', '.join(METHODS)}") from None
+# --------------------------------------------------------------------------------------------------
+# the factories: what each controller takes of the arm
 
 
-def make_controller(name: str, **kwargs) -> Controller:
-    """``get_method(name).build(**kwargs)``."""
-    return get_method(name).build(**kwargs)
+def _damped(context: ArmContext, options: dict) -> dict:
+    """``options`` with the arm file's damping where it sets one and the options do not."""
+    if context.damping is not None:
+        options.setdefault("damping", context.damping)
+    return options
+
+
+def zero_joint(context: ArmContext, model=None, **options) -> ZeroJointInverse:
+    return ZeroJointInverse(locked_joints=context.locked_joints, **options)
+
+
+def transpose(context: ArmContext, model=None, **options) -> TransposeInverse:
+    return TransposeInverse(locked_joints=context.locked_joints, **options)
+
+
+def pseudo_inverse(context: ArmContext, model=None, **options) -> PseudoInverse:
+    return PseudoInverse(joint_ranges_deg=context.ranges_deg, locked_joints=context.locked_joints,
+                         **_damped(context, options))
+
+
+def oracle(context: ArmContext, model=None, **options) -> OracleInverse:
+    return OracleInverse(joint_ranges_deg=context.ranges_deg, locked_joints=context.locked_joints,
+                         **_damped(context, options))
+
+
+def local_inverse(context: ArmContext, model=None, **options) -> LocalInverse:
+    return LocalInverse(joint_ranges_deg=context.ranges_deg, locked_joints=context.locked_joints, **options)
+
+
+_STEP = ("step_deg", "norm")
+_NULL_SPACE = ("null_gain", "secondary", "posture_goal_deg")
+
+METHODS: Mapping[str, Method] = MappingProxyType({m.name: m for m in (
+    Method("zero", LEARNED, zero_joint,
+           "the paper's inversion (a): solve for two joints with the third at zero, the zero joint in turn",
+           _STEP + ("singular_tol",)),
+    Method("transpose", LEARNED, transpose,
+           "the paper's inversion (b): iterated transpose descent on the local models",
+           _STEP + ("iterations", "rate", "units")),
+    Method("pinv", LEARNED, pseudo_inverse,
+           "damped pseudo-inverse of the mean local model, null space away from the joint limits",
+           _STEP + ("damping",) + _NULL_SPACE),
+    Method("oracle", TRUE, oracle,
+           "the pseudo-inverse on the plant's true Jacobian: the closed loop's ceiling",
+           _STEP + ("damping",) + _NULL_SPACE),
+    Method("inverse-xcsf", INVERSE, local_inverse,
+           "a learned direct inverse model (XCSF: joint change from hand change), no inversion at run time",
+           _STEP + _NULL_SPACE),
+)})
+

@@ -141,7 +141,7 @@ _MODULES = {"arm": "tasks.cli.main", "exp": "tasks.cli.experiments"}
 
 #: entries that measure the machine, not the result
 _VOLATILE = ("wall_time_s", "wall_s", "planning_s", "elapsed_s", "time_s", "seconds", "cpu_s", "wall_time",
-             "command", "created", "date")
+             "command", "created", "date", "timing", "iterations_per_second")
 
 
 def _canonical_json(obj):
@@ -198,8 +198,18 @@ def _npz_meta(raw: bytes, out_dir: Path) -> bytes:
         data = json.loads(text)
     except (UnicodeDecodeError, json.JSONDecodeError):
         return raw
-    data = _strip_paths(_canonical_json(data), str(out_dir.resolve()))
+    data.pop("digest", None)  # a hash of the rest, the output folder's path included
+    data = _strip_paths(_strip_paths(_canonical_json(data), str(out_dir.resolve())), str(out_dir))
     return json.dumps(data, sort_keys=True).encode()
+
+
+def digest_all(out: Path, log: list) -> None:
+    digests = {}
+    for path in sorted(out.rglob("*")):
+        if path.is_file() and path.suffix in (".json", ".npz", ".png") and path.name != "digests.json":
+            digests[str(path.relative_to(out))] = digest_file(path, out)
+    (out / "digests.json").write_text(json.dumps({"digests": digests, "log": log}, indent=1))
+    print(f"{len(digests)} outputs digested in {out / 'digests.json'}")
 
 
 def run(out: Path, python: str, groups: set[str] | None) -> None:
@@ -219,12 +229,7 @@ def run(out: Path, python: str, groups: set[str] | None) -> None:
         print(f"{group:8} {name:28} rc={p.returncode} {log[-1]['wall']:7.1f} s", flush=True)
         if p.returncode:
             print(p.stderr[-1000:], file=sys.stderr)
-    digests = {}
-    for path in sorted(out.rglob("*")):
-        if path.is_file() and path.suffix in (".json", ".npz", ".png") and path.name != "digests.json":
-            digests[str(path.relative_to(out))] = digest_file(path, out)
-    (out / "digests.json").write_text(json.dumps({"digests": digests, "log": log}, indent=1))
-    print(f"{len(digests)} outputs digested in {out / 'digests.json'}")
+    digest_all(out, log)
 
 
 def compare(a: Path, b: Path) -> int:
@@ -250,7 +255,11 @@ def main(argv=None) -> int:
     p.add_argument("--groups", default=None, help="comma-separated groups (default: all): "
                                                   + ", ".join(sorted({g for g, _, _ in RUNS})))
     p.add_argument("--compare", nargs=2, metavar=("A", "B"))
+    p.add_argument("--redigest", action="store_true", help="digest OUT's files again (no runs)")
     a = p.parse_args(argv)
+    if a.redigest:
+        digest_all(Path(a.out), json.loads((Path(a.out) / "digests.json").read_text())["log"])
+        return 0
     if a.compare:
         return compare(Path(a.compare[0]), Path(a.compare[1]))
     if not a.out:

@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tasks import arm, render
+from tasks import render
+
+from tasks.physics import hand_positions, load_physics
 
 ROOT = Path(__file__).resolve().parents[1]
 #: start and end posture (degrees) per arm: big movements across the perspective camera's view
@@ -24,9 +26,9 @@ MOVES = {"arm_4dof": ([34, 87, 84, -12], [22, 1, 30, 6]),
 def main(out: Path, steps: int = 60) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for name, (start, end) in MOVES.items():
-        physics = arm.load_physics(ROOT / "models" / f"{name}.xml")
+        physics = load_physics(ROOT / "models" / f"{name}.xml")
         postures = np.linspace(start, end, steps)
-        goal = arm.hand_positions(postures[-1:], physics=physics)[0]
+        goal = hand_positions(postures[-1:], physics=physics)[0]
         frames = render.render_trajectory(postures, goal, fps=30, hold_s=0.7, label=name, arm=physics)
         render.write_png(frames[2 * steps // 3], out / f"{name}.png")
         render.write_video(frames, out / f"{name}.mp4", fps=30)

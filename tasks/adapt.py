@@ -27,9 +27,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from control.inverse import Controller, NoLocalModel
-from control.methods import get_method
-from tasks import arm as arm_model, closed_loop, reaching
-from tasks.forward_model import ArmForwardModel
+from tasks import closed_loop, reaching
+from tasks.methods import get_method
+from tasks.physics import ArmLike, ArmPhysics, load_physics
+from tasks.learned.forward import ArmForwardModel
 from tasks.reaching import DEFAULT_MAX_STEPS, ReachTest
 
 __all__ = ["SAMPLE_POSTURES", "Babbling", "MovementLearner", "is_fitted", "act_and_learn", "evaluate"]
@@ -52,6 +53,9 @@ class Babbling:
     def reset(self):
         self.controller.reset()
 
+    def episode_info(self) -> dict | None:
+        return self.controller.episode_info()
+
     def __call__(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         try:
             u = self.controller(jacobians, numerosity, fitness, posture_deg, hand, goal)
@@ -73,15 +77,18 @@ def is_fitted(model: ArmForwardModel) -> bool:
 
 
 class _Unfitted:
-    """The model as the loop's Jacobian source: an empty match set until it has learned its first
-    movement (a fresh model), the model's own afterwards."""
+    """The model as the loop's feed (``tasks.feeds.Feed``): an empty match set until it has learned
+    its first movement (a fresh model), the model's own afterwards."""
 
     def __init__(self, model: ArmForwardModel):
         self.model = model
         self._empty = (np.zeros((0, model.hand_dims, model.n_joints)), np.zeros(0), np.zeros(0))
 
-    def jacobians(self, posture_deg):
+    def at(self, posture_deg, hand, goal):
         return self.model.jacobians(posture_deg) if is_fitted(self.model) else self._empty
+
+    def batch(self, postures_deg, hands, goals):
+        raise ValueError("learning while acting runs one episode at a time (the sequential engine)")
 
 
 class _Budget(Exception):
@@ -135,7 +142,7 @@ class MovementLearner:
             self._postures, self._changes, self._hands = [], [], []
 
 
-def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequence[ReachTest], n_steps: int,
+def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTest], n_steps: int,
                   rng: np.random.Generator, *, method: str = "pinv", noise_deg: float = 0.0,
                   learn_every: int = 1, every: int = 0, at: str = "midpoint", rescale: bool = True,
                   on_step: Callable[[ArmForwardModel, int], None] | None = None,
@@ -155,9 +162,9 @@ def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequenc
     m = get_method(method)
     if not m.needs_model:
         raise ValueError(f"method {method!r} steers on the true Jacobian: there is no model to learn")
-    physics = arm_model.load_physics(arm) if not isinstance(arm, arm_model.ArmPhysics) else arm
+    physics = load_physics(arm) if not isinstance(arm, ArmPhysics) else arm
     closed_loop.check_model_arm(model, physics)
-    controller = Babbling(closed_loop.arm_controller(m, physics), noise_deg, rng)
+    controller = Babbling(closed_loop.build_controller(m, closed_loop.arm_context(physics), model), noise_deg, rng)
     learner = MovementLearner(model, n_steps, learn_every, every, on_step, at, rescale)
     source = _Unfitted(model)
     episodes = []
@@ -169,8 +176,7 @@ def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequenc
         while learner.steps < n_steps:
             at_pass = learner.steps
             for i in rng.permutation(len(tests)):
-                env = reaching.load("reach", test=tests[i], physics=physics, success_radius=radius,
-                                    max_steps=max_steps)
+                env = reaching.environment(tests[i], physics=physics, success_radius=radius, max_steps=max_steps)
                 before = learner.steps
                 try:
                     record = closed_loop.run_episode(env, source, controller, observe=learner.observe)
@@ -197,7 +203,7 @@ def act_and_learn(model: ArmForwardModel, arm: arm_model.ArmLike, tests: Sequenc
     return {"steps": learner.steps, "episodes": episodes, "online_errors": errors}
 
 
-def evaluate(model: ArmForwardModel, tests: Sequence[ReachTest], arm: arm_model.ArmLike, method: str = "pinv",
+def evaluate(model: ArmForwardModel, tests: Sequence[ReachTest], arm: ArmLike, method: str = "pinv",
              radius: float | None = None, max_steps: int = DEFAULT_MAX_STEPS) -> dict:
     """The tests on a frozen copy of ``model`` (learning goes on in the original): success rate,
     mean path efficiency of the successful tests, outcomes."""

@@ -18,7 +18,7 @@ file, any arm of the convention of ``tasks.arm_spec``) and ignores the Jacobians
 called like every controller, ``(jacobians, numerosity, fitness, posture_deg, hand, goal)``, and
 runs in the sequential closed loop (``batched`` is False)::
 
-    run_episode(reaching.load("reach", test=t, physics=physics), TrueJacobian(physics), MinkInverse(path))
+    run_episode(reaching.environment(t, physics=physics), TrueFeed(physics), MinkInverse(physics))
 """
 from __future__ import annotations
 
@@ -31,10 +31,12 @@ import numpy as np
 import qpsolvers
 
 from control.inverse import Controller
-from tasks import arm
-from tasks.arm_spec import HAND_SITE, ArmSpec
+from tasks import paper_arm
+from tasks.postures import finite_vector
+from tasks.arm_spec import HAND_SITE
+from tasks.physics import ArmPhysics
 
-__all__ = ["MinkInverse", "mink_controller", "POSTURE_SLACK_DEG"]
+__all__ = ["MinkInverse", "POSTURE_SLACK_DEG"]
 
 #: Postures this far (degrees) outside a joint range are put on the limit, farther ones refused: a
 #: dynamic plant pressed against a limit may settle a hair beyond it.
@@ -85,13 +87,15 @@ class MinkInverse(Controller):
       brings (the only one installed here; any name in ``qpsolvers.available_solvers`` works).
     """
 
-    def __init__(self, arm_path: str | os.PathLike = arm.MODEL_PATH, step_deg: float = 1.8, norm: str = "l2", *,
+    def __init__(self, physics: ArmPhysics, step_deg: float = 1.8, norm: str = "l2", *,
                  lookahead: float | None = None, damping: float | None = None, posture_cost: float = 0.01,
                  posture_gain: float = 0.1, min_progress: float = 0.01, limit_gain: float = 0.95, dt: float = 1.0,
                  solver: str = "daqp"):
         super().__init__(step_deg, norm)
-        self.spec = ArmSpec.from_mjcf(arm_path)  # ArmFileError (a ValueError) naming the file and the problem
-        scale = self.spec.reach / arm.REACH
+        if not isinstance(physics, ArmPhysics):
+            raise TypeError(f"MinkInverse builds on an ArmPhysics (its MuJoCo model), got {type(physics).__name__}")
+        self.spec = physics.spec
+        scale = self.spec.reach / paper_arm.REACH
         lookahead = math.radians(self.step_deg) * self.spec.reach if lookahead is None else lookahead
         damping = _PAPER_DAMPING * scale * scale if damping is None else damping
         self.lookahead = _number("lookahead", lookahead, positive=True, finite=False)
@@ -105,7 +109,7 @@ class MinkInverse(Controller):
             raise ValueError(f"QP solver {solver!r} is not installed; installed: "
                              f"{', '.join(qpsolvers.available_solvers) or 'none'}")
         self.solver = solver
-        self.model = mujoco.MjModel.from_xml_path(str(self.spec.path))
+        self.model = physics.model.ptr  # read only; the IK has its own MjData
         self.configuration = mink.Configuration(self.model)
         self.data = self.configuration.data
         self._qadr = self.model.jnt_qposadr.copy()
@@ -133,7 +137,7 @@ class MinkInverse(Controller):
 
     def _posture(self, posture_deg) -> np.ndarray:
         ranges = self.spec.ranges_deg
-        p = arm.finite_vector(posture_deg, len(ranges), "posture_deg")
+        p = finite_vector(posture_deg, len(ranges), "posture_deg")
         outside = (p < ranges[:, 0] - POSTURE_SLACK_DEG) | (p > ranges[:, 1] + POSTURE_SLACK_DEG)
         if outside.any():
             j = int(np.flatnonzero(outside)[0])
@@ -147,8 +151,8 @@ class MinkInverse(Controller):
         ``fitness`` are not used (may be None). ``hand`` and ``goal``: (d,) in the arm's hand space."""
         posture = self._posture(posture_deg)
         want = np.zeros(3)
-        want[:self._dims] = (arm.finite_vector(goal, self._dims, "goal")
-                             - arm.finite_vector(hand, self._dims, "hand"))
+        want[:self._dims] = (finite_vector(goal, self._dims, "goal")
+                             - finite_vector(hand, self._dims, "hand"))
         distance = float(np.linalg.norm(want))
         n = len(posture)
         if distance == 0.0:
@@ -188,8 +192,3 @@ def _number(name: str, value, positive: bool = False, at_most: float = math.inf,
         raise ValueError(f"{name} must be {'in ' + bounds if at_most < math.inf else 'a ' + bounds + ' number'}, "
                          f"got {value!r}")
     return x
-
-
-def mink_controller(arm_path: str | os.PathLike = arm.MODEL_PATH, **kwargs) -> MinkInverse:
-    """``MinkInverse(arm_path, **kwargs)``: the factory for the method registry (``control.methods``)."""
-    return MinkInverse(arm_path, **kwargs)

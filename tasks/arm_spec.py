@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-__all__ = ["ArmFileError", "ArmSpec", "HAND_SITE", "PAPER_REACH"]
+__all__ = ["ArmFileError", "ArmSpec", "HAND_SITE", "PAPER_REACH", "SHIPPED_ARMS", "model_path", "find_arm"]
 
 HAND_SITE = "hand"
 #: The paper's arm stretched (1.4 + 1.4 + 0.8): the length the defaults of other arms scale from.
@@ -37,6 +38,33 @@ _JOINT_KINDS = {int(mujoco.mjtJoint.mjJNT_FREE): "free", int(mujoco.mjtJoint.mjJ
 
 class ArmFileError(ValueError):
     """An MJCF file that cannot be read or breaks the arm convention (the message names the file)."""
+
+
+#: The shipped arms by short name (``planar`` is the paper's): MJCF files of the package data.
+SHIPPED_ARMS = {"planar": "planar_arm.xml", "4dof": "arm_4dof.xml", "7dof": "arm_7dof.xml"}
+
+
+def model_path(name: str) -> Path:
+    """Where a shipped MJCF file is: ``models/<name>`` of the checkout, installed as the package
+    data ``tasks.models`` (so it is found the same way in a wheel, an editable install or a checkout)."""
+    return Path(os.fspath(resources.files("tasks.models").joinpath(name)))
+
+
+def find_arm(text: str | os.PathLike) -> Path:
+    """The MJCF file an ``--arm`` argument names: a path, or a shipped arm by its file name
+    (``arm_7dof.xml``), its stem (``arm_7dof``) or its short name (``7dof``); ``ArmFileError``
+    listing the shipped arms otherwise."""
+    path = Path(text)
+    if path.is_file():
+        return path
+    text = os.fspath(text)
+    name = SHIPPED_ARMS.get(text, text)
+    name = name if name.endswith(".xml") else name + ".xml"
+    shipped = model_path(name)
+    if "/" in text or not shipped.is_file():
+        known = ", ".join(f"{short} ({file})" for short, file in SHIPPED_ARMS.items())
+        raise ArmFileError(f"arm {text!r}: no such file, and not a shipped arm ({known})")
+    return shipped
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,170 +1,102 @@
 """The closed reaching loop (paper section 4, SPEC section 3): a method's controller steers the arm
 through the reaching task, test after test or many side by side.
 
-Per step: take the local Jacobians at the current posture (a learned model's match set,
-``model.jacobians(posture_deg)``, or the plant's true Jacobian: what the method needs, as
-``control.methods`` says), let the controller turn them into a joint command of 1.8 degrees
-(``control.inverse``), apply it. The rules of an episode (start, goal, action limits, success radius,
-outcomes, what a kinematic or dynamic step is) are those of ``tasks.reaching.ReachTask``; every
-outcome is a record (``tasks.results.make_record``), never an exception.
+Per step: take the local maps at the current posture (``tasks.feeds``: a learned model's match set,
+or the plant's true Jacobian: what the method needs), let the controller turn them into a joint
+command of 1.8 degrees (``control.inverse``), apply it. The rules of an episode (start, goal, action
+limits, success radius, outcomes) are ``tasks.reaching.EpisodeRules``, applied by
+``tasks.reaching.Episodes`` in both engines; every outcome is a record
+(``tasks.results.make_record``), never an exception.
 
 Two engines give the same records, bit for bit (tested):
 
-- ``run_episode``: a plain dm_env loop over ``tasks.reaching.load(...)``; any method, plant mode
-  and controller;
-- ``reach_lockstep``: many tests side by side, each step one call to ``model.jacobians_batch`` for
-  all running tests, one to ``Controller.commands`` and one to ``ArmPhysics.place_many``, so the
-  per-call overhead is paid once per step, not once per test. It applies the task's rules through
-  the same functions (``reaching.decide_outcomes``, ``reaching.hand_distances``), for a kinematic
-  plant, a learned model with ``jacobians_batch`` and a controller with batched commands.
+- ``run_episode`` (the sequential engine): a plain dm_env loop over ``tasks.reaching.environment``;
+  any method, plant mode and controller;
+- ``run_batched``: many tests side by side, each step one call to the feed's ``batch`` for all
+  running tests, one to ``Controller.commands`` and one to ``Plant.step_many``, so the per-call
+  overhead is paid once per step, not once per test; for a kinematic plant and a controller with
+  batched commands.
 
-``run_suite`` runs a list of tests with one method and picks the engine.
+A controller is built by ``build_controller``: the method's factory (``tasks.methods``) on the arm's
+``control.context.ArmContext`` (``arm_context``). ``run_suite`` runs a list of tests with one method
+and picks the engine.
 """
 
 from __future__ import annotations
 
-import inspect
 import logging
-import math
 import sys
 import time
-from typing import IO, Any, Callable, Protocol, Sequence
+from typing import IO, Any, Callable, Sequence
 
 import numpy as np
 
+from control.context import ArmContext
 from control.inverse import Controller, NoLocalModel
-from control.methods import Method, get_method
-from tasks import arm as arm_model, reaching
-from tasks.reaching import DEFAULT_MAX_STEPS, STILL_DEG, ReachTest
+from control.methods import Method
+from tasks import paper_arm, reaching
+from tasks.feeds import Feed, feed_for
+from tasks.learned.base import ArmModel
+from tasks.methods import get_method
+from tasks.physics import (ArmLike, ArmPhysics, JointRefs, Plant, TrueKinematics, control_ranges, load_physics,
+                           true_kinematics)
+from tasks.plant_modes import PLANT_MODES
+from tasks.reaching import DEFAULT_MAX_STEPS, EpisodeRules, Episodes, ReachTest, unreachable_rows
 from tasks.results import format_table, make_record, summarise_records
 
-__all__ = ["ENGINES", "TrueJacobian", "InverseMaps", "jacobian_source", "arm_controller", "check_model_arm", "run_episode",
-           "reach", "reach_lockstep", "run_suite"]
+__all__ = ["ENGINES", "arm_context", "build_controller", "check_model_arm", "run_episode", "run_test", "run_batched",
+           "run_suite", "BATCH", "TRAJECTORY_KEYS"]
 
 log = logging.getLogger(__name__)
 
-ENGINES = ("auto", "lockstep", "sequential")
+#: How ``run_suite`` runs the tests: 'auto' picks 'batched' where it applies, else 'sequential'.
+ENGINES = ("auto", "batched", "sequential")
+#: Tests the batched engine runs side by side at most (``run_suite``'s ``block``).
+BATCH = 2048
+#: The record entries ``trajectories=False`` leaves out.
+TRAJECTORY_KEYS = ("postures", "hand_path")
 
 
-class JacobianSource(Protocol):
-    """What the loop needs of a model (an ``ArmForwardModel`` is one)."""
-
-    def jacobians(self, posture_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J (M, d, n) per radian, numerosity (M,), fitness (M,)) at a posture in degrees."""
-
-
-class TrueJacobian:
-    """The plant's true Jacobian (MuJoCo's ``mj_jacSite`` of the hand) as a one-classifier match set,
-    read from ``physics`` at its current posture."""
-
-    _one = np.ones(1)
-
-    def __init__(self, physics: arm_model.ArmPhysics):
-        self.physics = physics
-
-    def jacobians(self, posture_deg):
-        return self.physics.hand_jacobian()[None], self._one, self._one
+def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radius: float | None = None) -> ArmContext:
+    """The ``ArmContext`` of the arm of ``physics``: its joints, the ranges the controllers use
+    (``control_ranges``), the damping its file asks for, the joints locked, the success radius
+    (default the arm's) and its true kinematics (on a private physics of the arm, so that a method
+    asking them never moves the episode's)."""
+    spec = physics.spec
+    kinematics = (true_kinematics(spec.path) if spec.path.is_file()  # one per arm file, cached
+                  else TrueKinematics(physics.copy(share_model=True)))
+    return ArmContext(spec.joint_names, control_ranges(physics), spec.hand_dims, spec.reach,
+                      reaching.success_radius_or_default(success_radius, physics), spec.controller_damping,
+                      reaching.locked_joint_indices(locked_joints, spec), kinematics)
 
 
-class InverseMaps:
-    """A learned inverse model's local maps (``ArmInverseModel.inverse_maps``: joint change per hand
-    change, (M, n, d)) served where the loop asks for the local models, for the methods fed INVERSE
-    maps (``control.methods``)."""
-
-    def __init__(self, model: Any):
-        self.model = model
-
-    def jacobians(self, posture_deg):
-        return self.model.inverse_maps(posture_deg)
-
-    def maps_toward(self, posture_deg, hand, goal):
-        """The maps at a posture for the wanted hand change ``goal - hand`` (a model whose conditions
-        see the wanted direction uses it; ``run_episode`` asks this where a source has it)."""
-        return self.model.inverse_maps(posture_deg, np.asarray(goal, dtype=float) - np.asarray(hand, dtype=float))
+def build_controller(method: Method, context: ArmContext, model: Any = None, options: dict | None = None) -> Controller:
+    """``method``'s controller for the arm of ``context`` (``Method.build``)."""
+    return method.build(context, model, **(options or {}))
 
 
-def jacobian_source(method: Method, model: Any, physics: arm_model.ArmPhysics) -> JacobianSource:
-    """What ``method`` is fed: ``model`` (checked) for a forward-model method, its inverse maps
-    (``InverseMaps``) for an inverse-model one, the true Jacobian of ``physics`` for a true-Jacobian
-    one. A model of the other kind is refused by name."""
-    if not method.needs_model:
-        return TrueJacobian(physics)
-    if model is None:
-        raise ValueError(f"method {method.name!r} needs a model (only methods on the true Jacobian, "
-                         f"e.g. 'oracle', run without one)")
-    kind = getattr(model, "KIND", None)
-    if kind is not None and kind != method.model_kind:
-        article = {"forward": "a", "inverse": "an"}
-        raise ValueError(f"method {method.name!r} needs {article[method.model_kind]} {method.model_kind} model, "
-                         f"got {article.get(kind, 'a')} {kind} model "
-                         + ("(train one with 'xcsf-arm train --inverse')" if method.model_kind == "inverse"
-                            else "(train one with 'xcsf-arm train'; an inverse model serves 'inverse-xcsf' only)"))
-    if method.model_kind == "inverse":
-        if not callable(getattr(model, "inverse_maps", None)):
-            raise TypeError(f"method {method.name!r} needs a model with inverse_maps(posture_deg) (an "
-                            f"ArmInverseModel), got {type(model).__name__}")
-        return InverseMaps(model)
-    if not callable(getattr(model, "jacobians", None)):
-        raise TypeError(f"the model must have a jacobians(posture_deg) method (e.g. an ArmForwardModel), "
-                        f"got {type(model).__name__}")
-    return model
+def check_model_arm(model: Any, physics: ArmPhysics) -> None:
+    """ValueError unless a learned model was trained on an arm with this arm's joints, ranges and
+    hand space (a stand-in ``Feed`` is not checked)."""
+    if isinstance(model, ArmModel):
+        model.check_arm(physics.spec)
 
 
-def arm_controller(method: Method, physics: arm_model.ArmPhysics, model: Any = None, **kwargs) -> Controller:
-    """``method``'s controller for the arm of ``physics``: the arm's joint ranges go to a controller
-    that takes them (``joint_ranges_deg``) unless given, ``arm_model.control_ranges`` (for the paper's arm
-    the SPEC constants, the controllers' defaults); so does the damping the arm's file asks for
-    (``ArmSpec.controller_damping``), unless given. A method that plans over the whole model
-    (``Method.whole_model``) gets ``model`` too."""
-    params = inspect.signature(method.controller).parameters
-    if method.whole_model:
-        kwargs["model"] = model
-    if "joint_ranges_deg" in params and "joint_ranges_deg" not in kwargs:
-        kwargs["joint_ranges_deg"] = arm_model.control_ranges(physics)
-    if "damping" in params and "damping" not in kwargs and physics.spec.controller_damping is not None:
-        kwargs["damping"] = physics.spec.controller_damping
-    if "arm_path" in params and "arm_path" not in kwargs:
-        kwargs["arm_path"] = physics.spec.path
-    return method.build(**kwargs)
-
-
-def check_model_arm(model: Any, physics: arm_model.ArmPhysics) -> None:
-    """ValueError unless a learned model (one with ``check_arm``, an ``ArmForwardModel``) was trained
-    on an arm with this arm's joints, ranges and hand space."""
-    check = getattr(model, "check_arm", None)
-    if callable(check):
-        check(physics.spec)
-
-
-def _check_budget(max_steps, radius):
-    max_steps = int(max_steps)
-    if max_steps < 0:
-        raise ValueError(f"max_steps must be >= 0, got {max_steps}")
-    if radius is not None and not (math.isfinite(radius) and radius >= 0):
-        raise ValueError(f"radius must be a non-negative number, got {radius!r}")
-    return max_steps
-
-
-def run_episode(env: Any, source: JacobianSource, controller: Controller,
+def run_episode(env: Any, feed: Feed, controller: Controller,
                 observe: Callable[[dict, dict], None] | None = None) -> dict:
-    """Runs one episode of a reaching environment (``tasks.reaching.load``) in a plain dm_env loop;
-    returns its record. The agent: the local models at the observed posture (``source``: a model,
-    or ``jacobian_source`` of the method), the controller's command toward the observed target.
-    The controller is ``reset()`` first. ``observe(before, after)``, where given, sees the
-    observations before and after every step taken (how an agent learns while acting:
-    ``tasks.adapt``)."""
+    """Runs one episode of a reaching environment (``tasks.reaching.environment``) in a plain dm_env
+    loop; returns its record. The agent: the feed's local maps at the observed posture, the
+    controller's command toward the observed target. The controller is ``reset()`` first.
+    ``observe(before, after)``, where given, sees the observations before and after every step taken
+    (how an agent learns while acting: ``tasks.adapt``)."""
     task = env.task
     controller.reset()
     ts = env.reset()
     outcome = None
-    aim = getattr(source, "maps_toward", None)  # a source whose maps depend on the goal too (InverseMaps)
     while not ts.last():
         obs = ts.observation
         try:
-            if aim is None:
-                J, num, fit = source.jacobians(obs["posture"])
-            else:
-                J, num, fit = aim(obs["posture"], obs["hand"], obs["target"])
+            J, num, fit = feed.at(obs["posture"], obs["hand"], obs["target"])
             u = controller(J, num, fit, obs["posture"], obs["hand"], obs["target"])
         except NoLocalModel:
             outcome = "no_model"
@@ -174,104 +106,78 @@ def run_episode(env: Any, source: JacobianSource, controller: Controller,
             observe(obs, ts.observation)
     record = make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
                          np.array(task.postures), np.array(task.hands), task.success_radius)
-    info = getattr(controller, "episode_info", None)
-    if callable(info):  # a planner's cost of the episode (planning time, plans); other controllers have none
-        record["controller"] = info()
+    info = controller.episode_info()
+    if info is not None:  # a planner's cost of the episode (planning time, plans)
+        record["controller"] = info
     return record
 
 
-def reach(model: JacobianSource | None, test: ReachTest, method: str, plant_mode: str = "kinematic",
-          max_steps: int = DEFAULT_MAX_STEPS, radius: float | None = None, *,
-          controller: Controller | None = None, physics: arm_model.ArmPhysics | None = None,
-          arm: arm_model.ArmLike = None, locked_joints: arm_model.JointRefs = (), controller_kwargs: dict | None = None) -> dict:
-    """Runs one test in the closed loop (``run_episode`` on ``reaching.load('reach', test, ...)``);
-    returns its record. ``model``: anything with ``jacobians(posture_deg)`` (an ``ArmForwardModel``);
-    ignored (may be None) for a method on the true Jacobian. ``arm``: the arm's MJCF (default
-    the paper's); ``radius``: default the arm's success radius. ``controller`` and ``physics`` may
-    be passed in to reuse them across tests (``run_suite`` does)."""
+def run_test(model: Any, test: ReachTest, method: str, plant_mode: str = "kinematic",
+             max_steps: int = DEFAULT_MAX_STEPS, radius: float | None = None, *,
+             controller: Controller | None = None, physics: ArmPhysics | None = None,
+             arm: ArmLike = None, locked_joints: JointRefs = (), controller_kwargs: dict | None = None) -> dict:
+    """Runs one test in the closed loop (``run_episode`` on ``reaching.environment(test, ...)``);
+    returns its record. ``model``: the learned model (ignored, may be None, for a method on the true
+    Jacobian). ``arm``: the arm's MJCF (default the paper's); ``radius``: default the arm's success
+    radius. ``controller`` and ``physics`` may be passed in to reuse them across tests."""
     m = get_method(method)
     if not isinstance(test, ReachTest):
         raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
-    max_steps = _check_budget(max_steps, radius)
-    physics = physics if physics is not None else arm_model.load_physics(arm or arm_model.MODEL_PATH)
-    source = jacobian_source(m, model, physics)
-    controller = controller if controller is not None else arm_controller(m, physics, model,
-                                                                           **(controller_kwargs or {}))
-    env = reaching.load("reach", test=test, plant_mode=plant_mode, max_steps=max_steps, success_radius=radius,
-                        physics=physics, locked_joints=locked_joints)
-    return run_episode(env, source, controller)
+    EpisodeRules(0.0 if radius is None else radius, max_steps)  # checks them before any work
+    physics = physics if physics is not None else load_physics(arm or paper_arm.MODEL_PATH)
+    context = arm_context(physics, locked_joints, radius)
+    feed = feed_for(m, model, physics, context.kinematics)
+    controller = controller if controller is not None else build_controller(m, context, model, controller_kwargs)
+    env = reaching.environment(test, plant_mode=plant_mode, max_steps=max_steps, success_radius=radius,
+                               physics=physics, locked_joints=locked_joints)
+    return run_episode(env, feed, controller)
 
 
-def reach_lockstep(model: Any, tests: Sequence[ReachTest], controller: Controller, plant: arm_model.Plant,
-                   max_steps: int = DEFAULT_MAX_STEPS, radius: float | None = None,
-                   locked_joints: arm_model.JointRefs = ()) -> list[dict]:
-    """The tests side by side, step by step, under the reaching task's rules (module docstring);
-    ``model`` must have ``jacobians_batch(postures) -> (J (S, d, n), numerosity (S,), fitness (S,),
-    offsets (tests + 1,))`` and ``plant`` be kinematic. Same records as ``run_episode``, bit for bit:
-    each test's arithmetic is the same, only the order in which tests take their steps differs.
-    ``radius``: default the arm's; ``locked_joints``: as the task's (never moved; 'unreachable')."""
+def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, plant: Plant,
+                rules: EpisodeRules) -> list[dict]:
+    """The tests side by side, step by step, under ``rules`` (module docstring); ``plant`` must be
+    kinematic and ``controller`` have batched commands. Same records as ``run_episode``, bit for
+    bit: each test's arithmetic is the same, only the order in which tests take their steps differs."""
     tests = list(tests)
     if not all(isinstance(t, ReachTest) for t in tests):
         raise TypeError("tests must be ReachTest objects")
-    max_steps = _check_budget(max_steps, radius)
+    if not isinstance(rules, EpisodeRules):
+        raise TypeError(f"rules must be an EpisodeRules, got {type(rules).__name__}")
     physics = plant.physics
     spec = physics.spec
     for t in tests:
         reaching.check_test(t, spec)
-    radius = reaching.success_radius_or_default(radius, physics)
-    locked = list(reaching.locked_joint_indices(locked_joints, spec))
     n = len(tests)
     goals = np.array([np.asarray(t.goal, dtype=float) for t in tests]).reshape(n, spec.hand_dims)
-    room = min(max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
+    room = min(rules.max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
     P = np.zeros((n, room, spec.n_joints))
     H = np.zeros((n, room, spec.hand_dims))
     for i, t in enumerate(tests):
         P[i, 0], H[i, 0] = plant.reset(t.start)
     posture, hand = P[:, 0].copy(), H[:, 0].copy()
-    steps = np.zeros(n, np.int64)
-    still = np.zeros(n, np.int64)
-    dist = reaching.hand_distances(hand, goals)
-    min_dist = dist.copy()
-    outcome = reaching.decide_outcomes(dist, still, steps, radius, max_steps)
-    for i in np.flatnonzero(outcome == "") if locked else ():
-        if reaching.locked_unreachable(physics, tests[i].start, goals[i], tuple(locked), radius):
-            outcome[i] = "unreachable"
+    episodes = Episodes(rules, goals)
+    episodes.begin(hand)
+    episodes.stop(unreachable_rows(physics, episodes, [t.start for t in tests]), "unreachable")
     controller.reset()
-    active = np.flatnonzero(outcome == "")
+    active = episodes.running()
     k = 0  # every running test has taken k steps
     while active.size:
-        J, num, fit, offsets = model.jacobians_batch(posture[active])
+        J, num, fit, offsets = feed.batch(posture[active], hand[active], goals[active])
         u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
-        if locked:
-            u[:, locked] = 0.0  # the task never moves a locked joint
-        moving = u.any(axis=1)
-        outcome[active[~has_model]] = "no_model"
-        outcome[active[has_model & ~moving]] = "stalled"
-        go = has_model & moving
-        idx, u = active[go], u[go]
+        episodes.stop(active[~has_model], "no_model")
+        idx, u = episodes.actions(active[has_model], u[has_model])
         new_posture, new_hand = plant.step_many(posture[idx], u)
         k += 1
         if k == P.shape[1]:
             P = np.concatenate([P, np.zeros_like(P)], axis=1)
             H = np.concatenate([H, np.zeros_like(H)], axis=1)
-        steps[idx] = k
-        moved = np.max(np.abs(new_posture - posture[idx]), axis=1)
-        still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, 0)
+        episodes.moved(idx, posture[idx], new_posture, new_hand)
         posture[idx], hand[idx] = new_posture, new_hand
         P[idx, k], H[idx, k] = new_posture, new_hand
-        d = reaching.hand_distances(new_hand, goals[idx])
-        dist[idx] = d
-        min_dist[idx] = np.minimum(min_dist[idx], d)
-        outcome[idx] = reaching.decide_outcomes(d, still[idx], steps[idx], radius, max_steps)
-        active = idx[outcome[idx] == ""]
-    return [make_record(t, outcome[i], steps[i], dist[i], min_dist[i], P[i, :steps[i] + 1], H[i, :steps[i] + 1],
-                        radius) for i, t in enumerate(tests)]
-
-
-#: Tests the lockstep engine runs side by side at most (``run_suite``'s ``block``).
-LOCKSTEP_BLOCK = 2048
-#: The record entries ``trajectories=False`` leaves out.
-TRAJECTORY_KEYS = ("postures", "hand_path")
+        active = idx[episodes.outcome[idx] == ""]
+    steps = episodes.steps
+    return [make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
+                        P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius) for i, t in enumerate(tests)]
 
 
 def _without_trajectory(record: dict) -> dict:
@@ -280,38 +186,56 @@ def _without_trajectory(record: dict) -> dict:
     return record
 
 
-def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTest], plant_mode: str = "kinematic",
+def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: str = "kinematic",
               max_steps: int = DEFAULT_MAX_STEPS,
               radius: float | None = None, controller_kwargs: dict | None = None,
               stream: IO[str] | None = None, verbose: bool = False,
               title: str | None = None, engine: str = "auto", trajectories: bool = True,
-              progress: bool = False, block: int | None = None, arm: arm_model.ArmLike = None,
-              locked_joints: arm_model.JointRefs = ()) -> tuple[dict, list[dict]]:
+              progress: bool = False, block: int | None = None, arm: ArmLike = None,
+              locked_joints: JointRefs = ()) -> tuple[dict, list[dict]]:
     """Runs every test with one method (one controller, one MuJoCo physics); returns (summary, records).
 
-    The arm: ``arm`` (an MJCF file of the testbed's convention; default the paper's arm); a
-    learned model must have been trained on an arm of the same joints (``check_model_arm``).
-    ``radius``: the success radius, default the arm's (``reaching.success_radius``).
-    ``locked_joints``: joint names or indices that neither the task nor the controller moves (a
-    controller that takes ``locked_joints`` is told); goals out of reach without them end
-    'unreachable'.
+    Parameters
+    ----------
+    model : ArmForwardModel, ArmInverseModel, Feed or None
+        The learned model the method needs (None for a method on the true Jacobian); it must have
+        been trained on an arm of the same joints (``check_model_arm``).
+    method : str
+        A name of ``tasks.methods.METHODS``.
+    tests : sequence of ReachTest
+    plant_mode : {'kinematic', 'dynamic'}
+    max_steps : int
+        The step budget of each test.
+    radius : float, optional
+        The success radius, default the arm's (``reaching.success_radius``).
+    controller_kwargs : dict, optional
+        The method's options (``Method.options``).
+    stream : text file, optional
+        Receives the table of ``format_table`` (one row per test only with ``verbose``).
+    engine : {'auto', 'batched', 'sequential'}
+        'sequential' runs ``run_episode`` test after test; 'batched' runs them side by side
+        (``run_batched``: same records, a fraction of the time); 'auto' takes 'batched' where it
+        applies (kinematic plant, a forward-model method, a controller with batched commands).
+    trajectories : bool
+        False leaves the joint and hand trajectories out of the records.
+    progress : bool
+        A progress bar (tests done) on stderr.
+    block : int, optional
+        The batched engine takes the tests in blocks of this many side by side (default ``BATCH``),
+        so its trajectory buffers stay bounded (2048 tests of up to 1000 steps: at most 84 MB).
+    arm : path-like or None
+        The arm's MJCF file (default the paper's arm).
+    locked_joints : joint names or indices
+        Joints neither the task nor the controller moves; goals out of reach without them end
+        'unreachable'.
 
-    ``engine``: 'sequential' runs ``run_episode`` test after test; 'lockstep' runs them side by side
-    (``reach_lockstep``: same records, a fraction of the time); 'auto' (default) takes lockstep where
-    it applies (kinematic plant, a learned model with ``jacobians_batch``, a controller with batched
-    commands) and sequential otherwise.
-
-    Summary: method, n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over the
-    successful tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
-    With ``stream`` (a text file such as ``sys.stdout``) the table of ``format_table`` is written to
-    it (one row per test only with ``verbose``).
-
-    Large runs: the lockstep engine takes the tests in blocks of ``block`` (default
-    ``LOCKSTEP_BLOCK``) side by side, so its trajectory buffers stay bounded (a block of 2048 tests
-    of up to 1000 steps: at most 84 MB) whatever the number of tests; ``trajectories=False`` leaves
-    the joint and hand trajectories out of the records (about 1 kB per test instead of about 0.2 kB
-    per step); ``progress=True`` shows a progress bar (tests done) on stderr. Neither changes a
-    record otherwise.
+    Returns
+    -------
+    summary : dict
+        method, n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over the successful
+        tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
+    records : list of dict
+        One per test (``tasks.results.make_record``).
     """
     m = get_method(method)
     tests = list(tests)
@@ -319,27 +243,23 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
         raise ValueError("run_suite needs at least one test")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    if plant_mode not in arm_model.PLANT_MODES:
-        raise ValueError(f"plant_mode must be one of {arm_model.PLANT_MODES}, got {plant_mode!r}")
-    max_steps = _check_budget(max_steps, radius)
-    physics = arm_model.load_physics(arm or arm_model.MODEL_PATH)
+    if plant_mode not in PLANT_MODES:
+        raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
+    EpisodeRules(0.0 if radius is None else radius, max_steps)  # checks them before any work
+    physics = load_physics(arm or paper_arm.MODEL_PATH)
     for t in tests:
         reaching.check_test(t, physics.spec)
-    radius = reaching.success_radius_or_default(radius, physics)
-    locked = reaching.locked_joint_indices(locked_joints, physics.spec)
-    kwargs = dict(controller_kwargs or {})
-    if locked and "locked_joints" in inspect.signature(m.controller).parameters:
-        kwargs.setdefault("locked_joints", locked)
-    source = jacobian_source(m, model, physics)  # fail before the first test, not inside it
+    context = arm_context(physics, locked_joints, radius)
+    rules = EpisodeRules(context.success_radius, max_steps, locked=context.locked_joints)
+    feed = feed_for(m, model, physics, context.kinematics)  # fail before the first test, not inside it
     if m.needs_model:
         check_model_arm(model, physics)
-    controller = arm_controller(m, physics, model, **kwargs)
-    lockstep = (plant_mode == "kinematic" and m.model_kind == "forward" and controller.batched
-                and callable(getattr(model, "jacobians_batch", None)))
-    if engine == "lockstep" and not lockstep:
-        raise ValueError("engine 'lockstep' needs a kinematic plant, a learned model with jacobians_batch "
-                         "(an ArmForwardModel) and a controller with batched commands")
-    block = LOCKSTEP_BLOCK if block is None else int(block)
+    controller = build_controller(m, context, model, controller_kwargs)
+    batched = plant_mode == "kinematic" and m.model_kind == "forward" and controller.batched
+    if engine == "batched" and not batched:
+        raise ValueError("engine 'batched' needs a kinematic plant, a method on a learned forward model and a "
+                         "controller with batched commands")
+    block = BATCH if block is None else int(block)
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")
     bar = None
@@ -349,18 +269,19 @@ def run_suite(model: JacobianSource | None, method: str, tests: Sequence[ReachTe
     t0 = time.perf_counter()
     records = []
     try:
-        if lockstep and engine != "sequential":
-            plant = arm_model.Plant("kinematic", physics)
+        if batched and engine != "sequential":
+            plant = Plant("kinematic", physics)
             for b0 in range(0, len(tests), block):
-                part = reach_lockstep(model, tests[b0:b0 + block], controller, plant, max_steps, radius, locked)
+                part = run_batched(feed, tests[b0:b0 + block], controller, plant, rules)
                 records += part if trajectories else [_without_trajectory(r) for r in part]
                 if bar is not None:
                     bar.update(len(part))
         else:
             for t in tests:
-                r = run_episode(reaching.load("reach", test=t, plant_mode=plant_mode, max_steps=max_steps,
-                                              success_radius=radius, physics=physics, locked_joints=locked),
-                                source, controller)
+                r = run_episode(reaching.environment(t, plant_mode=plant_mode, max_steps=max_steps,
+                                                     success_radius=context.success_radius, physics=physics,
+                                                     locked_joints=context.locked_joints),
+                                feed, controller)
                 records.append(r if trajectories else _without_trajectory(r))
                 if bar is not None:
                     bar.update(1)

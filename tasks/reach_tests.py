@@ -30,7 +30,13 @@ from typing import Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tasks import arm as arm_model, reachability
+from tasks import reachability
+
+from tasks import paper_arm
+
+from tasks.physics import ArmLike, arm_physics, control_ranges, hand_positions
+
+from tasks.postures import RANGE_SLACK_DEG, finite_vector, shrink_ranges
 from tasks.arm_spec import ArmSpec
 from xcsf._files import unique_keys_hook
 
@@ -62,10 +68,10 @@ SUITE_SEED = 0
 SUITE_SIZE = 100
 
 
-def success_radius(arm: arm_model.ArmLike = None) -> float:
+def success_radius(arm: ArmLike = None) -> float:
     """The default success radius of an arm: ``SUCCESS_RADIUS`` (0.05) for the paper's arm, scaled
     by reach for others (``ArmSpec.scaled``: 0.0092 m for the shipped 3-D arms, reach 0.66 m)."""
-    return arm_model.arm_physics(arm).spec.scaled(SUCCESS_RADIUS)
+    return arm_physics(arm).spec.scaled(SUCCESS_RADIUS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,7 +93,7 @@ class ReachTest:
             value = getattr(self, name)
             if value is None:
                 continue
-            a = arm_model.finite_vector(value, int(size), f"test {self.index} {name}").copy()
+            a = finite_vector(value, int(size), f"test {self.index} {name}").copy()
             a.setflags(write=False)
             object.__setattr__(self, name, a)
         if n < 1 or self.goal.shape[0] not in (2, 3):
@@ -111,7 +117,7 @@ def check_test(test: ReachTest, spec: ArmSpec) -> None:
                          f"{spec.describe()} (goals [x, y{', z' if spec.hand_dims == 3 else ''}])")
 
 
-def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike = None) -> list[ReachTest]:
+def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -> list[ReachTest]:
     """An arm's standard suite at a test border in [0, 0.5) (``arm``: None for the paper's arm).
 
     The paper's arm: the 78 tests of SPEC section 3. Start postures: each joint at the low end,
@@ -124,8 +130,8 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike
     from the committed ``<arm>.tests.json`` beside the arm's file where it exists (written for test
     border 0.3: ``write_suite``).
     """
-    physics = arm_model.arm_physics(arm)
-    if not arm_model.is_paper_arm(physics):
+    physics = arm_physics(arm)
+    if not paper_arm.is_paper_arm(physics.spec):
         committed = suite_file(physics.spec.path)
         if test_border == DEFAULT_TEST_BORDER and committed.is_file():
             return load_tests(committed, arm=physics)
@@ -133,17 +139,17 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike
     return level_tests(test_border, physics)
 
 
-def level_tests(test_border: float = DEFAULT_TEST_BORDER, arm: arm_model.ArmLike = None) -> list[ReachTest]:
+def level_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -> list[ReachTest]:
     """The paper's suite built on any arm (the paper's arm: its 78 tests, ``suite_tests``): starts
     with each joint at the low end, centre or high end of its range shrunk by the border (3^n);
     goals the arm's own hand at the all-low, all-centre and all-high postures, each from the starts
     other than its own posture; goal-major, starts with the first joint slowest. For the paper's
     arm with a changed body (``tasks.adapt``): the same tests, the goals where that body's hand is."""
-    physics = arm_model.arm_physics(arm)
+    physics = arm_physics(arm)
     n = physics.spec.n_joints
-    lo, hi = arm_model.shrink_ranges(test_border, arm_model.control_ranges(physics)).T
+    lo, hi = shrink_ranges(test_border, control_ranges(physics)).T
     levels = np.stack([lo, (lo + hi) / 2, hi])  # (level, joint)
-    goals = arm_model.hand_positions(levels, physics)  # row l: every joint at level l
+    goals = hand_positions(levels, physics)  # row l: every joint at level l
     tests = []
     for g in range(3):
         for lv in itertools.product(range(3), repeat=n):
@@ -163,19 +169,19 @@ def suite_file(arm_path: str | os.PathLike) -> Path:
 def write_suite(arm_path: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
     """Writes an arm's standard suite at test border 0.3 (``suite_tests``' generator) to ``path``
     (default: ``suite_file``); returns the path. How the shipped suites were made."""
-    physics = arm_model.arm_physics(arm_path)
+    physics = arm_physics(arm_path)
     tests = random_tests(SUITE_SIZE, DEFAULT_TEST_BORDER, np.random.default_rng(SUITE_SEED), arm=physics)
     path = suite_file(arm_path) if path is None else Path(path)
     save_tests(tests, path)
     return path
 
 
-def closest_distances(goals: ArrayLike, stop_below: float | None = None, arm: arm_model.ArmLike = None) -> np.ndarray:
+def closest_distances(goals: ArrayLike, stop_below: float | None = None, arm: ArmLike = None) -> np.ndarray:
     """``reachability.closest_postures``' distances for goals (k, d): how close the arm's hand can come."""
     return reachability.closest_postures(goals, arm, stop_below=stop_below)[1]
 
 
-def load_tests(path: str | os.PathLike, success_radius: float | None = None, arm: arm_model.ArmLike = None) -> list[ReachTest]:
+def load_tests(path: str | os.PathLike, success_radius: float | None = None, arm: ArmLike = None) -> list[ReachTest]:
     """Tests from a JSON list of {"start": [n joint angles, degrees], "goal": [d coordinates]} (an
     optional "goal_posture": [n angles] too) for the arm (None: the paper's, n = 3 and goals [x, y]).
 
@@ -188,7 +194,7 @@ def load_tests(path: str | os.PathLike, success_radius: float | None = None, arm
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"tests file not found: {path}")
-    physics = arm_model.arm_physics(arm)
+    physics = arm_physics(arm)
     spec = physics.spec
     radius = success_radius_or_default(success_radius, physics)
     try:
@@ -214,12 +220,12 @@ def load_tests(path: str | os.PathLike, success_radius: float | None = None, arm
             _check_block(path, starts, goals, block0, stop, radius, arm, physics)
             if message is not None:
                 raise ValueError(f"{path}: test {i}: {message}")
-    ranges = arm_model.control_ranges(physics)
+    ranges = control_ranges(physics)
     starts = np.clip(starts, ranges[:, 0], ranges[:, 1])
     return [ReachTest(starts[i], goals[i], i, goal_postures[i]) for i in range(len(data))]
 
 
-def success_radius_or_default(radius: float | None, arm: arm_model.ArmLike = None) -> float:
+def success_radius_or_default(radius: float | None, arm: ArmLike = None) -> float:
     """``radius`` if given, else the arm's default (``success_radius``)."""
     return success_radius(arm) if radius is None else float(radius)
 
@@ -256,10 +262,10 @@ def _check_block(path, starts, goals, lo_row: int, hi_row: int, success_radius: 
     if hi_row <= lo_row:
         return
     S, G = starts[lo_row:hi_row], goals[lo_row:hi_row]
-    ranges = arm_model.control_ranges(physics)
+    ranges = control_ranges(physics)
     lo, hi = ranges[:, 0], ranges[:, 1]
     spec = physics.spec
-    slack = arm_model._RANGE_SLACK_DEG
+    slack = RANGE_SLACK_DEG
     out_of_range = (S < lo - slack) | (S > hi + slack)
     r = np.linalg.norm(G - spec.anchors[0, :spec.hand_dims], axis=1)  # from the first joint
     reach = spec.reach
@@ -272,7 +278,7 @@ def _check_block(path, starts, goals, lo_row: int, hi_row: int, success_radius: 
     gap = np.full(len(S), np.inf)
     fine = ok & ~unreachable
     if fine.any():
-        gap[fine] = np.linalg.norm(arm_model.hand_positions(np.clip(S[fine], lo, hi), physics) - G[fine], axis=1)
+        gap[fine] = np.linalg.norm(hand_positions(np.clip(S[fine], lo, hi), physics) - G[fine], axis=1)
     at_goal = fine & (gap <= success_radius)
     bad = np.flatnonzero(out_of_range.any(axis=1) | too_far | unreachable | at_goal)
     if not bad.size:
@@ -302,22 +308,22 @@ def save_tests(tests: Iterable[ReachTest], path: str | os.PathLike) -> None:
 
 
 def random_tests(n: int, test_border: float, rng: np.random.Generator,
-                 success_radius: float | None = None, arm: arm_model.ArmLike = None) -> list[ReachTest]:
+                 success_radius: float | None = None, arm: ArmLike = None) -> list[ReachTest]:
     """n random tests: starts uniform inside the ranges shrunk by ``test_border``; goals the (MuJoCo)
     hand positions of other uniform postures inside the border, so always reachable. Pairs whose start
     hand is already within ``success_radius`` (default: the arm's) of the goal are drawn again."""
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
-    physics = arm_model.arm_physics(arm)
+    physics = arm_physics(arm)
     radius = success_radius_or_default(success_radius, physics)
-    lo, hi = arm_model.shrink_ranges(test_border, arm_model.control_ranges(physics)).T
+    lo, hi = shrink_ranges(test_border, control_ranges(physics)).T
     tests = []
     while len(tests) < n:
         m = n - len(tests)
         starts = rng.uniform(lo, hi, size=(m, len(lo)))
         goal_postures = rng.uniform(lo, hi, size=(m, len(lo)))
-        goals = arm_model.hand_positions(goal_postures, physics)
-        gaps = np.linalg.norm(arm_model.hand_positions(starts, physics) - goals, axis=1)
+        goals = hand_positions(goal_postures, physics)
+        gaps = np.linalg.norm(hand_positions(starts, physics) - goals, axis=1)
         for s, g, gp in zip(starts[gaps > radius], goals[gaps > radius], goal_postures[gaps > radius]):
             tests.append(ReachTest(s, g, len(tests), gp))
     return tests

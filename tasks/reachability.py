@@ -25,7 +25,11 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tasks import arm as arm_module
+from tasks import paper_arm
+
+from tasks.physics import ArmLike, ArmPhysics, utility_physics
+
+from tasks.postures import finite_vector
 
 __all__ = ["POOL_SIZE", "closest_postures", "closest_posture"]
 
@@ -38,23 +42,23 @@ _POOL_SEED = 0
 class _PaperKinematics:
     """The paper's arm by its formula (SPEC section 3)."""
 
-    ranges_deg = arm_module.JOINT_RANGES_DEG
+    ranges_deg = paper_arm.JOINT_RANGES_DEG
     dims = 2
 
     @staticmethod
     def hands(q_deg):
-        return arm_module.forward_kinematics(q_deg)
+        return paper_arm.forward_kinematics(q_deg)
 
     @staticmethod
     def jacobians(q_deg):
-        return arm_module.analytic_jacobian(q_deg)
+        return paper_arm.analytic_jacobian(q_deg)
 
 
 class _MujocoKinematics:
     """Any arm by MuJoCo: hand positions and hand Jacobians (per radian) of postures, row by row,
     on a private MjData of the arm's model."""
 
-    def __init__(self, physics: arm_module.ArmPhysics):
+    def __init__(self, physics: ArmPhysics):
         self.model = physics.model.ptr
         self.data = mujoco.MjData(self.model)
         self.ranges_deg = physics.joint_ranges_deg()
@@ -89,16 +93,16 @@ class _MujocoKinematics:
 def _kinematics(arm_key):
     if arm_key is None:
         return _PaperKinematics()
-    return _MujocoKinematics(arm_module.utility_physics(arm_key))
+    return _MujocoKinematics(utility_physics(arm_key))
 
 
 def _arm_key(arm):
     """None for the paper's arm (its formula), else the path of the arm's file."""
     if arm is None:
         return None
-    path = arm.spec.path if isinstance(arm, arm_module.ArmPhysics) else arm
+    path = arm.spec.path if isinstance(arm, ArmPhysics) else arm
     resolved = Path(path).resolve()
-    return None if resolved == arm_module.MODEL_PATH.resolve() else str(resolved)
+    return None if resolved == paper_arm.MODEL_PATH.resolve() else str(resolved)
 
 
 @functools.lru_cache(maxsize=16)
@@ -117,7 +121,7 @@ def _pool(arm_key, ranges_bytes: bytes):
     return postures, cKDTree(kin.hands(postures))
 
 
-def closest_postures(goals: ArrayLike, arm: arm_module.ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16, iterations: int = 60,
+def closest_postures(goals: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16, iterations: int = 60,
                      chunk: int = 4096, stop_below: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For each of k goals (k, d): the posture (degrees) inside the ranges whose hand comes closest
     and that distance: (postures (k, n), distances (k,)). Method: the module docstring.
@@ -175,10 +179,10 @@ def closest_postures(goals: ArrayLike, arm: arm_module.ArmLike = None, ranges_de
     return out_q, out_d
 
 
-def closest_posture(goal: ArrayLike, arm: arm_module.ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16,
+def closest_posture(goal: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16,
                     iterations: int = 60) -> tuple[np.ndarray, float]:
     """``closest_postures`` for one goal (d,): (posture_deg (n,), distance)."""
     kin = _kinematics(_arm_key(arm))
-    goal = arm_module.finite_vector(goal, kin.dims, "goal")
+    goal = finite_vector(goal, kin.dims, "goal")
     q, dist = closest_postures(goal[None], arm, ranges_deg, n_candidates, iterations)
     return q[0], float(dist[0])

@@ -1,15 +1,16 @@
-"""Reaching with an arm as a dm_control task (SPEC section 3), for any arm of the testbed's
-convention (``arm``: None for the paper's planar arm, an MJCF path, or an ``ArmPhysics``).
+"""Reaching with an arm as a dm_control task (SPEC section 3), for any arm the testbed reads
+(``arm``: None for the paper's planar arm, an MJCF path, or an ``ArmPhysics``), and the one home of
+an episode's rules.
 
 - The tests: ``tasks.reach_tests`` (``ReachTest``, each arm's ``suite_tests``, ``load_tests``,
   ``random_tests``, ``success_radius``: 0.05 for the paper's arm, scaled by reach for others),
   re-exported here as the suite's domains do.
-- ``ReachTask``: a ``dm_control.suite.base.Task`` in the style of the suite's ``reacher.py``, and the
-  one definition of an episode (the batched engine of ``tasks.closed_loop`` implements exactly this,
-  tested): the start posture and the goal of a test; the action, a joint change in degrees, each
-  joint clipped to +-``MAX_ACTION_DEG``; a control step as ``ArmPhysics.move`` means it in the plant
-  mode ('kinematic' or 'dynamic'); reward 1 within the success radius (0.05) of the goal; and the
-  outcomes (``OUTCOMES``, decided by ``decide_outcomes`` after every step):
+- The rules (``EpisodeRules``, applied by ``Episodes`` to one episode or many side by side: the
+  dm_control task and the batched engine of ``tasks.closed_loop`` both step through them): the start
+  posture and the goal of a test; the action, a joint change in degrees, each joint clipped to
+  +-``MAX_ACTION_DEG`` and the locked joints' entries set to 0; a control step as
+  ``ArmPhysics.move`` means it in the plant mode ('kinematic' or 'dynamic'); and the outcomes
+  (``OUTCOMES``, decided by ``decide_outcomes`` after every step):
 
   - ``'reached'``: the hand came within the success radius of the goal (discount 0);
   - ``'stalled'``: the action was all zeros (the controller found no usable direction; no step is
@@ -17,15 +18,17 @@ convention (``arm``: None for the paper's planar arm, an MJCF path, or an ``ArmP
     limit: a deterministic loop would repeat the same step for ever; three steps so that the
     zero-joint method's turns get their chance) (discount 0);
   - ``'timeout'``: ``max_steps`` steps were spent (discount 1: the episode was cut, not ended);
-  - ``'unreachable'``: with ``locked_joints`` (joints the task never moves: their action entries are
-    set to 0), the goal is out of reach of the joints left free (decided at the start, from the
-    arm's own kinematics, ``locked_unreachable``; no step is taken) (discount 0);
+  - ``'unreachable'``: with ``locked_joints`` (joints the task never moves), the goal is out of reach
+    of the joints left free (decided at the start, from the arm's own kinematics,
+    ``locked_unreachable``; no step is taken) (discount 0);
   - ``'no_model'``: the agent had no model for the current posture (an empty population); the agent
     reports it (``tasks.closed_loop``), the task never decides it.
 
-  The task keeps the episode's trajectory (``postures``, ``hands``) for the records.
-- ``SUITE`` / ``load``: a tagged registry, so ``load('reach', test=..., plant_mode='kinematic')`` gives
-  a ``control.Environment`` that runs in any dm_env loop.
+- ``ReachTask``: a ``dm_control.suite.base.Task`` in the style of the suite's ``reacher.py``, reward
+  1 within the success radius; it keeps the episode's trajectory (``postures``, ``hands``).
+- ``environment(test, arm=...)``: the ``control.Environment`` of one test of any arm; ``SUITE`` /
+  ``load``: a tagged registry of the shipped arms' tasks (``load('planar', test=3)``), each test
+  index into the arm's suite.
 
 Choice where the paper is silent: the step budget (1000 steps; with 1.8 degree steps even the longest
 straight joint-space path between two postures takes under 200).
@@ -36,6 +39,8 @@ from __future__ import annotations
 import collections
 import math
 import os
+from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from dm_control.rl import control
@@ -44,12 +49,14 @@ from dm_control.utils import containers, rewards
 from dm_env import specs
 from numpy.typing import ArrayLike
 
-from tasks import arm as arm_model, reachability
-from tasks.arm_spec import ArmSpec
-from tasks.reach_tests import (DEFAULT_TEST_BORDER, SUCCESS_RADIUS, SUITE_SEED, SUITE_SIZE, ReachTest,
-                               check_test, closest_distances, load_tests, random_tests, save_tests,
-                               success_radius, success_radius_or_default, suite_file, suite_tests, level_tests,
-                               write_suite)
+from tasks import paper_arm, reachability
+from tasks.arm_spec import SHIPPED_ARMS, ArmSpec, model_path
+from tasks.physics import ArmPhysics, JointRefs, load_physics
+from tasks.plant_modes import PLANT_MODES
+from tasks.postures import finite_vector
+from tasks.reach_tests import (DEFAULT_TEST_BORDER, SUCCESS_RADIUS, SUITE_SEED, SUITE_SIZE, ReachTest, check_test,
+                               closest_distances, level_tests, load_tests, random_tests, save_tests, success_radius,
+                               success_radius_or_default, suite_file, suite_tests, write_suite)
 
 __all__ = [
     "SUCCESS_RADIUS",
@@ -57,8 +64,8 @@ __all__ = [
     "DEFAULT_MAX_STEPS",
     "DEFAULT_TEST_BORDER",
     "STALL_STEPS",
+    "STILL_DEG",
     "OUTCOMES",
-    "PLANT_MODES",
     "success_radius",
     "success_radius_or_default",
     "hand_distances",
@@ -66,6 +73,9 @@ __all__ = [
     "locked_unreachable",
     "check_test",
     "decide_outcomes",
+    "EpisodeRules",
+    "Episodes",
+    "unreachable_rows",
     "ReachTest",
     "suite_tests",
     "level_tests",
@@ -77,10 +87,9 @@ __all__ = [
     "closest_distances",
     "SUITE_SEED",
     "SUITE_SIZE",
-    "SHIPPED_ARMS",
     "ReachTask",
     "SUITE",
-    "reach",
+    "environment",
     "load",
 ]
 
@@ -92,7 +101,6 @@ STALL_STEPS = 3
 #: Joint change (degrees) below which a step counts as no movement.
 STILL_DEG = 1e-9
 OUTCOMES = ("reached", "timeout", "stalled", "no_model", "unreachable")
-PLANT_MODES = arm_model.PLANT_MODES
 
 
 # --------------------------------------------------------------------------------------------------
@@ -108,7 +116,7 @@ def hand_distances(hands: np.ndarray, goals: np.ndarray) -> np.ndarray:
     return np.sqrt(s)
 
 
-def locked_joint_indices(locked: arm_model.JointRefs, spec: ArmSpec) -> tuple[int, ...]:
+def locked_joint_indices(locked: JointRefs, spec: ArmSpec) -> tuple[int, ...]:
     """Joint names or indices -> sorted indices of the arm's joints; ValueError naming an unknown
     joint, a duplicate, or a lock of every joint."""
     out = []
@@ -129,7 +137,7 @@ def locked_joint_indices(locked: arm_model.JointRefs, spec: ArmSpec) -> tuple[in
     return tuple(sorted(out))
 
 
-def locked_unreachable(physics: arm_model.ArmPhysics, start: ArrayLike, goal: ArrayLike, locked: tuple[int, ...], radius: float) -> bool:
+def locked_unreachable(physics: ArmPhysics, start: ArrayLike, goal: ArrayLike, locked: tuple[int, ...], radius: float) -> bool:
     """Whether ``goal`` is out of reach (by more than ``radius``) of an arm whose ``locked`` joints stay
     at their ``start`` angles: ``reachability.closest_posture`` with those ranges collapsed."""
     if not locked:
@@ -150,14 +158,117 @@ def decide_outcomes(distance: ArrayLike, still: ArrayLike, steps: ArrayLike, suc
                              np.where(steps >= max_steps, "timeout", ""))).astype(object)
 
 
+@dataclass(frozen=True)
+class EpisodeRules:
+    """The rules every episode of a run follows (module docstring).
+
+    Parameters
+    ----------
+    success_radius : float
+        Reached within this distance of the goal (hand units).
+    max_steps : int
+        The step budget: 'timeout' once it is spent.
+    max_action_deg : float
+        Each joint's change per step is clipped to +- this many degrees.
+    locked : tuple of int
+        Joints the task never moves (their action entries are set to 0).
+    """
+
+    success_radius: float
+    max_steps: int = DEFAULT_MAX_STEPS
+    max_action_deg: float = MAX_ACTION_DEG
+    locked: tuple = ()
+
+    def __post_init__(self):
+        if isinstance(self.max_steps, bool) or int(self.max_steps) != self.max_steps or self.max_steps < 0:
+            raise ValueError(f"max_steps must be an integer >= 0, got {self.max_steps!r}")
+        if not (isinstance(self.success_radius, (int, float, np.floating)) and math.isfinite(self.success_radius)
+                and self.success_radius >= 0):
+            raise ValueError(f"success_radius must be a non-negative number, got {self.success_radius!r}")
+        if not (math.isfinite(self.max_action_deg) and self.max_action_deg > 0):
+            raise ValueError(f"max_action_deg must be a positive number, got {self.max_action_deg!r}")
+        object.__setattr__(self, "max_steps", int(self.max_steps))
+        object.__setattr__(self, "success_radius", float(self.success_radius))
+        object.__setattr__(self, "locked", tuple(int(j) for j in self.locked))
+
+
+class Episodes:
+    """The state of n episodes under one ``EpisodeRules``, side by side (n = 1 for the dm_control
+    task): steps taken, still steps in a row, distance to the goal (now and the smallest), outcome
+    ('' while running). Every rule is applied here, once, for whichever engine steps them."""
+
+    def __init__(self, rules: EpisodeRules, goals: np.ndarray):
+        self.rules = rules
+        self.goals = np.asarray(goals, dtype=float)
+        n = len(self.goals)
+        self.steps = np.zeros(n, np.int64)
+        self.still = np.zeros(n, np.int64)
+        self.distance = np.full(n, math.inf)
+        self.min_distance = np.full(n, math.inf)
+        self.outcome = np.full(n, "", dtype=object)
+
+    def begin(self, hands: np.ndarray) -> None:
+        """The episodes start with the hands at ``hands`` (n, d): the outcomes decided already (at
+        the goal, or a budget of 0 steps)."""
+        self.distance = hand_distances(np.asarray(hands, dtype=float), self.goals)
+        self.min_distance = self.distance.copy()
+        self.outcome = decide_outcomes(self.distance, self.still, self.steps, self.rules.success_radius,
+                                       self.rules.max_steps)
+
+    def running(self) -> np.ndarray:
+        """Indices of the episodes still running."""
+        return np.flatnonzero(self.outcome == "")
+
+    def stop(self, rows: np.ndarray, outcome: str) -> None:
+        """Ends episodes ``rows`` with an outcome decided outside a step: 'unreachable' at the start
+        (``unreachable_rows``), 'no_model' when the agent reports it."""
+        self.outcome[rows] = outcome
+
+    def actions(self, rows: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The task's reading of the actions of running episodes ``rows`` (k, n joints): each joint
+        clipped to +-``max_action_deg``, the locked joints' entries 0; an all-zero action ends its
+        episode 'stalled'. Returns (the rows that move, their joint changes)."""
+        m = self.rules.max_action_deg
+        change = np.clip(actions, -m, m)
+        if self.rules.locked:
+            change[:, list(self.rules.locked)] = 0.0  # the task never moves a locked joint
+        moving = change.any(axis=1)
+        self.outcome[rows[~moving]] = "stalled"
+        return rows[moving], change[moving]
+
+    def moved(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray, hands: np.ndarray) -> None:
+        """Episodes ``rows`` took a step from postures ``before`` to ``after`` (k, n), their hands now
+        at ``hands`` (k, d): counts, distances and outcomes."""
+        self.steps[rows] += 1
+        moved = np.max(np.abs(after - before), axis=1)
+        self.still[rows] = np.where(moved < STILL_DEG, self.still[rows] + 1, 0)
+        d = hand_distances(hands, self.goals[rows])
+        self.distance[rows] = d
+        self.min_distance[rows] = np.minimum(self.min_distance[rows], d)
+        self.outcome[rows] = decide_outcomes(d, self.still[rows], self.steps[rows], self.rules.success_radius,
+                                             self.rules.max_steps)
+
+
+def unreachable_rows(physics: ArmPhysics, episodes: Episodes, starts: Sequence[ArrayLike]) -> np.ndarray:
+    """The running episodes whose goal is out of reach of the joints their rules leave free
+    (``locked_unreachable``), from start postures ``starts`` (one per episode)."""
+    locked = episodes.rules.locked
+    if not locked:
+        return np.zeros(0, np.int64)
+    return np.array([i for i in episodes.running()
+                     if locked_unreachable(physics, starts[i], episodes.goals[i], locked,
+                                           episodes.rules.success_radius)], dtype=np.int64)
+
+
+
 # --------------------------------------------------------------------------------------------------
 # the dm_control task
 
 
 class ReachTask(base.Task):
-    """Move the hand from the test's start posture to within ``success_radius`` of its goal (see the
-    module docstring for the rules). After an episode: ``outcome``, ``steps``, ``postures`` and
-    ``hands`` (the trajectory, row 0 the start), ``min_distance``.
+    """Move the hand from the test's start posture to within ``success_radius`` of its goal, by the
+    rules of ``EpisodeRules`` (module docstring). After an episode: ``outcome``, ``steps``,
+    ``postures`` and ``hands`` (the trajectory, row 0 the start), ``distance``, ``min_distance``.
     """
 
     def __init__(self, test: ReachTest, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
@@ -167,52 +278,51 @@ class ReachTask(base.Task):
             raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
         if not isinstance(test, ReachTest):
             raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
-        max_steps = int(max_steps)
-        if max_steps < 0:
-            raise ValueError(f"max_steps must be >= 0, got {max_steps}")
-        if success_radius is not None and not (math.isfinite(success_radius) and success_radius >= 0):
-            raise ValueError(f"success_radius must be a non-negative number, got {success_radius!r}")
+        EpisodeRules(0.0 if success_radius is None else success_radius, max_steps, max_action_deg)  # checks them
         self.test = test
         self.plant_mode = plant_mode
-        self.max_steps = max_steps
+        self.max_steps = int(max_steps)
         #: None until the first episode: then the arm's default (``success_radius(arm)``)
         self.success_radius = None if success_radius is None else float(success_radius)
         self.max_action_deg = float(max_action_deg)
         self.locked_joints = tuple(locked_joints or ())  # names or indices; indices once the arm is known
-        self._locked = None
         self._goal = np.asarray(test.goal, dtype=float)[None]
-        self._new_episode()
+        self._episodes = None
+        self.postures, self.hands = [], []
+        self._moved = False
         super().__init__(random=random)
 
-    def _new_episode(self):
-        self.steps = 0
-        self.still = 0
-        self.outcome = ""
-        self.postures, self.hands = [], []
-        self.distance = self.min_distance = math.inf
-        self._moved = False
+    # the episode's state, as the rules keep it
+    @property
+    def outcome(self) -> str:
+        return "" if self._episodes is None else self._episodes.outcome[0]
 
-    def _record(self, physics: arm_model.ArmPhysics) -> None:
-        self.postures.append(physics.posture())
-        self.hands.append(physics.hand_position())
-        self.distance = float(hand_distances(self.hands[-1][None], self._goal)[0])
-        self.min_distance = min(self.min_distance, self.distance)
-        self.outcome = decide_outcomes([self.distance], [self.still], [self.steps], self.success_radius,
-                                       self.max_steps)[0]
+    @property
+    def steps(self) -> int:
+        return 0 if self._episodes is None else int(self._episodes.steps[0])
 
-    def initialize_episode(self, physics: arm_model.ArmPhysics):
+    @property
+    def distance(self) -> float:
+        return math.inf if self._episodes is None else float(self._episodes.distance[0])
+
+    @property
+    def min_distance(self) -> float:
+        return math.inf if self._episodes is None else float(self._episodes.min_distance[0])
+
+    def initialize_episode(self, physics: ArmPhysics):
         check_test(self.test, physics.spec)
         if self.success_radius is None:
             self.success_radius = success_radius(physics)
-        self._locked = locked_joint_indices(self.locked_joints, physics.spec)
+        locked = locked_joint_indices(self.locked_joints, physics.spec)
         physics.moved_by_task = True
         physics.set_posture(self.test.start)
         physics.set_target(self.test.goal)
-        self._new_episode()
-        self._record(physics)
-        if not self.outcome and locked_unreachable(physics, self.test.start, self.test.goal, self._locked,
-                                                   self.success_radius):
-            self.outcome = "unreachable"
+        self._episodes = Episodes(EpisodeRules(self.success_radius, self.max_steps, self.max_action_deg, locked),
+                                  self._goal)
+        self.postures, self.hands = [physics.posture()], [physics.hand_position()]
+        self._episodes.begin(self.hands[0][None])
+        self._episodes.stop(unreachable_rows(physics, self._episodes, [self.test.start]), "unreachable")
+        self._moved = False
         super().initialize_episode(physics)
 
     def action_spec(self, physics):
@@ -220,32 +330,28 @@ class ReachTask(base.Task):
         return specs.BoundedArray(shape=(physics.spec.n_joints,), dtype=np.float64, minimum=-m, maximum=m,
                                   name="joint_change_deg")
 
-    def before_step(self, action, physics: arm_model.ArmPhysics):
-        action = getattr(action, "continuous_actions", action)
-        change = np.clip(arm_model.finite_vector(action, physics.spec.n_joints, "action"), -self.max_action_deg,
-                         self.max_action_deg)
-        if self._locked:
-            change[list(self._locked)] = 0.0  # the task never moves a locked joint
+    def before_step(self, action, physics: ArmPhysics):
+        change = finite_vector(action, physics.spec.n_joints, "action")
         self._moved = False
-        if self.outcome:  # decided at the start (at its goal, or unreachable): nothing to do
+        if self.outcome:  # decided at the start (at its goal, or unreachable) or at the last step
             return
-        if not change.any():
-            self.outcome = "stalled"
+        rows, change = self._episodes.actions(np.zeros(1, np.int64), change[None])
+        if not rows.size:
             return
-        before = physics.posture()
-        physics.move(change, self.plant_mode)
-        self.steps += 1
-        moved = max(abs(a - b) for a, b in zip(physics.posture().tolist(), before.tolist()))  # on floats: 3x cheaper
-        self.still = self.still + 1 if moved < STILL_DEG else 0
+        self._before = physics.posture()
+        physics.move(change[0], self.plant_mode)
         self._moved = True
 
-    def after_step(self, physics: arm_model.ArmPhysics):
+    def after_step(self, physics: ArmPhysics):
         if self._moved:
-            self._record(physics)
+            self.postures.append(physics.posture())
+            self.hands.append(physics.hand_position())
+            self._episodes.moved(np.zeros(1, np.int64), self._before[None], self.postures[-1][None],
+                                 self.hands[-1][None])
             self._moved = False
         super().after_step(physics)
 
-    def get_observation(self, physics: arm_model.ArmPhysics):
+    def get_observation(self, physics: ArmPhysics):
         obs = collections.OrderedDict()
         obs["posture"] = physics.posture()
         obs["hand"] = physics.hand_position()
@@ -265,19 +371,15 @@ class ReachTask(base.Task):
 
 
 # --------------------------------------------------------------------------------------------------
-# registry
+# the environments
 
 
-SUITE = containers.TaggedTasks()
-
-
-@SUITE.add("paper")
-def reach(test: ReachTest | int | None = None, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
-          success_radius: float | None = None, physics: arm_model.ArmPhysics | None = None,
-          arm: str | os.PathLike | None = None, locked_joints: arm_model.JointRefs = (),
-          random: int | np.random.RandomState | None = None,
-          environment_kwargs: dict | None = None) -> control.Environment:
-    """The reaching environment for one test of an arm (``arm``: an MJCF path; None: the paper's).
+def environment(test: ReachTest | int | None = None, plant_mode: str = "kinematic",
+                max_steps: int = DEFAULT_MAX_STEPS, success_radius: float | None = None,
+                physics: ArmPhysics | None = None, arm: str | os.PathLike | None = None,
+                locked_joints: JointRefs = (), random: int | np.random.RandomState | None = None,
+                environment_kwargs: dict | None = None) -> control.Environment:
+    """The reaching environment of one test of an arm (``arm``: an MJCF path; None: the paper's).
 
     ``test``: a ReachTest, or an index into the arm's ``suite_tests(DEFAULT_TEST_BORDER)``, or None
     for its first. ``plant_mode``: 'kinematic' or 'dynamic' (``ArmPhysics.move``); either way one
@@ -285,34 +387,35 @@ def reach(test: ReachTest | int | None = None, plant_mode: str = "kinematic", ma
     it is the arm then). ``success_radius``: default the arm's. ``locked_joints``: joint names or
     indices the task never moves (goals they put out of reach end 'unreachable').
     """
-    physics = physics if physics is not None else arm_model.load_physics(
-        arm_model.MODEL_PATH if arm is None else arm)
+    physics = physics if physics is not None else load_physics(paper_arm.MODEL_PATH if arm is None else arm)
     if test is None or isinstance(test, (int, np.integer)):
-        paper = arm_model.is_paper_arm(physics)
+        paper = paper_arm.is_paper_arm(physics.spec)
         test = suite_tests(DEFAULT_TEST_BORDER, None if paper else physics)[int(test or 0)]
     task = ReachTask(test, plant_mode=plant_mode, max_steps=max_steps, success_radius=success_radius,
                      locked_joints=locked_joints, random=random)
     return control.Environment(physics, task, **(environment_kwargs or {}))
 
 
-#: The shipped 3-D arms, each registered as a task ``reach_<name>`` over its committed suite.
-SHIPPED_ARMS = {"4dof": "arm_4dof.xml", "7dof": "arm_7dof.xml"}
+#: The shipped arms' tasks, one per arm, named as ``--arm`` names them (``planar``, ``4dof``, ``7dof``).
+SUITE = containers.TaggedTasks()
 
 
 def _shipped_arm_task(name: str, file_name: str):
     def task(test: ReachTest | int | None = None, **kwargs) -> control.Environment:
-        return reach(test, arm=arm_model.model_path(file_name), **kwargs)
-    task.__name__ = task.__qualname__ = f"reach_{name}"
-    task.__doc__ = f"``reach`` on models/{file_name} (test index: into its committed 100-test suite)."
+        return environment(test, arm=model_path(file_name), **kwargs)
+    task.__name__ = task.__qualname__ = name
+    task.__doc__ = (f"``environment`` on models/{file_name} (a test index: into its suite at test border "
+                    f"{DEFAULT_TEST_BORDER}).")
     return task
 
 
 for _name, _file in SHIPPED_ARMS.items():
-    SUITE.add("3d")(_shipped_arm_task(_name, _file))
+    SUITE.add("paper" if _name == "planar" else "3d")(_shipped_arm_task(_name, _file))
 
 
-def load(task_name: str = "reach", **kwargs) -> control.Environment:
-    """Like ``dm_control.suite.load``: the environment of a registered task, keyword arguments passed on."""
+def load(task_name: str, **kwargs) -> control.Environment:
+    """Like ``dm_control.suite.load``: the environment of a registered task (``SUITE``), keyword
+    arguments passed on (``test``, ``plant_mode``, ...)."""
     if task_name not in SUITE:
         raise ValueError(f"unknown task {task_name!r}; known: {sorted(SUITE)}")
     return SUITE[task_name](**kwargs)

@@ -22,9 +22,19 @@ from typing import Callable
 
 import numpy as np
 
-from tasks import arm as arm_model
-from tasks.forward_model import CONTEXT_RANGES_KEY, JOINT_SCALE_DEG, PAPER_ARM, ArmForwardModel, ArmModel, record_arm
-from tasks.inverse_model import INVERSE_EPS0, ArmInverseModel, hand_scale_of
+from tasks import paper_arm
+
+from tasks.babbling import sample_training_data
+
+from tasks.physics import ArmLike, Plant, arm_physics, load_physics, utility_physics
+
+from tasks.plant_modes import PLANT_MODES
+
+from tasks.postures import denormalise_posture
+from tasks.learned.record import CONTEXT_RANGES_KEY, PAPER_ARM, record_arm
+from tasks.learned.base import JOINT_SCALE_DEG, ArmModel
+from tasks.learned.forward import ArmForwardModel
+from tasks.learned.inverse import INVERSE_EPS0, ArmInverseModel, hand_scale_of
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
 
@@ -58,16 +68,16 @@ def _check_border(name, b):
 
 def _plant(plant_mode, model: ArmModel | None = None):
     """The plant that training samples come from, for the model's arm (None: the paper's)."""
-    if plant_mode not in arm_model.PLANT_MODES:
-        raise ValueError(f"plant_mode must be one of {arm_model.PLANT_MODES}, got {plant_mode!r}")
+    if plant_mode not in PLANT_MODES:
+        raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
     path = None if model is None or model.arm_record == PAPER_ARM else model.arm_path()
     if model is not None and model.arm_record != PAPER_ARM and path is None:
         raise FileNotFoundError(f"the arm file {model.arm_record['file']} of this model is not there: "
                                 "cannot draw training samples from its arm")
     if plant_mode == "kinematic":
         # the paper's arm: sample_training_data's cached kinematic plant (fast path)
-        return None if path is None else arm_model.Plant("kinematic", physics=arm_model.utility_physics(path))
-    return arm_model.Plant("dynamic", physics=None if path is None else arm_model.load_physics(path))
+        return None if path is None else Plant("kinematic", physics=utility_physics(path))
+    return Plant("dynamic", physics=None if path is None else load_physics(path))
 
 
 def _model_context(model: ArmModel, ctx: np.ndarray, plant) -> np.ndarray:
@@ -75,7 +85,7 @@ def _model_context(model: ArmModel, ctx: np.ndarray, plant) -> np.ndarray:
     unless the model keeps another frame (a model carried over to a body with narrower ranges)."""
     if CONTEXT_RANGES_KEY not in model.arm_record:
         return ctx
-    return model.context(arm_model.denormalise_posture(ctx, plant.ranges_deg))
+    return model.context(denormalise_posture(ctx, plant.ranges_deg))
 
 
 def _partial_fit(est: XCSF, x, y, ctx) -> np.ndarray:
@@ -134,7 +144,7 @@ def _train(model: ArmModel, n_iter: int, rng: np.random.Generator, train_border:
             n = min(chunk - t % chunk, n_iter - done)
             if callback is not None:
                 n = min(n, callback_every - (t % callback_every))
-            ctx, change, hand = arm_model.sample_training_data(n, train_border, rng, plant=plant)
+            ctx, change, hand = sample_training_data(n, train_border, rng, plant=plant)
             errors = _partial_fit(est, *model.training_sample(_model_context(model, ctx, plant), change, hand))
             if callback is not None:
                 pending.append(errors)
@@ -179,7 +189,7 @@ def sample_rng(seed: int) -> np.random.Generator:
 
 def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float | None = None,
                    compaction_iteration: int | None = None, plant_mode: str = "kinematic",
-                   arm: arm_model.ArmLike = None, inverse: bool = False, inverse_context: str = "posture",
+                   arm: ArmLike = None, inverse: bool = False, inverse_context: str = "posture",
                    **xcsf_kwargs) -> ArmModel:
     """An untrained forward model of ``arm`` (an MJCF path; None: the paper's arm): XCSF seeded with
     ``default_rng([seed, 1])``, ``eps0`` by default the arm's (``PAPER_EPS0`` scaled), ``info``
@@ -191,18 +201,18 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     _check_border("train_border", train_border)
-    physics = arm_model.arm_physics(arm)
+    physics = arm_physics(arm)
     if eps0 is None:
         eps0 = INVERSE_EPS0 if inverse else physics.spec.scaled(PAPER_EPS0)
-    if plant_mode not in arm_model.PLANT_MODES:
-        raise ValueError(f"plant_mode must be one of {arm_model.PLANT_MODES}, got {plant_mode!r}")
+    if plant_mode not in PLANT_MODES:
+        raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
     if compaction_iteration is not None and int(compaction_iteration) < 0:
         raise ValueError(f"compaction_iteration must be None or >= 0, got {compaction_iteration}")
     est = XCSF(n_max=n_max, eps0=eps0, compaction_iteration=compaction_iteration,
                random_state=np.random.default_rng([seed, 1]), **xcsf_kwargs)
     info = {"seed": seed, "train_border": float(train_border), "plant_mode": plant_mode, "n_max": n_max,
             "eps0": eps0, "compaction_iteration": compaction_iteration, **xcsf_kwargs}
-    record = PAPER_ARM if arm_model.is_paper_arm(physics) else record_arm(physics)
+    record = PAPER_ARM if paper_arm.is_paper_arm(physics.spec) else record_arm(physics)
     if inverse:
         return ArmInverseModel(est, JOINT_SCALE_DEG, {**info, "inverse": True, "inverse_context": inverse_context},
                                record, hand_scale=hand_scale_of(physics.spec.reach), context=inverse_context)
@@ -213,7 +223,7 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
 
 def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float | None = None,
                     compaction_iteration: int | None = None, plant_mode: str = "kinematic",
-                    arm: arm_model.ArmLike = None,
+                    arm: ArmLike = None,
                     progress: bool = False, callback: Callback | None = None, callback_every: int = 1000,
                     chunk: int = DEFAULT_CHUNK, checkpoint: str | os.PathLike | None = None,
                     checkpoint_every: int = 10_000, resume: bool = False,
@@ -311,7 +321,7 @@ def prediction_error(model: ArmModel, n_test: int, rng: np.random.Generator,
     if n_test < 1:
         raise ValueError(f"n_test must be >= 1, got {n_test}")
     plant = _plant(plant_mode, model)
-    ctx, change, hand = arm_model.sample_training_data(n_test, _check_border("train_border", train_border), rng,
+    ctx, change, hand = sample_training_data(n_test, _check_border("train_border", train_border), rng,
                                                        plant=plant)
     x, y, context = model.training_sample(_model_context(model, ctx, plant), change, hand)
     return float(np.mean(np.abs(model.xcsf.predict(x, context=context) - y)))

@@ -154,3 +154,34 @@ def test_cycle_finder_finds_a_planted_circle():
 def test_source_files_stay_short(name, path):
     n = len(path.read_text().splitlines())
     assert n <= MAX_LINES, f"{path.name}: {n} lines"
+
+
+def _calls(path: Path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            yield node
+
+
+def test_controllers_and_models_are_used_through_their_interfaces():
+    """One factory signature builds every controller and a model is used through its type, so the
+    testbed and control never look into a signature (``inspect``) or probe an object for a method
+    (``callable(getattr(...))``)."""
+    bad = []
+    for name, path in _sources():
+        if not name.startswith(("tasks", "control")):
+            continue
+        if "inspect" in _imports(name, path):
+            bad.append(f"{name}: imports inspect")
+        for call in _calls(path):
+            if (isinstance(call.func, ast.Name) and call.func.id == "callable" and call.args
+                    and isinstance(call.args[0], ast.Call) and getattr(call.args[0].func, "id", "") == "getattr"):
+                bad.append(f"{name}:{call.lineno}: callable(getattr(...))")
+    assert bad == []
+
+
+def test_no_module_registers_into_another_ones_list():
+    """The method lists are assembled where they are defined (``control.methods``, ``tasks.methods``):
+    no ``register`` call or function anywhere (importing a module changes no other module's state)."""
+    bad = [f"{name}:{call.lineno}" for name, path in _sources() for call in _calls(path)
+           if getattr(call.func, "attr", getattr(call.func, "id", None)) == "register"]
+    assert bad == []

@@ -44,11 +44,11 @@ def test_only_a_more_general_parent_subsumes_its_offspring(factor, subsumed):
 
 def test_every_recorded_success_ends_within_the_tasks_radius():
     assert reaching.SUCCESS_RADIUS == 0.05       # the paper's radius, documented in docs/API.md
-    for fn in (closed_loop.run_suite, closed_loop.reach, closed_loop.reach_lockstep):
+    for fn in (closed_loop.run_suite, closed_loop.run_test):
         assert inspect.signature(fn).parameters["radius"].default is None, fn  # None: the arm's radius
     assert reaching.success_radius() == reaching.SUCCESS_RADIUS  # the paper's arm's is the paper's
     model = train_arm_model(6000, seed=0)
-    for engine in ("lockstep", "sequential"):
+    for engine in ("batched", "sequential"):
         _, records = closed_loop.run_suite(model, "pinv", reaching.suite_tests(0.3)[:30], engine=engine)
         assert any(r["success"] for r in records)
         for r in records:

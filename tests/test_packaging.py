@@ -67,7 +67,7 @@ def test_wheel_ships_the_models_and_the_packages(installed):
 
 
 def test_installed_package_is_the_wheel_not_the_checkout(installed, tmp_path):
-    proc = _run([installed["py"], "-c", "import tasks, xcsf, control, tasks.arm as a; "
+    proc = _run([installed["py"], "-c", "import tasks, xcsf, control, tasks.paper_arm as a; "
                  "print(tasks.__file__); print(a.MODEL_PATH)"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     for line in proc.stdout.split():

@@ -34,8 +34,9 @@ def test_library_code_logs_instead_of_printing():
 
 
 def _public_callables():
-    from control import inverse, methods
-    from tasks import closed_loop, forward_model, reach_tests, reachability, reaching, results, training
+    from control import context, inverse
+    from tasks import closed_loop, methods, reach_tests, reachability, reaching, results, training
+    from tasks.learned import forward, loader
     from xcsf import checkpoint, io
 
     out = [getattr(XCSF, n) for n in ("__init__", "fit", "partial_fit", "predict", "score", "match_set",
@@ -43,13 +44,14 @@ def _public_callables():
     out.append(XCSF.load.__func__)
     out += [io.write_model_file, io.read_model_file]
     out += [getattr(checkpoint, n) for n in checkpoint.__all__ if inspect.isfunction(getattr(checkpoint, n))]
-    out += [getattr(m, n) for m in (forward_model, training, reachability, reach_tests) for n in m.__all__
+    out += [getattr(m, n) for m in (loader, training, reachability, reach_tests) for n in m.__all__
             if inspect.isfunction(getattr(m, n))]
-    out += [f for n, f in vars(forward_model.ArmForwardModel).items()
+    out += [f for n, f in vars(forward.ArmForwardModel).items()
             if inspect.isfunction(f) and not n.startswith("_")]
     out += [getattr(m, n) for m in (closed_loop, results) for n in m.__all__ if inspect.isfunction(getattr(m, n))]
     out += [getattr(reaching, n) for n in reaching.__all__ if inspect.isfunction(getattr(reaching, n))]
-    out += [methods.get_method, methods.make_controller, inverse.step_direction, inverse.rescale]
+    out += [methods.get_method, methods.needs_model_message, inverse.step_direction, inverse.rescale,
+            context.ArmContext.damping_or]
     return out
 
 
@@ -71,6 +73,6 @@ def test_api_page_documents_the_public_api():
     text = (ROOT / "docs" / "API.md").read_text()
     for word in ("XCSF(", "fit(", "partial_fit(", "predict(", "score(", "save(", "load(", "match_set(",
                  "local_models(", "classifiers(", "summary(", "checkpoint", "xcsf-model", "version",
-                 "train_arm_model(", "ArmForwardModel", "run_suite(", "make_controller(", "xcsf-arm train",
+                 "train_arm_model(", "ArmForwardModel", "run_suite(", "ArmContext", "xcsf-arm train",
                  "xcsf-arm reach", "ModelFileError", "CheckpointMismatch"):
         assert word in text, word

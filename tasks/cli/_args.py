@@ -11,8 +11,8 @@ import os
 import sys
 from typing import Callable
 
-__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Parser", "integer", "border", "compaction",
-           "arm_file", "degrees", "add_arm_option", "run_command"]
+__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Parser", "integer", "border", "compaction_iteration",
+           "add_compaction_options", "renamed_option", "arm_file", "degrees", "add_arm_option", "run_command"]
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
@@ -54,31 +54,61 @@ def border(text):
     return v
 
 
-def compaction(text):
+def compaction_iteration(text):
     """An argparse type: the iteration at which compaction starts, or none/never/off."""
     if text.lower() in ("none", "never", "off"):
         return None
     return integer("compaction iteration", 0)(text)
 
 
+def _compaction_kind(text):
+    """An argparse type: a compaction kind (``xcsf.XCSF``'s ``compaction``); a number is the old
+    spelling of the iteration, refused with the new one."""
+    from xcsf.estimator import COMPACTION_KINDS
+
+    if text.lower() in ("none", "never", "off") or text.strip().lstrip("-").isdigit():
+        raise argparse.ArgumentTypeError(f"--compaction takes the compaction kind ({', '.join(COMPACTION_KINDS)}), "
+                                         f"as XCSF(compaction=...) does; the iteration at which it starts is "
+                                         f"--compaction-iteration {text}")
+    if text not in COMPACTION_KINDS:
+        raise argparse.ArgumentTypeError(f"unknown compaction kind {text!r}; choose from {', '.join(COMPACTION_KINDS)}")
+    return text
+
+
+def add_compaction_options(parser, iteration_default=None, iterations: bool = False) -> None:
+    """``--compaction KIND`` and ``--compaction-iteration N`` (``iterations``: one or more, one per
+    run length), the names of ``xcsf.XCSF``'s parameters; the old spellings refused by name."""
+    parser.add_argument("--compaction", type=_compaction_kind, default=None, metavar="KIND",
+                        help="the compaction kind (XCSF's compaction=; default its default, 'matching')")
+    parser.add_argument("--compaction-iteration", type=compaction_iteration, default=iteration_default,
+                        nargs="+" if iterations else None, metavar="N",
+                        help="iteration at which compaction starts, or 'none' (XCSF's compaction_iteration=; "
+                             f"default {iteration_default if iteration_default is not None else 'none'})")
+    renamed_option(parser, "--compaction-kind", "--compaction")
+
+
+class _Renamed(argparse.Action):
+    def __init__(self, option_strings, dest, new=None, **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, nargs="?", help=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        raise UsageError(f"{option_string} is now {self.new}")
+
+
+def renamed_option(parser, old: str, new: str) -> None:
+    """An option that was renamed: using it is refused with a message naming the new spelling."""
+    parser.add_argument(old, action=_Renamed, new=new, dest=f"_renamed_{old.strip('-').replace('-', '_')}",
+                        default=None)
+
+
 def arm_file(text):
     """An argparse type: an arm's MJCF file, a path or the name of a shipped arm (``arm_7dof.xml``,
-    ``arm_7dof`` or ``7dof``), checked against the arm convention (``tasks.arm_spec``)."""
-    from pathlib import Path
+    ``arm_7dof`` or ``7dof``: ``tasks.arm_spec.find_arm``), checked against the arm convention."""
+    from tasks.arm_spec import ArmFileError, ArmSpec, find_arm
 
-    from tasks import arm, reaching
-    from tasks.arm_spec import ArmFileError, ArmSpec
-
-    path = Path(text)
-    if not path.is_file():
-        name = text if text.endswith(".xml") else f"{reaching.SHIPPED_ARMS.get(text, text)}"
-        name = name if name.endswith(".xml") else name + ".xml"
-        shipped = arm.model_path(name)
-        if "/" in text or not shipped.is_file():
-            known = ", ".join(["planar_arm.xml", *reaching.SHIPPED_ARMS.values()])
-            raise argparse.ArgumentTypeError(f"arm {text!r}: no such file, and not a shipped arm ({known})")
-        path = shipped
     try:
+        path = find_arm(text)
         ArmSpec.from_mjcf(path)
     except ArmFileError as e:
         raise argparse.ArgumentTypeError(str(e)) from None

@@ -9,7 +9,7 @@ import sys
 
 from control.methods import METHODS
 from tasks.cli._args import add_arm_option, border, integer
-from tasks.modes import ADAPT_CONDITIONS as CONDITIONS, ADAPT_PRACTICE as ACT_ON
+from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 
 __all__ = ["add_adapt_parser", "cmd_adapt"]
 

@@ -1,12 +1,15 @@
-"""``xcsf-experiments``: reproduce the function experiments of Butz & Herbort (2008), Figures 1-3.
+"""``xcsf-experiments``: reproduce the paper's figures (Butz & Herbort, GECCO 2008).
 
-    xcsf-experiments figure2  [--runs 20] [--iterations 500000] [--compaction 400000]
-                              [--n-max 6400] [--jobs J] [--engine process|serial|dask]
-                              [--address ADDR] [--out results/figure2]
-    xcsf-experiments compaction [--kinds K1,K2] [--runs 3] [--arm-runs 3] [--configs f2:1:2,...]
-                                [--eval-every 5000] [--runs-out DIR] [--jobs 2] [--out results/compaction]
-    xcsf-experiments figure13 [--iterations 500000] [--compaction 400000] [--snapshot 380000]
+    xcsf-experiments figure13 [--iterations 500000] [--compaction-iteration 400000] [--snapshot 380000]
                               [--n-max 6400] [--seed 0] [--out results/figure13]
+    xcsf-experiments figure2  [--runs 20] [--iterations 500000] [--compaction-iteration 400000]
+                              [--compaction KIND] [--n-max 6400] [--jobs J] [--backend process|serial|dask]
+                              [--address ADDR] [--out results/figure2]
+    xcsf-experiments figure4  [--runs 10] [--iterations N ...] [--compaction-iteration N ...] [--out results/fig4]
+    xcsf-experiments figure56 [--runs 10] [--iterations 120000] [--compaction-iteration 100000] [--out results/fig56]
+    xcsf-experiments figure7  --model MODEL --method M [--out renders/figure7.png]
+    xcsf-experiments compaction [--compaction K1,K2] [--runs 3] [--arm-runs 3] [--configs f2:1:2,...]
+                                [--eval-every 5000] [--runs-out DIR] [--jobs 2] [--out results/compaction]
 
 ``figure2``: n = 3 condition dimensions, m = 1..3, a = 1 and 2, b = 1, for each of f1, f2, f3
 (18 configurations x runs). Writes one JSON per run under ``OUT/runs/`` (a rerun resumes), the
@@ -16,6 +19,14 @@ averages as ``OUT/figure2.json``, the plot ``OUT/figure2.png`` and prints a tabl
 Keeps the populations at the snapshot iteration (before compaction) and at the end, and draws the
 condition ellipses at 20% of their size over [0, 1]^2: ``OUT/figure1.png`` (f1 before and after
 compaction) and ``OUT/figure3.png`` (f3, m = 1 and m = 2, after compaction on top, before below).
+
+``figure4`` and ``figure56``: the arm's Figure 4 (prediction error and population size during
+learning) and Figures 5/6 (success rate and path efficiency during learning) of
+``tasks.experiments.arm_runs``, written as ``OUT/fig4.json``/``.png`` and ``OUT/fig56.json``/``.png``.
+``figure7``: the Figure 7 still (arm postures along the trajectories to the inner and outer goals).
+
+Flags carry ``xcsf.XCSF``'s parameter names: ``--compaction`` is the compaction kind,
+``--compaction-iteration`` the iteration at which it starts; a sweep runs on a ``--backend``.
 """
 from __future__ import annotations
 
@@ -23,12 +34,19 @@ import argparse
 import math
 import sys
 
-from tasks.cli._args import Parser, UsageError, integer, run_command
-from tasks.experiments.compaction_compare import FIG2_CONFIGS, compare
-from tasks.experiments.function_runs import ENGINES, RunSpec, aggregate, run_sweep
-from tasks.plots.functions import plot_figure1, plot_figure2, plot_figure3
-from xcsf._files import check_output_folder, write_json
-from xcsf.estimator import COMPACTION_KINDS, XCSF
+import os
+
+# MuJoCo needs no GL context for these figures (Figure 7 is drawn by matplotlib)
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+from tasks.cli import arm_figures  # noqa: E402
+from tasks.cli._args import (Parser, UsageError, add_compaction_options, integer, renamed_option,  # noqa: E402
+                             run_command)
+from tasks.experiments.compaction_compare import FIG2_CONFIGS, compare  # noqa: E402
+from tasks.experiments.function_runs import BACKENDS, RunSpec, aggregate, run_sweep  # noqa: E402
+from tasks.plots.functions import plot_figure1, plot_figure2, plot_figure3  # noqa: E402
+from xcsf._files import check_output_folder, write_json  # noqa: E402
+from xcsf.estimator import COMPACTION_KINDS, XCSF  # noqa: E402
 
 PROG = "xcsf-experiments"
 
@@ -38,14 +56,14 @@ FIG2_A = (1.0, 2.0)
 def build_parser() -> Parser:
     p = Parser(prog=PROG,
                 description="Reproduce the function experiments of Butz & Herbort (GECCO 2008).")
-    sub = p.add_subparsers(dest="command", metavar="{figure2,figure13,compaction}", parser_class=Parser)
+    sub = p.add_subparsers(dest="command", metavar="{figure13,figure2,figure4,figure56,figure7,compaction}",
+                           parser_class=Parser)
     sub.required = True
 
     def common(sp, iterations=500_000, compaction=400_000, out="results/figure2"):
         sp.add_argument("--iterations", type=integer("--iterations", 1), default=iterations,
                         help="learning iterations per run (default %(default)s)")
-        sp.add_argument("--compaction", type=integer("--compaction", 0), default=compaction,
-                        help="iteration at which compaction starts (default %(default)s)")
+        add_compaction_options(sp, compaction)
         sp.add_argument("--n-max", type=integer("--n-max", 1), default=6400,
                         help="population size N in micro-classifiers (default %(default)s)")
         sp.add_argument("--eval-every", type=integer("--eval-every", 1), default=1000,
@@ -54,12 +72,12 @@ def build_parser() -> Parser:
                         help="size of the fixed test set (default %(default)s)")
         sp.add_argument("--jobs", type=integer("--jobs", 1), default=None,
                         help="parallel runs (default: all cores)")
-        sp.add_argument("--engine", choices=[e for e in ENGINES], default="process",
+        sp.add_argument("--backend", choices=BACKENDS, default="process",
                         help="where runs execute (default %(default)s)")
+        renamed_option(sp, "--engine", "--backend")
+        renamed_option(sp, "--kind", "--compaction")
         sp.add_argument("--address", default=None,
                         help="scheduler address of a Dask cluster (default: start a local one)")
-        sp.add_argument("--kind", choices=COMPACTION_KINDS, default=XCSF().compaction,
-                        help="kind of compaction, part of each run's file name (default %(default)s)")
         sp.add_argument("--out", default=out, help="output folder (default %(default)s)")
         sp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -70,8 +88,9 @@ def build_parser() -> Parser:
     common(f2)
 
     cc = sub.add_parser("compaction", help="the kinds of compaction compared on Figure 2 and Figure 4")
-    cc.add_argument("--kinds", type=kinds, default=list(COMPACTION_KINDS),
+    cc.add_argument("--compaction", type=kinds, default=list(COMPACTION_KINDS), metavar="KIND,KIND",
                     help="comma-separated compaction kinds (default: all of %(default)s)")
+    renamed_option(cc, "--kinds", "--compaction")
     cc.add_argument("--runs", type=integer("--runs", 0), default=3, help="seeds per function configuration")
     cc.add_argument("--arm-runs", type=integer("--arm-runs", 0), default=3,
                     help="seeds per Figure 4 configuration (train border 0.1; 0: no arm runs)")
@@ -92,6 +111,7 @@ def build_parser() -> Parser:
                      help="iteration of the 'before compaction' population (default %(default)s)")
     f13.add_argument("--seed", type=integer("--seed", 0), default=0, help="run seed")
     common(f13, out="results/figure13")
+    arm_figures.add_parsers(sub)
     return p
 
 
@@ -119,11 +139,17 @@ def configurations(text):
 
 def cmd_compaction(args) -> int:
     out = check_output_folder(args.out, "--out")  # before any work
-    res = compare(out, args.kinds, args.configs, range(args.runs), arm_seeds=range(args.arm_runs), jobs=args.jobs,
+    res = compare(out, args.compaction, args.configs, range(args.runs), arm_seeds=range(args.arm_runs), jobs=args.jobs,
                   progress=not args.no_progress, runs_out=args.runs_out, eval_every=args.eval_every)
     print(res["table"])
     print(f"wrote {out / 'compaction.json'} and {out / 'compaction.md'}")
     return 0
+
+
+def _starts(args):
+    """The compaction iteration of a run of ``--iterations`` (None: never, also when it is beyond the run)."""
+    c = args.compaction_iteration
+    return c if c is not None and c < args.iterations else None
 
 
 # ---------------------------------------------------------------------------------------- figure 2
@@ -158,10 +184,10 @@ def figure2_table(agg: dict) -> str:
 
 def cmd_figure2(args) -> int:
     out = check_output_folder(args.out, "--out")  # before any work
-    compaction = args.compaction if args.compaction < args.iterations else None
+    compaction = _starts(args)
     specs = figure2_specs(args.runs, args.iterations, compaction, args.n_max,
-                          args.eval_every, args.n_test, args.seed0, args.kind)
-    records = run_sweep(specs, out / "runs", engine=args.engine, address=args.address,
+                          args.eval_every, args.n_test, args.seed0, args.compaction)
+    records = run_sweep(specs, out / "runs", backend=args.backend, address=args.address,
                         jobs=args.jobs, progress=not args.no_progress, desc="figure2 runs")
     agg = aggregate(records)
     agg["settings"] = {"runs": args.runs, "iterations": args.iterations, "compaction": compaction,
@@ -192,10 +218,10 @@ def cmd_figure13(args) -> int:
     if args.snapshot > args.iterations:
         raise UsageError(f"--snapshot ({args.snapshot}) must not exceed --iterations ({args.iterations})")
     out = check_output_folder(args.out, "--out")  # before any work
-    compaction = args.compaction if args.compaction < args.iterations else None
+    compaction = _starts(args)
     specs = figure13_specs(args.iterations, compaction, args.snapshot, args.n_max, args.seed,
-                           args.eval_every, args.n_test, args.kind)
-    records = run_sweep(specs, out / "runs", engine=args.engine, address=args.address,
+                           args.eval_every, args.n_test, args.compaction)
+    records = run_sweep(specs, out / "runs", backend=args.backend, address=args.address,
                         jobs=args.jobs, progress=not args.no_progress, desc="figure1/3 runs")
     f1_rec, f3_m1, f3_m2 = records
     plot_figure1(f1_rec, out / "figure1.png")
@@ -218,7 +244,7 @@ def cmd_figure13(args) -> int:
     return 0
 
 
-COMMANDS = {"figure2": cmd_figure2, "figure13": cmd_figure13, "compaction": cmd_compaction}
+COMMANDS = {"figure13": cmd_figure13, "figure2": cmd_figure2, "compaction": cmd_compaction, **arm_figures.COMMANDS}
 
 
 def main(argv=None) -> int:

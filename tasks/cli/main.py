@@ -1,4 +1,5 @@
-"""``xcsf-arm``: train the arm's forward model, reach with it, run the paper's figures.
+"""``xcsf-arm``: train an arm's learned model, reach with it, compare the methods, render (the
+paper's figures are ``xcsf-experiments``, ``tasks.cli.experiments``).
 
 Subcommands (``xcsf-arm <command> --help`` for every option):
 
@@ -14,7 +15,6 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
   transpose, pinv and oracle, prints the table, writes the model and the results.
-- ``fig4`` / ``fig56``: the paper's Figure 4 and Figures 5/6 (``tasks.experiments.arm_runs``).
 - ``adapt --change limb:2:+20% --out DIR``: the body changes and XCSF learns while acting
   (``tasks.experiments.adapt_runs``; curves PNG + JSON).
 
@@ -34,10 +34,12 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import time
 from pathlib import Path
 
-from control.methods import METHODS
-from tasks.modes import PLANT_MODES
 from tasks.cli import adapt as adapt_cli, render as render_cli
-from tasks.cli._args import Parser, UsageError, add_arm_option, border, compaction, degrees, integer, run_command
+from tasks.cli._args import (Parser, UsageError, add_arm_option, add_compaction_options, border, degrees, fail,
+                             integer, run_command)
+from tasks.cli._inputs import arm_for, arm_name, load_model_for
+from tasks.methods import METHODS
+from tasks.plant_modes import PLANT_MODES
 
 PROG = "xcsf-arm"
 #: ``reach`` shows a progress bar from this many tests on (unless --no-progress).
@@ -66,9 +68,7 @@ def build_parser() -> Parser:
     t.add_argument("--n-max", type=integer("n-max", 1), default=6400, help="population size (micro-classifiers)")
     t.add_argument("--eps0", type=float, default=None, metavar="E",
                    help="XCSF's error threshold (default: the paper's 1e-4 scaled to the arm's reach)")
-    t.add_argument("--compaction", type=compaction, default=None, metavar="ITER",
-                   help="iteration at which compaction starts (default: none)")
-    add_kind_option(t)
+    add_compaction_options(t)
     t.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
     t.add_argument("--inverse", action="store_true",
                    help="learn the direct inverse model (joint change from hand change; for --method "
@@ -128,41 +128,6 @@ def build_parser() -> Parser:
     d.add_argument("--out-dir", default="results/demo", metavar="DIR")
     d.add_argument("--no-progress", action="store_true")
 
-    f4 = sub.add_parser("fig4", help="Figure 4: prediction error and population size during learning")
-    add_arm_option(f4)
-    f4.add_argument("--runs", type=integer("runs", 1), default=10)
-    f4.add_argument("--iterations", type=integer("iterations", 1), nargs="+", default=None, metavar="N",
-                    help="run lengths (default 120000 500000), paired with --compaction")
-    f4.add_argument("--compaction", type=compaction, nargs="+", default=None, metavar="ITER",
-                    help="compaction iteration per run length (default 100000 400000; 'none' for never)")
-    add_kind_option(f4)
-    f4.add_argument("--train-borders", type=border, nargs="+", default=[0.0, 0.1], metavar="B")
-    f4.add_argument("--seeds", type=integer("first seed", 0), default=0, metavar="START",
-                    help="seed of the first run; run r uses START + r")
-    f4.add_argument("--n-max", type=integer("n-max", 1), default=6400)
-    f4.add_argument("--record-every", type=integer("record-every", 1), default=1000)
-    f4.add_argument("--jobs", type=integer("jobs", 1), default=None, help="worker processes (default: CPU count)")
-    f4.add_argument("--out", default="results/fig4", metavar="DIR")
-    f4.add_argument("--no-progress", action="store_true")
-
-    f5 = sub.add_parser("fig56", help="Figures 5/6: success rate and path efficiency during learning "
-                                      "(with --arm: the learning curves of any arm on its suite)")
-    add_arm_option(f5)
-    f5.add_argument("--runs", type=integer("runs", 1), default=10)
-    f5.add_argument("--iterations", type=integer("iterations", 1), default=120_000, metavar="N")
-    f5.add_argument("--compaction", type=compaction, default=100_000, metavar="ITER")
-    add_kind_option(f5)
-    f5.add_argument("--eval-every", type=integer("eval-every", 1), default=10_000, metavar="N")
-    f5.add_argument("--train-border", type=border, default=0.1, metavar="B")
-    f5.add_argument("--test-borders", type=border, nargs="+", default=[0.1, 0.3], metavar="B")
-    f5.add_argument("--methods", nargs="+", choices=tuple(METHODS),
-                    default=["zero", "transpose", "pinv"])
-    f5.add_argument("--seeds", type=integer("first seed", 0), default=0, metavar="START")
-    f5.add_argument("--n-max", type=integer("n-max", 1), default=6400)
-    f5.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
-    f5.add_argument("--jobs", type=integer("jobs", 1), default=None)
-    f5.add_argument("--out", default="results/fig56", metavar="DIR")
-    f5.add_argument("--no-progress", action="store_true")
     return p
 
 
@@ -189,21 +154,15 @@ def _test_rng(seed):
     return np.random.default_rng([int(seed), 2])  # not the training streams ([seed, 0], [seed, 1])
 
 
-def add_kind_option(parser):
-    from xcsf.estimator import COMPACTION_KINDS
-
-    parser.add_argument("--compaction-kind", choices=COMPACTION_KINDS, default=None, metavar="KIND",
-                        help="how to compact (xcsf.XCSF's compaction=; default: its default, 'matching')")
-
-
-def _kind_kwargs(a) -> dict:
-    return {} if a.compaction_kind is None else {"compaction": a.compaction_kind}
+def _compaction_kwargs(a) -> dict:
+    """XCSF's ``compaction`` where --compaction names one (else its default)."""
+    return {} if a.compaction is None else {"compaction": a.compaction}
 
 
 def cmd_train(a) -> int:
     from tasks.training import prediction_error, train_arm_model
 
-    from tasks.forward_model import SIDECAR_SUFFIX
+    from tasks.learned.record import SIDECAR_SUFFIX
 
     if a.out == "-":
         raise UsageError("--out -: a model file is binary, not JSON; give a file name")
@@ -222,21 +181,21 @@ def cmd_train(a) -> int:
     def on_resume(iteration):
         resumed.append(iteration)
         print(f"resuming from iteration {iteration} (checkpoint {ckpt})", flush=True)
-    if a.compaction is not None and a.compaction >= a.iterations:
-        log.warning("compaction at %d never starts in %d iterations", a.compaction, a.iterations)
+    if a.compaction_iteration is not None and a.compaction_iteration >= a.iterations:
+        log.warning("compaction at %d never starts in %d iterations", a.compaction_iteration, a.iterations)
     t0 = time.perf_counter()
     model = train_arm_model(a.iterations, a.seed, train_border=a.train_border, n_max=a.n_max, eps0=a.eps0,
-                            compaction_iteration=a.compaction, plant_mode=a.plant, arm=a.arm,
+                            compaction_iteration=a.compaction_iteration, plant_mode=a.plant, arm=a.arm,
                             progress=not a.no_progress,
                             checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
                             on_resume=on_resume, inverse=a.inverse, inverse_context=a.inverse_context or "posture",
-                            **_kind_kwargs(a))
+                            **_compaction_kwargs(a))
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
     model.save(out)
     print(f"arm: {model.describe_arm()}")
     print(f"trained {model.n_iter} iterations in {wall:.1f} s (seed {a.seed}, train border {a.train_border:g}, "
-          f"plant {a.plant}{'' if a.compaction is None else f', compaction at {a.compaction}'}"
+          f"plant {a.plant}{'' if a.compaction_iteration is None else f', compaction at {a.compaction_iteration}'}"
           f"{f', resumed at iteration {resumed[0]}' if resumed else ''})")
     if a.inverse:
         print(f"prediction error (mean absolute joint-change error on 5000 fresh samples): "
@@ -248,27 +207,16 @@ def cmd_train(a) -> int:
     return 0
 
 
-def _load_model(path, kind=None):
-    """The model file ``path``: of ``kind`` ('forward', 'inverse'; the other kind refused by name), or
-    either with None."""
-    from tasks.inverse_model import load_arm_model
-
-    return load_arm_model(path, kind)
-
-
 def cmd_reach(a) -> int:
     from tasks import reaching
     from tasks.closed_loop import run_suite
     from tasks.results import save_results
 
     method = METHODS[a.method]
-    if method.needs_model and not a.model:
-        raise UsageError(f"reach --method {a.method} needs --model MODEL (only methods on the true Jacobian, "
-                         f"e.g. oracle, run without one)")
     out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout
     table = sys.stdout if out is not None else sys.stderr
-    model = _load_model(a.model, method.model_kind) if method.needs_model else None
-    arm_path = _reach_arm(a, model)
+    model = load_model_for(a.model, a.method)
+    arm_path = arm_for(a.arm, model)
     controller_kwargs = _redundancy_options(a, method)
     if a.tests:
         tests = reaching.load_tests(a.tests, arm=arm_path)
@@ -276,14 +224,13 @@ def cmd_reach(a) -> int:
     else:
         tests = reaching.suite_tests(a.test_border, arm_path)
         source = f"the {len(tests)} suite tests at test border {a.test_border:g}"
-    arm_name = Path(arm_path).name if arm_path is not None else "planar_arm.xml"
     summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
                                  stream=table, verbose=a.rows, trajectories=not a.no_trajectories,
                                  progress=not a.no_progress and len(tests) > PROGRESS_FROM,
-                                 title=f"{a.method} on {source} of {arm_name} ({a.plant} plant)", arm=arm_path,
-                                 locked_joints=a.lock_joint, controller_kwargs=controller_kwargs)
+                                 title=f"{a.method} on {source} of {arm_name(arm_path)} ({a.plant} plant)",
+                                 arm=arm_path, locked_joints=a.lock_joint, controller_kwargs=controller_kwargs)
     meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
-            "arm": arm_name, "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
+            "arm": arm_name(arm_path), "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
             "trajectories": not a.no_trajectories,
             "model_info": model.info if model is not None else None,
@@ -294,28 +241,14 @@ def cmd_reach(a) -> int:
     return 0
 
 
-def _reach_arm(a, model):
-    """The arm to reach with: ``--arm``, else the model's recorded arm, else the paper's (None)."""
-    if a.arm is not None:
-        return a.arm
-    if model is None:
-        return None
-    path = model.arm_path()
-    if path is None:
-        raise UsageError(f"the model's arm file {model.arm_record['file']} is not there: give the arm with --arm")
-    return path
-
-
 def _redundancy_options(a, method) -> dict:
-    """Controller keywords of --secondary / --posture-goal, for a controller that takes them."""
-    import inspect
-
+    """The method's options of --secondary / --posture-goal, for a method with a null space."""
     secondary = a.secondary or ("posture" if a.posture_goal is not None else None)
     if secondary is None:
         return {}
-    params = inspect.signature(method.controller).parameters
-    if "secondary" not in params:
-        raise UsageError(f"--secondary/--posture-goal need a method with a null space (pinv, oracle), not "
+    if "secondary" not in method.options:
+        with_null_space = ", ".join(n for n, m in METHODS.items() if "secondary" in m.options)
+        raise UsageError(f"--secondary/--posture-goal need a method with a null space ({with_null_space}), not "
                          f"{method.name}")
     if secondary == "posture" and a.posture_goal is None:
         raise UsageError("--secondary posture needs --posture-goal DEG,DEG,...")
@@ -326,36 +259,42 @@ def _redundancy_options(a, method) -> dict:
 
 
 def cmd_compare(a) -> int:
-    from tasks import arm, reaching
+    from tasks import reaching
     from tasks.closed_loop import run_suite
+    from tasks.learned import load_model
+    from tasks.learned.record import wrong_kind_message
+    from tasks.methods import needs_model_message
+    from tasks.physics import arm_physics
     from tasks.results import format_table
     from xcsf._files import write_json
 
     out = _out_file(a.out)
-    model = _load_model(a.model) if a.model else None
-    arm_path = _reach_arm(a, model)
+    try:
+        model = load_model(a.model) if a.model else None
+    except (ValueError, OSError) as e:
+        raise UsageError(f"cannot load model: {e}") from None
+    arm_path = arm_for(a.arm, model)
     tests = reaching.suite_tests(a.test_border, arm_path)
-    spec = arm.arm_physics(arm_path).spec
-    kind = getattr(model, "KIND", None)
+    spec = arm_physics(arm_path).spec
+    kind = model.MODEL_KIND if model is not None else None
     methods = a.methods or [m for m in METHODS if METHODS[m].model_kind in (None, kind)]
     if not a.methods and spec.n_joints != spec.hand_dims + 1:
         methods = [m for m in methods if m != "zero"]  # defined for n = d + 1 joints only
     summaries = []
     for name in methods:
-        if METHODS[name].needs_model and model is None:
-            raise UsageError(f"--methods {name} needs --model MODEL")
-        if METHODS[name].needs_model and METHODS[name].model_kind != kind:
-            from tasks.forward_model import wrong_kind_message
-
-            raise UsageError(f"--methods {name}: {wrong_kind_message(a.model, kind, METHODS[name].model_kind)}")
-        summary, _ = run_suite(model if METHODS[name].needs_model else None, name, tests, max_steps=a.max_steps,
+        method = METHODS[name]
+        if method.needs_model and model is None:
+            raise UsageError(f"--methods {name}: {needs_model_message(method)}")
+        if method.needs_model and method.model_kind != kind:
+            raise UsageError(f"--methods {name}: {wrong_kind_message(a.model, kind, method.model_kind)}")
+        summary, _ = run_suite(model if method.needs_model else None, name, tests, max_steps=a.max_steps,
                                arm=arm_path)
         summaries.append(summary)
-    arm_name = spec.path.name
-    print(format_table(summaries, title=f"{len(tests)} suite tests of {arm_name} at test border {a.test_border:g}"
+    print(format_table(summaries, title=f"{len(tests)} suite tests of {spec.path.name} at test border "
+                                        f"{a.test_border:g}"
                                         + (f" (model: {model.n_iter} iterations, {model.n_macro} macro)" if model
                                            else "")))
-    write_json(out, {"command": "compare", "arm": arm_name, "model": a.model, "test_border": a.test_border,
+    write_json(out, {"command": "compare", "arm": spec.path.name, "model": a.model, "test_border": a.test_border,
                      "model_iterations": model.n_iter if model else None, "summaries": summaries}, indent=1)
     print(f"results written to {out}")
     return 0
@@ -409,67 +348,12 @@ def cmd_demo(a) -> int:
     return 0
 
 
-def cmd_fig4(a) -> int:
-    from tasks.experiments import arm_runs as ex
-
-    _out_folder(a.out)
-    iterations = a.iterations
-    compaction = a.compaction
-    if iterations is None:
-        if compaction is not None:
-            raise UsageError("fig4 --compaction needs --iterations (one compaction per run length)")
-        configs = ex.FIG4_CONFIGS
-    else:
-        if compaction is None:
-            compaction = [None] * len(iterations)
-        if len(compaction) != len(iterations):
-            raise UsageError(f"fig4 needs one --compaction per --iterations value, got {len(compaction)} "
-                             f"for {len(iterations)}")
-        configs = tuple(zip(iterations, compaction))
-    agg, stats = ex.figure4(a.out, runs=a.runs, configs=configs, train_borders=a.train_borders,
-                            seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max, record_every=a.record_every,
-                            progress=not a.no_progress, arm=a.arm, xcsf_kwargs=_kind_kwargs(a))
-    print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
-    print(f"{'iterations':>10} {'compaction':>10} {'border':>6} {'runs':>4} {'error before':>12} "
-          f"{'error end':>10} {'macro before':>12} {'macro end':>9}")
-    for c in agg["curves"]:
-        it = c["iterations"]
-        k = (max(i for i, v in enumerate(it) if v <= c["compaction"]) if c["compaction"] is not None
-             and c["compaction"] <= it[-1] and it[0] <= c["compaction"] else len(it) - 1)
-        print(f"{c['iterations_total']:>10} {str(c['compaction']):>10} {c['train_border']:>6g} {c['n_runs']:>4} "
-              f"{c['error']['mean'][k]:>12.3e} {c['error']['mean'][-1]:>10.3e} "
-              f"{c['macro']['mean'][k]:>12.0f} {c['macro']['mean'][-1]:>9.0f}")
-    print(f"written: {Path(a.out) / 'fig4.json'}, {Path(a.out) / 'fig4.png'}")
-    return 0
+#: The paper's figures, once ``xcsf-arm`` commands: their ``xcsf-experiments`` names.
+MOVED = {"fig4": "figure4", "fig56": "figure56", "figure7": "figure7"}
 
 
-def cmd_fig56(a) -> int:
-    from tasks.experiments import arm_runs as ex
-
-    _out_folder(a.out)
-    agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction,
-                             eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
-                             methods=a.methods, seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max,
-                             max_steps=a.max_steps, progress=not a.no_progress, arm=a.arm,
-                             xcsf_kwargs=_kind_kwargs(a))
-    print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
-    its = agg["iterations"]
-    comp = agg["config"]["compaction"]
-    before = max((i for i, v in enumerate(its) if comp is None or v <= comp), default=len(its) - 1)
-    fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
-    print(f"{'method':<10} {'border':>6}  {'success@' + str(its[before]):>15} {'path eff':>8}  "
-          f"{'success@' + str(its[-1]):>15} {'path eff':>8}")
-    for method, by_border in agg["results"].items():
-        for b, r in by_border.items():
-            print(f"{method:<10} {b:>6}  {fmt(r['success_rate']['mean'][before]):>15} "
-                  f"{fmt(r['path_efficiency']['mean'][before]):>8}  {fmt(r['success_rate']['mean'][-1]):>15} "
-                  f"{fmt(r['path_efficiency']['mean'][-1]):>8}")
-    print(f"written: {Path(a.out) / 'fig56.json'}, {Path(a.out) / 'fig56.png'}")
-    return 0
-
-
-COMMANDS = {"train": cmd_train, "reach": cmd_reach, "compare": cmd_compare, "demo": cmd_demo, "fig4": cmd_fig4,
-            "fig56": cmd_fig56, "adapt": adapt_cli.cmd_adapt}
+COMMANDS = {"train": cmd_train, "reach": cmd_reach, "compare": cmd_compare, "demo": cmd_demo,
+            "adapt": adapt_cli.cmd_adapt}
 COMMANDS.update({c: render_cli.run_render for c in render_cli.COMMANDS})
 
 
@@ -480,6 +364,11 @@ def _setup(args) -> None:
 
 def main(argv=None) -> int:
     """Entry point of ``xcsf-arm``; returns the exit status (0 on success)."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in args if not a.startswith("-")), None)
+    if command in MOVED:
+        return fail(PROG, f"'{PROG} {command}' is now 'xcsf-experiments {MOVED[command]}' (the paper's figures are "
+                          "xcsf-experiments commands)")
     return run_command(PROG, build_parser(), COMMANDS, argv, setup=_setup)
 
 

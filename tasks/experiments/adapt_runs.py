@@ -32,20 +32,22 @@ from typing import Sequence
 
 import numpy as np
 
-from tasks import adapt, arm as arm_model, reaching, training
+from tasks import adapt, reaching, training
+
+from tasks import paper_arm
+
+from tasks.physics import ArmLike, arm_physics, load_physics
 from tasks.body_change import parse_change, write_changed_arm
-from tasks.forward_model import ArmForwardModel
-from tasks.modes import ADAPT_CONDITIONS, ADAPT_PRACTICE
+from tasks.learned.forward import ArmForwardModel
+from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 from xcsf._files import write_json
 from xcsf.retune import set_learning_params
 
-__all__ = ["CONDITIONS", "ACT_ON", "GOAL_SUCCESS", "changed_suite", "practice_tests", "adapt_seed", "aggregate", "adapt_experiment"]
+__all__ = ["GOAL_SUCCESS", "changed_suite", "practice_tests", "adapt_seed", "aggregate", "adapt_experiment"]
 
 log = logging.getLogger(__name__)
 
-CONDITIONS = ADAPT_CONDITIONS
 #: What the arm may run while it learns (``practice_tests``), and how many random tests.
-ACT_ON = ADAPT_PRACTICE
 PRACTICE_SIZE = 200
 #: The issue's goal: back to this success rate (at test border 0.3) within 20,000 movements.
 GOAL_SUCCESS = 0.95
@@ -55,9 +57,9 @@ ERROR_SAMPLES = 2000
 GA_OFF = 1e12
 
 
-def changed_suite(base_arm: arm_model.ArmLike, changed: arm_model.ArmLike, test_border: float) -> list:
+def changed_suite(base_arm: ArmLike, changed: ArmLike, test_border: float) -> list:
     """The original arm's suite rebuilt on the changed body (module docstring)."""
-    if arm_model.is_paper_arm(arm_model.arm_physics(base_arm)):
+    if paper_arm.is_paper_arm(arm_physics(base_arm).spec):
         return reaching.level_tests(test_border, changed)
     return reaching.random_tests(reaching.SUITE_SIZE, test_border, np.random.default_rng(reaching.SUITE_SEED),
                                  arm=changed)
@@ -99,7 +101,7 @@ def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps:
                conditions: Sequence[str], out: Path, progress: bool = False, act_on: str = "suite",
                test_border: float = reaching.DEFAULT_TEST_BORDER) -> dict:
     """One seed's curves (``{condition: [point, ...]}``, a point per evaluation) on the changed body."""
-    physics = arm_model.load_physics(changed)
+    physics = load_physics(changed)
     practice = practice_tests(act_on, tests, changed, test_border, seed)
     curves: dict[str, list] = {}
     note = {"change": changed.name, "seed": seed}
@@ -172,7 +174,7 @@ def aggregate(runs: dict[int, dict]) -> dict:
 
 
 def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0, 1, 2), *,
-                     arm: arm_model.ArmLike = None, base_model=None, base_iterations: int = 60_000,
+                     arm: ArmLike = None, base_model=None, base_iterations: int = 60_000,
                      steps: int = 20_000, eval_every: int = 1000, method: str = "pinv", noise_deg: float = 0.5,
                      learn_every: int = 10, ga: bool = False, test_border: float = reaching.DEFAULT_TEST_BORDER,
                      conditions: Sequence[str] = CONDITIONS, act_on: str = "suite", progress: bool = False,
@@ -196,7 +198,7 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
         raise ValueError("a given base model is one model: run it with one seed")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    base_path = arm_model.MODEL_PATH if arm is None else Path(arm)
+    base_path = paper_arm.MODEL_PATH if arm is None else Path(arm)
     changed = write_changed_arm(base_path, parsed, out / "changed_arm.xml")
     tests = changed_suite(arm, changed, test_border)
     radius = reaching.success_radius(arm)  # the original arm's: the task does not change with the body
@@ -210,7 +212,7 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
     runs = {}
     for seed in seeds:
         base = _base_model(int(seed), arm, int(base_iterations), base_model, out)
-        base.check_arm(arm_model.arm_physics(arm).spec)  # a model of the arm that changed, not another
+        base.check_arm(arm_physics(arm).spec)  # a model of the arm that changed, not another
         runs[int(seed)] = adapt_seed(int(seed), changed, tests, base, steps=int(steps), eval_every=int(eval_every),
                                      method=method, noise_deg=noise_deg, learn_every=int(learn_every), ga=ga,
                                      radius=radius, conditions=conditions, out=out, progress=progress,

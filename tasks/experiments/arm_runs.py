@@ -109,11 +109,13 @@ def _arm_entry(config: dict, arm) -> dict:
     """Adds the arm (its file name if shipped, else its absolute path) to a run's configuration,
     only for arms other than the paper's, so that the paper's runs keep their file names."""
     if arm is not None:
-        from tasks import arm as arm_model
-        from tasks.forward_model import record_arm
+        from tasks import paper_arm
+        from tasks.arm_spec import model_path
+        from tasks.physics import arm_physics
+        from tasks.learned.record import record_arm
 
-        physics = arm_model.arm_physics(arm)
-        if not arm_model.is_paper_arm(physics):
+        physics = arm_physics(arm)
+        if not paper_arm.is_paper_arm(physics.spec):
             config["arm"] = record_arm(physics)["file"]
     return config
 
@@ -122,10 +124,12 @@ def _arm_of(config: dict):
     """The arm of a run's configuration: a path, or None for the paper's."""
     if "arm" not in config:
         return None
-    from tasks import arm as arm_model
+    from tasks import paper_arm
+    from tasks.arm_spec import model_path
+    from tasks.physics import arm_physics
 
     path = Path(config["arm"])
-    return path if path.is_absolute() else arm_model.model_path(path.name)
+    return path if path.is_absolute() else model_path(path.name)
 
 
 def fig4_specs(runs: int = 10, configs=FIG4_CONFIGS, train_borders=FIG4_TRAIN_BORDERS, seed_start: int = 0,
@@ -320,8 +324,8 @@ def run_specs(specs, out_dir, jobs: int | None = None, progress: bool = True):
     jobs = int(jobs) if jobs else (os.cpu_count() or 1)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    engine = "serial" if jobs == 1 or len(specs) == 1 else "process"
-    return sweep.run_sweep(specs, _execute, out_dir, _file_name, _load_done, engine=engine, jobs=jobs,
+    backend = "serial" if jobs == 1 or len(specs) == 1 else "process"
+    return sweep.run_sweep(specs, _execute, out_dir, _file_name, _load_done, backend=backend, jobs=jobs,
                            progress=progress)
 
 

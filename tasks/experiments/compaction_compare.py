@@ -107,7 +107,7 @@ def _load_item(item: dict, path: Path):
 def run_items(items, out_dir, jobs=2, progress=False) -> list:
     """Runs (or loads) every item in ``out_dir``; returns their results in order."""
     results, _ = sweep.run_sweep(items, _run_item, out_dir, lambda it: it["name"], _load_item,
-                                 engine="process" if jobs > 1 else "serial", jobs=jobs, progress=progress)
+                                 backend="process" if jobs > 1 else "serial", jobs=jobs, progress=progress)
     return results
 
 

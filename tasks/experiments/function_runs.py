@@ -26,7 +26,7 @@ Choices the paper leaves open (written down here and in the README):
   switch (the compaction comparison, ``compaction_compare``).
 * Random streams: the test set comes from ``SeedSequence([seed, 0])``, the training samples from
   ``SeedSequence([seed, 1])`` and the XCSF model gets ``random_state=seed``. Same spec, same record,
-  bit for bit, whichever engine runs it.
+  bit for bit, whichever backend runs it.
 """
 from __future__ import annotations
 
@@ -47,9 +47,9 @@ from . import sweep
 from .functions import FUNCTIONS, get_function, sample
 
 __all__ = ["RunSpec", "run_one", "run_branches", "fresh_state", "run_sweep", "aggregate", "load_records", "spec_path",
-           "config_label", "ENGINES"]
+           "config_label", "BACKENDS"]
 
-ENGINES = sweep.ENGINES
+BACKENDS = sweep.BACKENDS
 RECORD_FORMAT = 1
 #: the share of test inputs that no condition contains is measured every this many iterations
 #: (and at the end; None in between): it costs as much as the test error
@@ -343,16 +343,16 @@ def _postfix(rec: dict) -> dict:
     return {"err": f"{rec['final']['test_error']:.2e}", "macro": rec["final"]["macro"]}
 
 
-def run_sweep(specs: Iterable[RunSpec], out_dir, engine: str = "process", address=None,
+def run_sweep(specs: Iterable[RunSpec], out_dir, backend: str = "process", address=None,
               jobs: Optional[int] = None, progress: bool = True, cluster_kwargs: Optional[dict] = None,
               desc: str = "runs") -> list:
     """Runs every spec (skipping those already saved in ``out_dir``); returns their records in order.
 
-    The runner is ``tasks.experiments.sweep.run_sweep`` (engines 'process', 'serial', 'dask'); each
+    The runner is ``tasks.experiments.sweep.run_sweep`` (backends 'process', 'serial', 'dask'); each
     finished run is ``out_dir/<spec name>.json``.
     """
     specs = [s if isinstance(s, RunSpec) else RunSpec.from_dict(s) for s in specs]
-    records, _ = sweep.run_sweep(specs, run_one, out_dir, _spec_file, _load_existing, engine=engine, jobs=jobs,
+    records, _ = sweep.run_sweep(specs, run_one, out_dir, _spec_file, _load_existing, backend=backend, jobs=jobs,
                                  address=address, cluster_kwargs=cluster_kwargs, progress=progress, desc=desc,
                                  postfix=_postfix)
     return records

@@ -20,9 +20,17 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np  # noqa: E402
 
-from tasks import arm as arm_model, reaching  # noqa: E402
+from tasks import reaching  # noqa: E402
+
+from tasks import paper_arm
+
+from tasks.babbling import sample_training_data
+
+from tasks.physics import Plant, arm_physics, control_ranges, load_physics, utility_physics
+
+from tasks.postures import denormalise_posture
 from tasks.closed_loop import run_suite  # noqa: E402
-from tasks.inverse_model import noise_floor  # noqa: E402
+from tasks.learned.inverse import noise_floor  # noqa: E402
 from tasks.results import format_table  # noqa: E402
 from tasks.training import continue_training, make_arm_model, prediction_error, sample_rng  # noqa: E402
 
@@ -38,10 +46,10 @@ CONTEXT_TAGS = {"posture": "", "posture+direction": "[dir]"}
 def babbling_noise_floor(n: int = 5000, seed: int = 0, train_border: float = 0.1, arm=None) -> float:
     """``tasks.inverse_model.noise_floor`` on ``n`` fresh babbling samples of the arm (true Jacobian
     from MuJoCo at each posture): the error no inverse model can go below, in its target units."""
-    physics = arm_model.load_physics(arm or arm_model.MODEL_PATH)  # its own: set_posture moves it
-    plant = arm_model.Plant("kinematic", physics=arm_model.utility_physics(arm)) if arm is not None else None
-    ctx, change, hand = arm_model.sample_training_data(n, train_border, np.random.default_rng([seed, 3]), plant=plant)
-    postures = arm_model.denormalise_posture(ctx, arm_model.control_ranges(physics))
+    physics = load_physics(arm or paper_arm.MODEL_PATH)  # its own: set_posture moves it
+    plant = Plant("kinematic", physics=utility_physics(arm)) if arm is not None else None
+    ctx, change, hand = sample_training_data(n, train_border, np.random.default_rng([seed, 3]), plant=plant)
+    postures = denormalise_posture(ctx, control_ranges(physics))
     jacobians = np.empty((n, physics.spec.hand_dims, physics.spec.n_joints))
     for i, p in enumerate(postures):
         physics.set_posture(p)
@@ -93,7 +101,7 @@ def compare_inverse(iterations=(10_000, 20_000, 60_000, 100_000), test_borders=(
                 f"{k} {m.n_macro} macro (error {errors[k]:.3g})" for k, m in models.items())) + "\n\n")
             stream.flush()
     floor = babbling_noise_floor(seed=seed, train_border=train_border, arm=arm)
-    return {"arm": str(arm_model.arm_physics(arm).spec.path.name), "seed": seed, "train_border": train_border,
+    return {"arm": str(arm_physics(arm).spec.path.name), "seed": seed, "train_border": train_border,
             "iterations": iterations, "test_borders": list(test_borders), "noise_floor": floor,
             "contexts": list(contexts), "inverse_eps0": models["inverse" + CONTEXT_TAGS[contexts[0]]].info["eps0"],
             "rows": rows}
@@ -138,7 +146,7 @@ def main(argv=None) -> tuple[dict, str]:
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
     out = check_output_file(a.out, "--out")
-    arm = None if a.arm is None else str(arm_model.arm_physics(a.arm).spec.path)
+    arm = None if a.arm is None else str(arm_physics(a.arm).spec.path)
     result = compare_inverse(a.iterations, a.test_borders, a.seed, arm=arm, contexts=tuple(a.contexts))
     write_json(out, result, indent=1)
     return result, out

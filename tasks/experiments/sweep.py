@@ -4,7 +4,7 @@
 result file ``out_dir/file_name(item)`` is not there yet (``load_done(item, path)`` says whether a
 file holds a finished run of that item), writes each result the moment it ends (atomically), and
 returns all results in order: an interrupted sweep keeps what it finished and a rerun computes only
-the rest. Engines: ``'process'`` (the pool below), ``'serial'`` (in this process) and ``'dask'`` (a
+the rest. Backends: ``'process'`` (the pool below), ``'serial'`` (in this process) and ``'dask'`` (a
 ``distributed`` scheduler, or a ``LocalCluster``). A run that fails does not stop the others; once
 all have ended a RuntimeError lists the failures.
 
@@ -37,9 +37,9 @@ from xcsf._files import write_json
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ENGINES", "WorkerDied", "run_in_processes", "run_sweep", "curve_stats"]
+__all__ = ["BACKENDS", "WorkerDied", "run_in_processes", "run_sweep", "curve_stats"]
 
-ENGINES = ("process", "serial", "dask")
+BACKENDS = ("process", "serial", "dask")
 
 
 class WorkerDied(RuntimeError):
@@ -116,31 +116,31 @@ def _isolated(fn, items, jobs, on_done, ctx) -> None:
 
 
 # --------------------------------------------------------------------------------------------------
-# engines: each calls on_done(item, future) as each run ends
+# backends: each calls on_done(item, future) as each run ends
 
 
-def _engine_process(run, todo, jobs, on_done, address, cluster_kwargs):
+def _backend_process(run, todo, jobs, on_done, address, cluster_kwargs):
     # spawn, not fork: the caller may hold threads (a Dask client, tqdm's monitor) and numba's
     # compiled functions load from their cache in each worker anyway. Interrupted: the queued runs
     # are dropped and the running ones not waited for.
     run_in_processes(run, todo, jobs, on_done, start_method="spawn")
 
 
-def _engine_serial(run, todo, jobs, on_done, address, cluster_kwargs):
+def _backend_serial(run, todo, jobs, on_done, address, cluster_kwargs):
     for item in todo:
         fut = cf.Future()
         try:
             fut.set_result(run(item))
-        except Exception as exc:   # noqa: BLE001 - handed to on_done like the other engines
+        except Exception as exc:   # noqa: BLE001 - handed to on_done like the other backends
             fut.set_exception(exc)
         on_done(item, fut)
 
 
-def _engine_dask(run, todo, jobs, on_done, address, cluster_kwargs):
+def _backend_dask(run, todo, jobs, on_done, address, cluster_kwargs):
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ImportError("engine='dask' needs dask's distributed scheduler: "
+        raise ImportError("backend='dask' needs dask's distributed scheduler: "
                           "pip install 'dask[distributed]'") from None
     cluster = None
     own_client = True
@@ -165,11 +165,11 @@ def _engine_dask(run, todo, jobs, on_done, address, cluster_kwargs):
             cluster.close()
 
 
-_ENGINES = {"process": _engine_process, "serial": _engine_serial, "dask": _engine_dask}
+_BACKENDS = {"process": _backend_process, "serial": _backend_serial, "dask": _backend_dask}
 
 
 def run_sweep(items: Iterable, run: Callable[[Any], dict], out_dir, file_name: Callable[[Any], str],
-              load_done: Callable[[Any, Path], Optional[dict]], engine: str = "process",
+              load_done: Callable[[Any, Path], Optional[dict]], backend: str = "process",
               jobs: Optional[int] = None, address=None, cluster_kwargs: Optional[dict] = None,
               progress: bool = True, desc: str = "runs",
               postfix: Optional[Callable[[dict], dict]] = None) -> tuple[list, dict]:
@@ -182,8 +182,8 @@ def run_sweep(items: Iterable, run: Callable[[Any], dict], out_dir, file_name: C
     {"computed": [file names], "skipped": [file names]}.
     """
     items = list(items)
-    if engine not in ENGINES:
-        raise ValueError(f"engine={engine!r} is invalid: choose one of {ENGINES}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is invalid: choose one of {BACKENDS}")
     if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
         raise ValueError(f"jobs={jobs!r} is invalid: must be an integer >= 1")
     names = [file_name(item) for item in items]
@@ -226,7 +226,7 @@ def run_sweep(items: Iterable, run: Callable[[Any], dict], out_dir, file_name: C
 
     try:
         if todo:
-            _ENGINES[engine](run, todo, min(jobs, len(todo)), on_done, address, cluster_kwargs)
+            _BACKENDS[backend](run, todo, min(jobs, len(todo)), on_done, address, cluster_kwargs)
     finally:
         if bar is not None:
             bar.close()

@@ -238,7 +238,7 @@ class Renderer:
             self._add_geom(mj.mjtGeom.mjGEOM_SPHERE, (self._start_radius, 0, 0), start, START_RGBA)
 
     def _goal(self, goal) -> np.ndarray:
-        from tasks.arm import finite_vector
+        from tasks.postures import finite_vector
 
         return finite_vector(goal, self.hand_dims, "goal")
 
@@ -390,7 +390,8 @@ def iter_trajectory_frames(trajectory_deg, goal, test_index=None, fps: float = 3
 
 def _checked_trajectory(physics, trajectory_deg, goal, hand_path, stride):
     """(postures (T, n), goal (d,), hand path (T, d)) checked against the arm, or ValueError."""
-    from tasks.arm import finite_vector, hand_positions
+    from tasks.postures import finite_vector
+    from tasks.physics import hand_positions
 
     traj = _trajectory(trajectory_deg, physics)
     dims = physics.spec.hand_dims

@@ -27,14 +27,15 @@ def arm_physics(arm=None):
     """A physics of ``arm`` to render with: an ``ArmPhysics`` as it is, else a fresh one of the MJCF
     path (None: the paper's arm) by ``tasks.arm.load_physics`` (a renderer moves its arm, so it gets
     its own, never the cached one of ``tasks.arm.arm_physics``)."""
-    from tasks import arm as arm_module
+    from tasks import paper_arm
+    from tasks.physics import ArmPhysics, load_physics
 
-    if isinstance(arm, arm_module.ArmPhysics):
+    if isinstance(arm, ArmPhysics):
         return arm
     if arm is not None and not isinstance(arm, (str, os.PathLike)):
         raise TypeError(f"arm must be an ArmPhysics (tasks.arm.load_physics), a path to an MJCF file or None, "
                         f"got {type(arm).__name__}")
-    return arm_module.load_physics(arm_module.MODEL_PATH if arm is None else arm)
+    return load_physics(paper_arm.MODEL_PATH if arm is None else arm)
 
 
 def default_camera(arm=None) -> str | None:

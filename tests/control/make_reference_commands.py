@@ -22,7 +22,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from control.methods import make_controller  # noqa: E402
+from tests.control._arms import make_controller  # noqa: E402
 
 FIXTURE = HERE / "reference_commands.npz"
 CALLS = 20  # single calls per shape

@@ -4,7 +4,7 @@ runs (``test_suite.py``)."""
 
 import numpy as np
 
-from control import DEFAULT_JOINT_RANGES_DEG as RANGES
+from tests.control._arms import PAPER_RANGES as RANGES
 from control import PseudoInverse, TransposeInverse, ZeroJointInverse
 
 
@@ -68,4 +68,5 @@ class ReferencePinv(PseudoInverse):
                                          self.secondary, self.posture_goal_deg))
 
 
-REFERENCE_CONTROLLERS = {"zero": ReferenceZero, "transpose": ReferenceTranspose, "pinv": ReferencePinv}
+REFERENCE_CONTROLLERS = {"zero": ReferenceZero, "transpose": ReferenceTranspose,
+                         "pinv": lambda: ReferencePinv(joint_ranges_deg=RANGES)}  # the paper's arm

@@ -3,13 +3,12 @@ import itertools
 import numpy as np
 import pytest
 
-from control.methods import METHODS, make_controller
+from control.methods import METHODS
+from tests.control._arms import PAPER_RANGES as RANGES, make_controller
 
-#: control's own methods (``tasks`` registers more, e.g. ``mink``, when it is imported)
-CONTROL_METHODS = [n for n, m in METHODS.items() if m.controller.__module__.startswith("control.")
-                   and m.model_kind != "inverse"]  # (inverse-xcsf takes inverse maps: test_direct_inverse)
-from control import (
-    DEFAULT_JOINT_RANGES_DEG as RANGES,
+#: control's methods on forward maps (inverse-xcsf takes inverse maps: test_direct_inverse)
+CONTROL_METHODS = [n for n, m in METHODS.items() if m.model_kind != "inverse"]
+from control import (  # noqa: E402
     NoLocalModel,
     OracleInverse,
     PseudoInverse,
@@ -270,7 +269,7 @@ def test_pinv_uses_fitness_weighted_mean_jacobian():
     d = np.array([0.3, -0.2])
     Jm = (0.9 * J[0] + 0.1 * J[1]) / 1.0
     want = Jm.T @ np.linalg.solve(Jm @ Jm.T + 0.05**2 * np.eye(2), d)
-    got = PseudoInverse(null_gain=0)(J, num, fit, np.zeros(3), np.zeros(2), d)
+    got = PseudoInverse(null_gain=0, joint_ranges_deg=RANGES)(J, num, fit, np.zeros(3), np.zeros(2), d)
     assert np.allclose(got, unit(want))
 
 
@@ -284,7 +283,7 @@ def limit_proximity(q):
 @pytest.mark.parametrize("q", [[30.0, 145.0, 70.0], [30.0, 5.0, 70.0], [30.0, 60.0, -5.0]])
 def test_null_space_moves_away_from_limit_without_changing_hand_motion(q):
     q = np.array(q)
-    with_ns, without = PseudoInverse(null_gain=2.0), PseudoInverse(null_gain=0.0)
+    with_ns, without = PseudoInverse(null_gain=2.0, joint_ranges_deg=RANGES), PseudoInverse(null_gain=0.0, joint_ranges_deg=RANGES)
     for goal in (fk(q) + [0.3, 0.3], fk(q) + [-0.3, 0.2], fk(q) + [0.1, -0.4]):
         args = (jac(q)[None], np.ones(1), np.ones(1), q, fk(q), goal)
         diff = np.radians(with_ns.raw_command(*args) - without.raw_command(*args))
@@ -295,7 +294,7 @@ def test_null_space_moves_away_from_limit_without_changing_hand_motion(q):
 
 def test_oracle_is_pseudo_inverse():
     assert issubclass(OracleInverse, PseudoInverse)
-    assert OracleInverse().damping < PseudoInverse().damping
+    assert OracleInverse(joint_ranges_deg=RANGES).damping < PseudoInverse(joint_ranges_deg=RANGES).damping
 
 
 # ---- bad input --------------------------------------------------------------------------------
@@ -374,7 +373,7 @@ def test_zero_joint_kernel_equals_per_classifier_linalg_solve(seed):
 def test_pinv_kernel_equals_linalg_solve_and_pinv(seed, damping, null_gain):
     J, num, fit, d = mixed_match_set(60, seed)
     rng = np.random.default_rng(seed)
-    ctl = PseudoInverse(damping=damping, null_gain=null_gain)
+    ctl = PseudoInverse(damping=damping, null_gain=null_gain, joint_ranges_deg=RANGES)
     for q in [rng.uniform(RANGES[:, 0], RANGES[:, 1]) for _ in range(5)]:
         got = np.radians(ctl.raw_command(J, num, fit, q, np.zeros(2), d))
         assert_rows_close(got, reference_pinv(J, fit, q, d, damping, null_gain), 1e-8)
@@ -450,15 +449,15 @@ def test_batched_commands_refuse_bad_input_and_custom_controllers():
                                ("numerosity", np.zeros(4), "positive sum")]:
         with pytest.raises(ValueError, match=word):
             ctl.commands(**{**args, field: value})
-    assert not ReferencePinv().batched
+    assert not ReferencePinv(joint_ranges_deg=RANGES).batched
     with pytest.raises(NotImplementedError, match="ReferencePinv"):
-        ReferencePinv().commands(**args)
+        ReferencePinv(joint_ranges_deg=RANGES).commands(**args)
 
 
 def test_limit_gradient_points_away_from_the_nearer_limit():
     """z = -s^3 with s the position in the range (centre 0, limits +-1): toward the centre from
     either side, zero at the centre (scripts/mutate.py M15 survived without this test)."""
-    ctl = PseudoInverse()
+    ctl = PseudoInverse(joint_ranges_deg=RANGES)
     centre = RANGES.mean(axis=1)
     np.testing.assert_array_equal(ctl.limit_gradient(centre), np.zeros(3))
     high = RANGES[:, 1] - 0.1 * np.ptp(RANGES, axis=1)

@@ -4,7 +4,7 @@ keeps its closed forms (``test_control.py``)."""
 import numpy as np
 import pytest
 
-from control.methods import make_controller
+from tests.control._arms import make_controller
 from tests.control.reference_control import reference_pinv, reference_transpose, reference_zero
 
 SHAPES = [(5, 3, 4), (6, 3, 7), (4, 2, 5), (3, 2, 2), (5, 3, 3), (1, 3, 1)]

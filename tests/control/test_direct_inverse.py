@@ -5,7 +5,8 @@ import pytest
 
 from control import NoLocalModel, PseudoInverse
 from control.direct_inverse import LocalInverse
-from control.methods import INVERSE, METHODS, get_method
+from control.methods import INVERSE, METHODS
+from tests.control._arms import PAPER_RANGES as RANGES
 
 # postures well inside the ranges and the analytic Jacobian of the paper's arm (limbs 1.4, 1.4, 0.8)
 POSTURES = np.array([[0.0, 50.0, 50.0], [45.0, 75.0, 70.0], [100.0, 30.0, 100.0]])
@@ -33,8 +34,8 @@ def call(controller, a):
 def test_exact_inverse_maps_give_the_undamped_pseudo_inverse_command(q, gain):
     # B = pinv(J): B d is pinv(J) d and I - B B^+ is pinv's null-space projector I - J^+ J
     args = good(q)
-    u = call(LocalInverse(null_gain=gain), args)
-    ref = PseudoInverse(damping=0.0, null_gain=gain)(jacobian(q)[None], np.ones(1), np.ones(1), q, args["hand"],
+    u = call(LocalInverse(null_gain=gain, joint_ranges_deg=RANGES), args)
+    ref = PseudoInverse(damping=0.0, null_gain=gain, joint_ranges_deg=RANGES)(jacobian(q)[None], np.ones(1), np.ones(1), q, args["hand"],
                                                      args["goal"])
     np.testing.assert_allclose(u, ref, rtol=1e-9, atol=1e-12)
     assert np.linalg.norm(u) == pytest.approx(1.8)
@@ -42,13 +43,13 @@ def test_exact_inverse_maps_give_the_undamped_pseudo_inverse_command(q, gain):
 
 def test_mean_map_weights_by_fitness():
     B1, B2 = np.ones((3, 2)), 3 * np.ones((3, 2))
-    mean = LocalInverse().mean_map(np.stack([B1, B2]), np.array([5.0, 1.0]), np.array([1.0, 3.0]))
+    mean = LocalInverse(joint_ranges_deg=RANGES).mean_map(np.stack([B1, B2]), np.array([5.0, 1.0]), np.array([1.0, 3.0]))
     np.testing.assert_allclose(mean, 2.5 * np.ones((3, 2)))   # (1*1 + 3*3) / 4: fitness, not numerosity
 
 
 def test_registry_has_the_inverse_kind():
-    m = get_method("inverse-xcsf")
-    assert m.jacobians == INVERSE and m.model_kind == "inverse" and m.needs_model
+    m = METHODS["inverse-xcsf"]
+    assert m.needs == INVERSE and m.model_kind == "inverse" and m.needs_model
     assert {METHODS[n].model_kind for n in ("zero", "transpose", "pinv")} == {"forward"}
     assert METHODS["oracle"].model_kind is None and not METHODS["oracle"].needs_model
 
@@ -64,14 +65,14 @@ def test_registry_has_the_inverse_kind():
 ])
 def test_bad_input_raises_value_error_naming_it(field, value, word):
     with pytest.raises(ValueError, match=word):
-        call(LocalInverse(), {**good(POSTURES[0]), field: value})
+        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), field: value})
 
 
 def test_empty_match_set_and_locked_joints_are_refused():
     with pytest.raises(NoLocalModel):
-        call(LocalInverse(), {**good(POSTURES[0]), "maps": np.zeros((0, 3, 2)), "numerosity": np.zeros(0),
+        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.zeros((0, 3, 2)), "numerosity": np.zeros(0),
                               "fitness": np.zeros(0)})
     with pytest.raises(ValueError, match="cannot hold joints still"):
-        LocalInverse(locked_joints=(1,))
+        LocalInverse(locked_joints=(1,), joint_ranges_deg=RANGES)
     with pytest.raises(ValueError, match="joint_ranges_deg"):
-        call(LocalInverse(), {**good(POSTURES[0]), "maps": np.ones((1, 4, 2)), "posture_deg": np.ones(4)})
+        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.ones((1, 4, 2)), "posture_deg": np.ones(4)})

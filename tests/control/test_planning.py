@@ -106,7 +106,7 @@ def test_hand_map_is_exact_for_a_linear_map_and_averages_paths():
 # a planar 3-joint arm (limbs 1.4, 1.4, 0.8, the paper's ranges) in numpy
 
 LIMBS = np.array([1.4, 1.4, 0.8])
-RANGES = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
+from tests.control._arms import PAPER_RANGES as RANGES  # noqa: E402
 
 
 def fk(q_deg):
@@ -129,7 +129,7 @@ def arm_planner():
     q = rng.uniform(RANGES[:, 0], RANGES[:, 1], (2500, 3))
     graph = PostureGraph.build(q, jac(q), neighbour_edges((q - RANGES[:, 0]) / np.ptp(RANGES, axis=1), 10))
     one = np.ones(1)
-    return PosturePlanner(graph, lambda p: (jac(p), one, one), OracleInverse(), RANGES, 0.05)
+    return PosturePlanner(graph, lambda p: (jac(p), one, one), OracleInverse(joint_ranges_deg=RANGES), RANGES, 0.05)
 
 
 def _run(controller, start, goal, steps=1000):
@@ -156,7 +156,7 @@ def test_the_hand_map_integrates_to_the_true_hand(arm_planner):
 def test_a_planned_detour_reaches_what_greedy_cannot(arm_planner):
     # the paper's border-0.1 test 18: shoulder raised, goal the all-low posture's hand
     start, goal = np.array([129.0, 15.0, 70.0]), fk([-39.0, 15.0, 6.0])[0]
-    assert not _run(OracleInverse(), start, goal)[0]
+    assert not _run(OracleInverse(joint_ranges_deg=RANGES), start, goal)[0]
     assert not arm_planner.direct_reaches(start, fk(start)[0], goal)
     plan = arm_planner.plan(start, fk(start)[0], goal)
     assert len(plan.postures) > 3 and np.allclose(plan.hands[-1], goal)
@@ -169,7 +169,7 @@ def test_a_planned_detour_reaches_what_greedy_cannot(arm_planner):
 
 def test_where_greedy_reaches_the_plan_method_is_greedy(arm_planner):
     start, goal = np.array([45.0, 75.0, 70.0]), fk([30.0, 60.0, 40.0])[0]
-    greedy, planned = OracleInverse(), PlannedReach(arm_planner)
+    greedy, planned = OracleInverse(joint_ranges_deg=RANGES), PlannedReach(arm_planner)
     planned.reset()
     q, h = start, fk(start)[0]
     assert np.array_equal(planned(jac(q), np.ones(1), np.ones(1), q, h, goal), greedy(jac(q), np.ones(1), np.ones(1), q, h, goal))
@@ -200,12 +200,12 @@ def test_bad_inputs_are_named():
         shortest_paths(3, [[0, 1]], [1.0], 7)
     graph = PostureGraph.build(np.zeros((2, 3)) + [[0, 0, 0], [1, 1, 1]], np.ones((2, 2, 3)), [[0, 1]])
     with pytest.raises(ValueError, match="joint_ranges_deg must be"):
-        PosturePlanner(graph, jac, OracleInverse(), RANGES[:2], 0.05)
+        PosturePlanner(graph, jac, OracleInverse(joint_ranges_deg=RANGES), RANGES[:2], 0.05)
     with pytest.raises(ValueError, match="radius must be positive"):
-        PosturePlanner(graph, jac, OracleInverse(), RANGES, 0.0)
+        PosturePlanner(graph, jac, OracleInverse(joint_ranges_deg=RANGES), RANGES, 0.0)
     with pytest.raises(ValueError, match="jacobians must have shape"):
         PostureGraph.build(np.zeros((2, 3)), np.ones((2, 2, 4)), [[0, 1]])
-    planner = PosturePlanner(graph, jac, OracleInverse(), RANGES, 0.05)
+    planner = PosturePlanner(graph, jac, OracleInverse(joint_ranges_deg=RANGES), RANGES, 0.05)
     with pytest.raises(ValueError, match="locked joints"):
         PlannedReach(planner, locked_joints=(1,))
     with pytest.raises(TypeError, match="PosturePlanner"):
@@ -220,7 +220,7 @@ def test_drift_off_the_plan_is_replanned_from_the_observed_hand():
     wrong = lambda p: 1.15 * jac(p)  # noqa: E731
     graph = PostureGraph.build(q, wrong(q), neighbour_edges((q - RANGES[:, 0]) / np.ptp(RANGES, axis=1), 10))
     one = np.ones(1)
-    planner = PosturePlanner(graph, lambda p: (wrong(p), one, one), OracleInverse(), RANGES, 0.05)
+    planner = PosturePlanner(graph, lambda p: (wrong(p), one, one), OracleInverse(joint_ranges_deg=RANGES), RANGES, 0.05)
     start, goal = np.array([129.0, 75.0, 70.0]), fk([-39.0, 15.0, 6.0])[0]
     controller = PlannedReach(planner)
     controller.reset()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from control import OracleInverse, PseudoInverse, ZeroJointInverse
-from control.methods import make_controller
+from tests.control._arms import PAPER_RANGES, make_controller
 from tests.control.reference_control import reference_pinv
 
 
@@ -373,5 +373,5 @@ def test_zero_joint_with_locks_that_leave_no_square_system_names_the_other_metho
 
 def test_secondary_gradient_checks_the_posture():
     with pytest.raises(ValueError, match=r"posture_deg must have shape \(3,\)"):
-        PseudoInverse().secondary_gradient([1.0, 2.0])
-    np.testing.assert_array_equal(PseudoInverse(secondary="none").secondary_gradient([1.0, 2.0, 3.0]), np.zeros(3))
+        PseudoInverse(joint_ranges_deg=PAPER_RANGES).secondary_gradient([1.0, 2.0])
+    np.testing.assert_array_equal(PseudoInverse(secondary="none", joint_ranges_deg=PAPER_RANGES).secondary_gradient([1.0, 2.0, 3.0]), np.zeros(3))

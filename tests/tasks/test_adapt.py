@@ -10,15 +10,26 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import adapt, arm, reaching, training
+from tasks import adapt, reaching, training
+
+from tasks import paper_arm
+
+from tasks.arm_spec import model_path
+
+from tasks.babbling import sample_training_data
+
+from tasks.physics import Plant, hand_positions, load_physics
+
+from tasks.postures import denormalise_posture, normalise_posture
 from tasks.arm_spec import ArmSpec
 from tasks.body_change import parse_change, write_changed_arm
 from tasks.cli.main import main
-from tasks.forward_model import CONTEXT_RANGES_KEY, ArmForwardModel
+from tasks.learned.record import CONTEXT_RANGES_KEY
+from tasks.learned.forward import ArmForwardModel
 from xcsf.retune import set_learning_params
 
-PAPER = arm.MODEL_PATH
-ARM4 = arm.model_path("arm_4dof.xml")
+PAPER = paper_arm.MODEL_PATH
+ARM4 = model_path("arm_4dof.xml")
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +82,7 @@ def test_a_range_change_narrows_the_joint_and_its_servo_about_the_centre(tmp_pat
                                  '<position name="elbow" joint="elbow" class="elbow" ctrlrange="0 2.6179938779914944"/>'))
     m = mujoco.MjModel.from_xml_path(str(write_changed_arm(explicit, ["range:elbow:0.5"], tmp_path / "c2.xml")))
     np.testing.assert_allclose(np.degrees(m.actuator_ctrlrange[1]), [37.5, 112.5], atol=1e-9)
-    physics = arm.load_physics(path)  # the plant keeps the arm inside the new range
+    physics = load_physics(path)  # the plant keeps the arm inside the new range
     physics.set_posture([0, 111.5, 0])
     physics.move(np.array([0, 1.8, 0]), "kinematic")
     assert physics.posture()[1] == pytest.approx(112.5)
@@ -108,7 +119,7 @@ def test_changes_of_joints_the_arm_lacks_are_refused(tmp_path, change, message):
 
 def test_a_model_carried_to_a_narrower_range_keeps_its_frame_and_its_file_says_so(base, tmp_path):
     path = write_changed_arm(PAPER, ["range:elbow:0.5"], tmp_path / "changed.xml")
-    physics = arm.load_physics(path)
+    physics = load_physics(path)
     carried = base.for_changed_body(physics, {"change": "range:elbow:0.5"})
     assert carried.arm_record[CONTEXT_RANGES_KEY] == base.arm_record["ranges_deg"]
     assert carried.arm_record["ranges_deg"][1] == pytest.approx([37.5, 112.5])
@@ -124,11 +135,11 @@ def test_a_model_carried_to_a_narrower_range_keeps_its_frame_and_its_file_says_s
     wider = tmp_path / "wider.xml"  # a body whose elbow turns further than the model's frame
     wider.write_text(PAPER.read_text().replace('range="0 150"', 'range="0 170"'))
     with pytest.raises(ValueError, match="widen"):
-        loaded.for_changed_body(arm.load_physics(wider))
+        loaded.for_changed_body(load_physics(wider))
     # babbling samples of the changed body reach XCSF in the model's frame (training._model_context)
     rng = np.random.default_rng(3)
-    ctx, change, hand = arm.sample_training_data(500, 0.1, np.random.default_rng(3), plant=arm.Plant("kinematic", physics))
-    postures = arm.denormalise_posture(ctx, physics.joint_ranges_deg())
+    ctx, change, hand = sample_training_data(500, 0.1, np.random.default_rng(3), plant=Plant("kinematic", physics))
+    postures = denormalise_posture(ctx, physics.joint_ranges_deg())
     by_hand = np.mean(np.abs(carried.predict_hand_change(postures, change) - hand))
     assert training.prediction_error(carried, 500, rng) == pytest.approx(by_hand, rel=1e-9)
 
@@ -137,11 +148,11 @@ def test_learn_scales_movements_as_training_scales_its_samples(base):
     rng = np.random.default_rng(1)
     postures = rng.uniform([0, 20, 10], [100, 120, 120], size=(50, 3))
     change = rng.uniform(-0.18, 0.18, size=(50, 3))
-    hand = arm.hand_positions(postures + change) - arm.hand_positions(postures)
+    hand = hand_positions(postures + change) - hand_positions(postures)
     one, two = (ArmForwardModel(_copy(base.xcsf), base.joint_scale_deg, base.info, base.arm_record)
                 for _ in range(2))
     errors = one.learn(postures, change, hand)
-    two.xcsf.partial_fit(change / two.joint_scale_deg, hand, context=arm.normalise_posture(postures))
+    two.xcsf.partial_fit(change / two.joint_scale_deg, hand, context=normalise_posture(postures, paper_arm.JOINT_RANGES_DEG))
     np.testing.assert_array_equal(errors, two.xcsf.train_errors_)
     np.testing.assert_array_equal(one.xcsf.classifiers()["weights"], two.xcsf.classifiers()["weights"])
     with pytest.raises(ValueError, match="hand changes"):
@@ -198,7 +209,7 @@ def test_each_movement_is_learned_at_its_midpoint_scaled_to_the_training_size():
 
 def test_learning_while_acting_changes_the_model_and_lowers_its_error_on_the_new_body(base, tmp_path):
     path = write_changed_arm(PAPER, ["tool:1.0"], tmp_path / "changed.xml")
-    physics = arm.load_physics(path)
+    physics = load_physics(path)
     model = base.for_changed_body(physics)
     set_learning_params(model.xcsf, theta_ga=1e12)
     tests = reaching.level_tests(0.3, physics)

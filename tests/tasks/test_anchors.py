@@ -9,10 +9,15 @@ import numpy as np
 import pytest
 
 from control.inverse import OracleInverse
-from tasks import arm, reaching
-from tasks.anchors import POSTURE_SLACK_DEG, MinkInverse, mink_controller
+from tasks import reaching
+from tasks import paper_arm
+from tasks.arm_spec import model_path
+from tasks.physics import hand_positions, load_physics
+from tasks.postures import shrink_ranges
+from tasks.anchors import POSTURE_SLACK_DEG, MinkInverse
 from tasks.arm_spec import ArmFileError, ArmSpec
-from tasks.closed_loop import TrueJacobian, run_episode, run_suite
+from tasks.closed_loop import run_episode, run_suite
+from tasks.feeds import TrueFeed
 
 
 class Recorder:
@@ -25,6 +30,9 @@ class Recorder:
     def reset(self):
         self.controller.reset()
 
+    def episode_info(self):
+        return None
+
     def __call__(self, J, num, fit, posture, hand, goal):
         u = self.controller(J, num, fit, posture, hand, goal)
         self.calls.append((J[0].copy(), u, np.asarray(hand, float), np.asarray(goal, float)))
@@ -33,12 +41,12 @@ class Recorder:
 
 @pytest.fixture(scope="module")
 def paper_mink():
-    return MinkInverse(arm.MODEL_PATH)
+    return MinkInverse(load_physics(paper_arm.MODEL_PATH))
 
 
 def _episodes(controller, tests, max_steps=reaching.DEFAULT_MAX_STEPS):
-    physics = arm.load_physics()
-    return [run_episode(reaching.load("reach", test=t, physics=physics, max_steps=max_steps), TrueJacobian(physics),
+    physics = load_physics()
+    return [run_episode(reaching.environment(test=t, physics=physics, max_steps=max_steps), TrueFeed(physics),
                         controller) for t in tests]
 
 
@@ -69,8 +77,8 @@ def test_a_local_minimum_in_the_limits_stalls_instead_of_hopping_across_it():
     # border 0.1, test 20: shoulder and elbow end at their upper limits with the goal 3 units away;
     # the best wrist angle is a local minimum of the distance, which 1.8-degree steps hop across
     test = reaching.suite_tests(0.1)[20]
-    stalled, = _episodes(MinkInverse(arm.MODEL_PATH), [test], max_steps=300)
-    hopping, = _episodes(MinkInverse(arm.MODEL_PATH, min_progress=0.0), [test], max_steps=300)
+    stalled, = _episodes(MinkInverse(load_physics(paper_arm.MODEL_PATH)), [test], max_steps=300)
+    hopping, = _episodes(MinkInverse(load_physics(paper_arm.MODEL_PATH), min_progress=0.0), [test], max_steps=300)
     assert stalled["outcome"] == "stalled" and stalled["steps"] < 150 and stalled["final_distance"] > 3
     assert hopping["outcome"] == "timeout"
     np.testing.assert_allclose(stalled["postures"][-1][:2], [150, 150])
@@ -78,14 +86,14 @@ def test_a_local_minimum_in_the_limits_stalls_instead_of_hopping_across_it():
 
 def test_a_far_goal_is_asked_for_one_lookahead_at_a_time(paper_mink):
     posture = np.array([30.0, 60.0, 40.0])
-    hand = arm.hand_positions(posture[None])[0]
+    hand = hand_positions(posture[None])[0]
     way = np.array([0.6, -0.8])
     assert paper_mink.lookahead == pytest.approx(math.radians(1.8) * 3.6)
     far = paper_mink.raw_command(None, None, None, posture, hand, hand + 2.0 * way)
     near = paper_mink.raw_command(None, None, None, posture, hand, hand + paper_mink.lookahead * way)
     np.testing.assert_allclose(far, near, rtol=1e-9, atol=1e-12)
     assert paper_mink.last_progress == pytest.approx(1.0, abs=0.02)  # the QP's step gets the hand there
-    whole_way = MinkInverse(arm.MODEL_PATH, lookahead=math.inf)
+    whole_way = MinkInverse(load_physics(paper_arm.MODEL_PATH), lookahead=math.inf)
     assert np.linalg.norm(whole_way.raw_command(None, None, None, posture, hand, hand + 2.0 * way)) > 5 * np.linalg.norm(far)
 
 
@@ -93,14 +101,14 @@ def test_with_the_goal_at_hand_the_redundant_joints_turn_toward_the_middle_of_th
     # arm_7dof: 7 joints for a 3-D hand, a 4-D null space. With the goal 0.2 mm from the hand the
     # hand task asks for almost nothing, so the command is the posture task's pull, projected onto
     # the joint changes that do not move the hand: N (middle - posture), N = I - pinv(J) J
-    path = arm.model_path("arm_7dof.xml")
-    controller = MinkInverse(path)
+    path = model_path("arm_7dof.xml")
+    controller = MinkInverse(load_physics(path))
     model = mujoco.MjModel.from_xml_path(str(path))
     data = mujoco.MjData(model)
     middle = np.degrees(model.jnt_range.mean(axis=1))
     rng = np.random.default_rng(5)
     for _ in range(8):
-        posture = rng.uniform(*arm.shrink_ranges(0.2, np.degrees(model.jnt_range)).T)  # no limit in the way
+        posture = rng.uniform(*shrink_ranges(0.2, np.degrees(model.jnt_range)).T)  # no limit in the way
         data.qpos[:] = np.radians(posture)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
@@ -114,7 +122,7 @@ def test_with_the_goal_at_hand_the_redundant_joints_turn_toward_the_middle_of_th
 
 
 def test_the_jacobians_it_is_handed_do_not_matter(paper_mink):
-    physics = arm.load_physics()
+    physics = load_physics()
     physics.set_posture([10.0, 80.0, 20.0])
     hand, goal = physics.hand_position(), np.array([0.5, 2.0])
     true = paper_mink(physics.hand_jacobian()[None], np.ones(1), np.ones(1), physics.posture(), hand, goal)
@@ -126,12 +134,12 @@ def test_the_jacobians_it_is_handed_do_not_matter(paper_mink):
 def test_a_joint_at_its_limit_is_not_pushed_through_it():
     # shoulder at its upper limit, the goal further counter-clockwise about the base
     posture = np.array([150.0, 30.0, 30.0])
-    hand = arm.hand_positions(posture[None])[0]
+    hand = hand_positions(posture[None])[0]
     turn = math.radians(20.0)
     goal = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]) @ hand
-    limited = MinkInverse(arm.MODEL_PATH, posture_cost=0.0)  # no pull toward the middle: the limit alone
+    limited = MinkInverse(load_physics(paper_arm.MODEL_PATH), posture_cost=0.0)  # no pull toward the middle: the limit alone
     u = limited.raw_command(None, None, None, posture, hand, goal)
-    free = MinkInverse(arm.MODEL_PATH, posture_cost=0.0)
+    free = MinkInverse(load_physics(paper_arm.MODEL_PATH), posture_cost=0.0)
     free.limits = []
     assert free.raw_command(None, None, None, posture, hand, goal)[0] > 0.1  # without the limit it would
     assert u[0] <= 1e-9 and np.linalg.norm(u) > 0.1
@@ -176,9 +184,9 @@ def _random_reaching(path, controller, n, max_steps, rng):
 # instead of lifting the hand over the top, a local minimum of the distance within the limits.
 @pytest.mark.parametrize("name, floor", [("arm_4dof.xml", 0.5), ("arm_7dof.xml", 0.8)])
 def test_brings_the_hand_of_the_3d_arms_to_random_goals(name, floor):
-    path = arm.model_path(name)
+    path = model_path(name)
     ranges = ArmSpec.from_mjcf(path).ranges_deg
-    mink_rate = _random_reaching(path, MinkInverse(path), 20, 200, np.random.default_rng(7))
+    mink_rate = _random_reaching(path, MinkInverse(load_physics(path)), 20, 200, np.random.default_rng(7))
     oracle_rate = _random_reaching(path, OracleInverse(joint_ranges_deg=ranges), 20, 200,
                                    np.random.default_rng(7))
     assert mink_rate > floor and mink_rate >= oracle_rate - 0.1, (mink_rate, oracle_rate)
@@ -190,7 +198,9 @@ _PLANAR_ARM = """<mujoco><compiler angle="degree"/><worldbody>
       <geom type="capsule" fromto="0 0 0 {1} 0 0" size="0.01"/>
       <body pos="{1} 0 0"><joint name="wrist" axis="0 0 1" range="-10 150"/>
         <geom type="capsule" fromto="0 0 0 {2} 0 0" size="0.01"/><site name="hand" pos="{2} 0 0"/>
-      </body></body></body></worldbody></mujoco>"""
+      </body></body></body>
+  <body name="target" mocap="true"><site name="target"/></body></worldbody>
+  <actuator><position joint="shoulder"/><position joint="elbow"/><position joint="wrist"/></actuator></mujoco>"""
 
 
 def test_an_arm_k_times_smaller_gets_the_same_commands_for_goals_k_times_nearer(tmp_path):
@@ -199,34 +209,40 @@ def test_an_arm_k_times_smaller_gets_the_same_commands_for_goals_k_times_nearer(
     for k in (1.0, 0.2):
         path = tmp_path / f"arm_{k}.xml"
         path.write_text(_PLANAR_ARM.format(*(k * np.array([1.4, 1.4, 0.8]))))
-        controllers[k] = MinkInverse(path)
+        controllers[k] = MinkInverse(load_physics(path))
     rng = np.random.default_rng(3)
     for _ in range(20):
         posture = rng.uniform([-60, 0, -10], [150, 150, 150])
-        hand = arm.forward_kinematics(posture)
-        goal = arm.forward_kinematics(rng.uniform([-60, 0, -10], [150, 150, 150]))
+        hand = paper_arm.forward_kinematics(posture)
+        goal = paper_arm.forward_kinematics(rng.uniform([-60, 0, -10], [150, 150, 150]))
         big = controllers[1.0](None, None, None, posture, hand, goal)
         small = controllers[0.2](None, None, None, posture, 0.2 * hand, 0.2 * goal)
         np.testing.assert_allclose(small, big, rtol=1e-6, atol=1e-9)
 
 
-def test_mink_controller_passes_its_arguments_on():
-    c = mink_controller(arm.model_path("arm_7dof.xml"), step_deg=0.9, damping=1e-3)
+def _mink(path=paper_arm.MODEL_PATH, **options):
+    """The method 'mink' as the testbed builds it: its factory on the arm's context."""
+    from tasks.closed_loop import arm_context
+    from tasks.methods import get_method
+
+    return get_method("mink").build(arm_context(load_physics(path)), **options)
+
+
+def test_the_mink_method_passes_its_options_on():
+    c = _mink(model_path("arm_7dof.xml"), step_deg=0.9, damping=1e-3)
     assert isinstance(c, MinkInverse) and c.spec.n_joints == 7 and c.spec.hand_dims == 3
     assert c.step_deg == 0.9 and c.damping == 1e-3
-    assert mink_controller().spec.path == arm.MODEL_PATH
+    assert _mink().spec.path == paper_arm.MODEL_PATH
     # other arms: the damping and the lookahead scale with the arm's reach (0.66 m here)
     assert c.lookahead == pytest.approx(math.radians(0.9) * 0.66)
-    assert mink_controller(arm.model_path("arm_4dof.xml")).damping == pytest.approx(1e-4 * (0.66 / 3.6) ** 2)
+    assert _mink(model_path("arm_4dof.xml")).damping == pytest.approx(1e-4 * (0.66 / 3.6) ** 2)
+    with pytest.raises(ValueError, match="takes no option 'gain'"):
+        _mink(gain=2.0)
 
 
-def test_bad_files_are_refused_with_the_reason(tmp_path):
-    with pytest.raises(ArmFileError, match="arm model not found"):
-        MinkInverse(tmp_path / "none.xml")
-    no_hand = tmp_path / "no_hand.xml"
-    no_hand.write_text(arm.MODEL_PATH.read_text().replace('site name="hand"', 'site name="palm"'))
-    with pytest.raises(ArmFileError, match="no site named 'hand'"):
-        MinkInverse(no_hand)
+def test_mink_is_built_on_an_arm_physics():
+    with pytest.raises(TypeError, match="ArmPhysics"):
+        MinkInverse(paper_arm.MODEL_PATH)
 
 
 @pytest.mark.parametrize("kwargs, problem", [
@@ -238,7 +254,7 @@ def test_bad_files_are_refused_with_the_reason(tmp_path):
 ])
 def test_bad_parameters_are_refused(kwargs, problem):
     with pytest.raises(ValueError, match=problem):
-        MinkInverse(arm.MODEL_PATH, **kwargs)
+        MinkInverse(load_physics(paper_arm.MODEL_PATH), **kwargs)
 
 
 def test_bad_calls_are_refused_and_a_posture_a_hair_outside_is_put_on_the_limit(paper_mink):
@@ -252,7 +268,7 @@ def test_bad_calls_are_refused_and_a_posture_a_hair_outside_is_put_on_the_limit(
     with pytest.raises(ValueError, match="elbow angle 152 degrees is outside its range"):
         paper_mink(None, None, None, [10.0, 152.0, 30.0], hand, goal)
     posture = np.array([10.0, 150.0, 30.0])
-    h = arm.hand_positions(posture[None])[0]
+    h = hand_positions(posture[None])[0]
     at_limit = paper_mink.raw_command(None, None, None, posture, h, h + [0.1, 0.0])
     beyond = paper_mink.raw_command(None, None, None, posture + [0, POSTURE_SLACK_DEG / 2, 0], h, h + [0.1, 0.0])
     np.testing.assert_array_equal(at_limit, beyond)

@@ -9,13 +9,21 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import arm, closed_loop, reachability, reaching
+from tasks import closed_loop, reachability, reaching
+
+from tasks import paper_arm
+
+from tasks.arm_spec import model_path
+
+from tasks.physics import hand_positions, load_physics
+
+from tasks.postures import shrink_ranges
 from tasks.arm_spec import ArmSpec
-from tasks.forward_model import ArmForwardModel
+from tasks.learned.forward import ArmForwardModel
 from tasks.training import train_arm_model
 
-ARM4 = arm.model_path("arm_4dof.xml")
-ARM7 = arm.model_path("arm_7dof.xml")
+ARM4 = model_path("arm_4dof.xml")
+ARM7 = model_path("arm_7dof.xml")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -23,7 +31,7 @@ ARM7 = arm.model_path("arm_7dof.xml")
 
 
 def test_defaults_scale_with_reach_and_keep_the_papers_numbers():
-    paper = ArmSpec.from_mjcf(arm.MODEL_PATH)
+    paper = ArmSpec.from_mjcf(paper_arm.MODEL_PATH)
     assert paper.scaled(0.05) == 0.05 and paper.scaled(1e-4) == 1e-4
     assert reaching.success_radius() == 0.05
     for path in (ARM4, ARM7):
@@ -34,13 +42,15 @@ def test_defaults_scale_with_reach_and_keep_the_papers_numbers():
 
 def test_an_arm_file_may_set_the_controllers_damping(tmp_path):
     assert ArmSpec.from_mjcf(ARM4).controller_damping == 0.1 and ArmSpec.from_mjcf(ARM7).controller_damping is None
-    from control.methods import get_method
+    from tasks.methods import get_method
 
-    four, seven = arm.load_physics(ARM4), arm.load_physics(ARM7)
+    four, seven = load_physics(ARM4), load_physics(ARM7)
     for name in ("pinv", "oracle"):
-        assert closed_loop.arm_controller(get_method(name), four).damping == 0.1
-        assert closed_loop.arm_controller(get_method(name), four, damping=0.3).damping == 0.3
-    assert closed_loop.arm_controller(get_method("pinv"), seven).damping == 0.05  # the controller's default
+        m = get_method(name)
+        assert closed_loop.build_controller(m, closed_loop.arm_context(four)).damping == 0.1
+        assert closed_loop.build_controller(m, closed_loop.arm_context(four), options={"damping": 0.3}).damping == 0.3
+    # the controller's default
+    assert closed_loop.build_controller(get_method("pinv"), closed_loop.arm_context(seven)).damping == 0.05
     bad = tmp_path / "bad.xml"
     bad.write_text(ARM4.read_text().replace('data="0.1"', 'data="-1"').replace(
         'file="scene_3d.xml"', f'file="{ARM4.parent / "scene_3d.xml"}"'))
@@ -54,24 +64,24 @@ def test_an_arm_file_may_set_the_controllers_damping(tmp_path):
 
 @pytest.mark.parametrize("path", [ARM4, ARM7])
 def test_closest_posture_finds_the_hand_of_random_postures_and_refuses_far_goals(path):
-    physics = arm.load_physics(path)
+    physics = load_physics(path)
     ranges = physics.joint_ranges_deg()
     rng = np.random.default_rng(4)
     postures = rng.uniform(ranges[:, 0], ranges[:, 1], size=(6, len(ranges)))
-    goals = arm.hand_positions(postures, physics)
+    goals = hand_positions(postures, physics)
     q, dist = reachability.closest_postures(goals, path)
     assert np.all(dist < 1e-6)
-    np.testing.assert_allclose(arm.hand_positions(q, physics), goals, atol=1e-6)
+    np.testing.assert_allclose(hand_positions(q, physics), goals, atol=1e-6)
     assert np.all((q >= ranges[:, 0] - 1e-9) & (q <= ranges[:, 1] + 1e-9))
     _, far = reachability.closest_posture(physics.spec.anchors[0] + [0.0, 0.0, 0.9], path)
     assert far > 0.2  # 0.9 above the first joint, the arm reaches 0.66
 
 
 def test_collapsed_ranges_hold_a_joint_where_it_is():
-    physics = arm.load_physics(ARM4)
+    physics = load_physics(ARM4)
     ranges = physics.joint_ranges_deg().copy()
     ranges[0] = [20.0, 20.0]  # the yaw held at 20 degrees
-    goal = arm.hand_positions([[-30.0, 40.0, 60.0, 0.0]], physics)[0]  # needs yaw -30
+    goal = hand_positions([[-30.0, 40.0, 60.0, 0.0]], physics)[0]  # needs yaw -30
     q, dist = reachability.closest_posture(goal, ARM4, ranges)
     assert q[0] == 20.0
     assert dist > 0.1
@@ -97,21 +107,21 @@ def test_the_committed_suite_is_what_its_generator_gives(path, tmp_path):
 
 @pytest.mark.parametrize("path", [ARM4, ARM7])
 def test_suite_tests_lie_inside_the_border_and_their_goals_are_their_postures_hands(path):
-    physics = arm.load_physics(path)
+    physics = load_physics(path)
     tests = reaching.suite_tests(0.3, path)
-    lo, hi = arm.shrink_ranges(0.3, physics.joint_ranges_deg()).T
+    lo, hi = shrink_ranges(0.3, physics.joint_ranges_deg()).T
     starts = np.array([t.start for t in tests])
     goal_postures = np.array([t.goal_posture for t in tests])
     assert np.all((starts >= lo) & (starts <= hi)) and np.all((goal_postures >= lo) & (goal_postures <= hi))
-    np.testing.assert_allclose(arm.hand_positions(goal_postures, physics), [t.goal for t in tests], atol=1e-12)
-    gaps = np.linalg.norm(arm.hand_positions(starts, physics) - [t.goal for t in tests], axis=1)
+    np.testing.assert_allclose(hand_positions(goal_postures, physics), [t.goal for t in tests], atol=1e-12)
+    gaps = np.linalg.norm(hand_positions(starts, physics) - [t.goal for t in tests], axis=1)
     assert np.all(gaps > reaching.success_radius(path))
 
 
 def test_registered_tasks_run_the_shipped_arms_suites():
-    assert {"reach", "reach_4dof", "reach_7dof"} <= set(reaching.SUITE)
-    assert set(reaching.SUITE.tagged("3d")) == {"reach_4dof", "reach_7dof"}
-    env = reaching.load("reach_7dof", test=3)
+    assert {"planar", "4dof", "7dof"} <= set(reaching.SUITE)
+    assert set(reaching.SUITE.tagged("3d")) == {"4dof", "7dof"}
+    env = reaching.load("7dof", test=3)
     ts = env.reset()
     assert env.action_spec().shape == (7,)
     assert ts.observation["hand"].shape == (3,)
@@ -135,7 +145,7 @@ def test_tests_files_of_an_arm_are_refused_by_name(tmp_path, entry, words):
 def test_a_test_of_another_arm_is_refused_by_the_task():
     paper_test = reaching.suite_tests(0.3)[0]
     with pytest.raises(ValueError, match=r"start has 3 joint angles, but the arm is arm_7dof.xml \(7 joints"):
-        reaching.load("reach", test=paper_test, arm=ARM7).reset()
+        reaching.environment(test=paper_test, arm=ARM7).reset()
     with pytest.raises(ValueError, match=r"arm_4dof.xml"):
         closed_loop.run_suite(None, "oracle", [paper_test], arm=ARM4)
 
@@ -155,12 +165,12 @@ def test_a_locked_joint_never_moves_and_goals_it_cuts_off_end_unreachable():
         assert np.all(P[:, 0] == P[0, 0])  # the yaw stays where it started, to the bit of the record
         if r["outcome"] == "unreachable":
             assert r["steps"] == 0
-            _, d = reachability.closest_posture(t.goal, ARM4, np.array([[t.start[0]] * 2, *arm.load_physics(
+            _, d = reachability.closest_posture(t.goal, ARM4, np.array([[t.start[0]] * 2, *load_physics(
                 ARM4).joint_ranges_deg()[1:]]))
             assert d > reaching.success_radius(ARM4)
     # a goal whose goal posture has the start's yaw stays reachable with the yaw locked
-    same_yaw = reaching.ReachTest(tests[0].start, arm.hand_positions(
-        [[tests[0].start[0], 30.0, 80.0, 10.0]], arm.load_physics(ARM4))[0])
+    same_yaw = reaching.ReachTest(tests[0].start, hand_positions(
+        [[tests[0].start[0], 30.0, 80.0, 10.0]], load_physics(ARM4))[0])
     s, (r,) = closed_loop.run_suite(None, "oracle", [same_yaw], arm=ARM4, locked_joints=[0])
     assert r["outcome"] == "reached"
     with pytest.raises(ValueError, match="cannot lock joint 'knee'"):
@@ -190,18 +200,18 @@ def test_a_model_records_its_arm_and_is_refused_on_another(model4, tmp_path):
         closed_loop.run_suite(back, "pinv", reaching.suite_tests(0.3)[:1])
     with pytest.raises(ValueError, match=r"4 joint angles \(yaw, shoulder, elbow, wrist"):
         back.jacobians([0.0, 40.0, 60.0])
-    from tasks.forward_model import jacobian_field
+    from tasks.experiments.jacobian_field import check_paper_model
 
     with pytest.raises(ValueError, match="draws the paper's arm .* arm_4dof.xml"):
-        jacobian_field(back)
+        check_paper_model(back)
 
 
-def test_the_lockstep_engine_gives_the_sequential_records_on_a_3d_arm_with_a_lock(model4):
+def test_the_batched_engine_gives_the_sequential_records_on_a_3d_arm_with_a_lock(model4):
     tests = reaching.suite_tests(0.3, ARM4)[:12]
     for locked in ((), ("wrist",)):
         _, seq = closed_loop.run_suite(model4, "pinv", tests, arm=ARM4, engine="sequential", max_steps=150,
                                        locked_joints=locked)
-        _, lock = closed_loop.run_suite(model4, "pinv", tests, arm=ARM4, engine="lockstep", max_steps=150,
+        _, lock = closed_loop.run_suite(model4, "pinv", tests, arm=ARM4, engine="batched", max_steps=150,
                                         locked_joints=locked)
         assert [r["outcome"] for r in seq] == [r["outcome"] for r in lock]
         for a, b in zip(seq, lock):

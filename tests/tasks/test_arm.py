@@ -4,14 +4,22 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import arm, reachability
+from tasks import reachability
+
+from tasks import paper_arm
+
+from tasks.babbling import sample_training_data
+
+from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
+
+from tasks.postures import denormalise_posture, normalise_posture, shrink_ranges, validate_posture
 
 SPEC_RANGES = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
 
 
 @pytest.fixture(scope="module")
 def physics():
-    return arm.load_physics()
+    return load_physics()
 
 
 def random_postures(n, seed=0, ranges=SPEC_RANGES):
@@ -23,16 +31,16 @@ def random_postures(n, seed=0, ranges=SPEC_RANGES):
 
 
 def test_constants_match_spec():
-    np.testing.assert_array_equal(arm.JOINT_RANGES_DEG, SPEC_RANGES)
-    np.testing.assert_array_equal(arm.LIMB_LENGTHS, [1.4, 1.4, 0.8])
-    assert arm.JOINT_NAMES == ("shoulder", "elbow", "wrist")
-    assert arm.REACH == pytest.approx(3.6)
+    np.testing.assert_array_equal(paper_arm.JOINT_RANGES_DEG, SPEC_RANGES)
+    np.testing.assert_array_equal(paper_arm.LIMB_LENGTHS, [1.4, 1.4, 0.8])
+    assert paper_arm.JOINT_NAMES == ("shoulder", "elbow", "wrist")
+    assert paper_arm.REACH == pytest.approx(3.6)
 
 
 def test_model_joints_are_limited_z_hinges_with_spec_ranges(physics):
     m = physics.model.ptr
     np.testing.assert_allclose(physics.joint_ranges_deg(), SPEC_RANGES, atol=1e-12)
-    for name in arm.JOINT_NAMES:
+    for name in paper_arm.JOINT_NAMES:
         j = m.joint(name)
         assert j.type[0] == mujoco.mjtJoint.mjJNT_HINGE
         assert m.jnt_limited[j.id]
@@ -53,7 +61,7 @@ def test_stretched_arm_points_along_x(physics):
 
 def test_hand_site_equals_forward_kinematics_over_1000_postures():
     p = random_postures(1000)
-    err = np.abs(arm.hand_positions(p) - arm.forward_kinematics(p))
+    err = np.abs(hand_positions(p) - paper_arm.forward_kinematics(p))
     assert err.max() < 1e-9
 
 
@@ -61,31 +69,31 @@ def test_set_posture_round_trip_and_hand(physics):
     for p in random_postures(20, seed=1):
         physics.set_posture(p)
         np.testing.assert_allclose(physics.posture(), p, atol=1e-12)
-        np.testing.assert_allclose(physics.hand_position(), arm.forward_kinematics(p), atol=1e-9)
+        np.testing.assert_allclose(physics.hand_position(), paper_arm.forward_kinematics(p), atol=1e-9)
 
 
 def test_analytic_jacobian_equals_mj_jacsite(physics):
     for p in random_postures(200, seed=2):
         physics.set_posture(p)
-        np.testing.assert_allclose(physics.hand_jacobian(), arm.analytic_jacobian(p), atol=1e-9)
+        np.testing.assert_allclose(physics.hand_jacobian(), paper_arm.analytic_jacobian(p), atol=1e-9)
 
 
 def test_analytic_jacobian_is_per_radian_derivative_of_fk():
     p = random_postures(50, seed=3)
     h = 1e-6  # radians
-    J = arm.analytic_jacobian(p)
+    J = paper_arm.analytic_jacobian(p)
     for j in range(3):
         dp = np.zeros(3)
         dp[j] = np.degrees(h)
-        fd = (arm.forward_kinematics(p + dp) - arm.forward_kinematics(p - dp)) / (2 * h)
+        fd = (paper_arm.forward_kinematics(p + dp) - paper_arm.forward_kinematics(p - dp)) / (2 * h)
         np.testing.assert_allclose(J[:, :, j], fd, atol=1e-7)
 
 
 def test_kinematics_vectorised_shapes():
-    assert arm.forward_kinematics([0, 0, 0]).shape == (2,)
-    assert arm.forward_kinematics(np.zeros((7, 3))).shape == (7, 2)
-    assert arm.analytic_jacobian([0, 0, 0]).shape == (2, 3)
-    assert arm.analytic_jacobian(np.zeros((7, 3))).shape == (7, 2, 3)
+    assert paper_arm.forward_kinematics([0, 0, 0]).shape == (2,)
+    assert paper_arm.forward_kinematics(np.zeros((7, 3))).shape == (7, 2)
+    assert paper_arm.analytic_jacobian([0, 0, 0]).shape == (2, 3)
+    assert paper_arm.analytic_jacobian(np.zeros((7, 3))).shape == (7, 2, 3)
 
 
 def test_target_marker_moves_and_does_not_collide(physics):
@@ -114,22 +122,22 @@ def test_overhead_camera_sees_whole_workspace_and_lights_cast_no_shadow(physics)
     cam = m.camera("overhead")
     height = cam.pos[2]
     half_view = height * np.tan(np.radians(m.cam_fovy[cam.id]) / 2)
-    assert half_view >= arm.REACH
+    assert half_view >= paper_arm.REACH
     np.testing.assert_allclose(cam.quat, [1, 0, 0, 0])  # looking straight down
     assert m.nlight >= 1 and not np.any(m.light_castshadow)
 
 
 def test_load_physics_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing.xml"):
-        arm.load_physics(tmp_path / "missing.xml")
+        load_physics(tmp_path / "missing.xml")
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body>")
     with pytest.raises(ValueError, match="bad.xml"):
-        arm.load_physics(bad)
+        load_physics(bad)
     no_hand = tmp_path / "no_hand.xml"
-    no_hand.write_text(arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
+    no_hand.write_text(paper_arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
     with pytest.raises(ValueError, match="no site named 'hand'"):
-        arm.load_physics(no_hand)
+        load_physics(no_hand)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -138,17 +146,17 @@ def test_load_physics_errors(tmp_path):
 
 def test_normalise_round_trip_and_ends():
     p = random_postures(100, seed=4)
-    np.testing.assert_allclose(arm.denormalise_posture(arm.normalise_posture(p)), p, atol=1e-12)
-    np.testing.assert_allclose(arm.normalise_posture(SPEC_RANGES.T), [[0, 0, 0], [1, 1, 1]])
+    np.testing.assert_allclose(denormalise_posture(normalise_posture(p, SPEC_RANGES), SPEC_RANGES), p, atol=1e-12)
+    np.testing.assert_allclose(normalise_posture(SPEC_RANGES.T, SPEC_RANGES), [[0, 0, 0], [1, 1, 1]])
 
 
 def test_shrink_ranges():
-    np.testing.assert_allclose(arm.shrink_ranges(0.0), SPEC_RANGES)
-    np.testing.assert_allclose(arm.shrink_ranges(0.1), [[-39, 129], [15, 135], [6, 134]])
-    np.testing.assert_allclose(arm.shrink_ranges(0.3), [[3, 87], [45, 105], [38, 102]])
+    np.testing.assert_allclose(shrink_ranges(0.0, SPEC_RANGES), SPEC_RANGES)
+    np.testing.assert_allclose(shrink_ranges(0.1, SPEC_RANGES), [[-39, 129], [15, 135], [6, 134]])
+    np.testing.assert_allclose(shrink_ranges(0.3, SPEC_RANGES), [[3, 87], [45, 105], [38, 102]])
     for bad in (-0.1, 0.5, 0.7):
         with pytest.raises(ValueError, match="border"):
-            arm.shrink_ranges(bad)
+            shrink_ranges(bad, SPEC_RANGES)
 
 
 @pytest.mark.parametrize("posture, words", [
@@ -161,16 +169,16 @@ def test_shrink_ranges():
 ])
 def test_validate_posture_names_the_problem(posture, words):
     with pytest.raises(ValueError, match=words):
-        arm.validate_posture(posture)
+        validate_posture(posture, SPEC_RANGES, joint_names=("shoulder", "elbow", "wrist"))
 
 
 def test_validate_posture_accepts_range_ends_and_round_off():
-    np.testing.assert_array_equal(arm.validate_posture([150 + 1e-12, 0, -10]), [150, 0, -10])
+    np.testing.assert_array_equal(validate_posture([150 + 1e-12, 0, -10], SPEC_RANGES), [150, 0, -10])
 
 
 def test_closest_posture_reachable_and_unreachable():
     for p in random_postures(10, seed=5):
-        q, dist = reachability.closest_posture(arm.forward_kinematics(p))
+        q, dist = reachability.closest_posture(paper_arm.forward_kinematics(p))
         assert dist < 1e-9
         assert np.all(q >= SPEC_RANGES[:, 0]) and np.all(q <= SPEC_RANGES[:, 1])
     # behind the shoulder's 150 degree limit: the stretched arm cannot swing there
@@ -183,12 +191,12 @@ def test_closest_posture_reachable_and_unreachable():
 
 
 def test_kinematic_plant_steps_and_clips(physics):
-    plant = arm.Plant("kinematic", physics=physics)
+    plant = Plant("kinematic", physics=physics)
     posture, hand = plant.reset([10, 20, 30])
     np.testing.assert_allclose(posture, [10, 20, 30])
     posture, hand = plant.step([1.0, -0.5, 0.25])
     np.testing.assert_allclose(posture, [11, 19.5, 30.25], atol=1e-12)
-    np.testing.assert_allclose(hand, arm.forward_kinematics(posture), atol=1e-9)
+    np.testing.assert_allclose(hand, paper_arm.forward_kinematics(posture), atol=1e-9)
     posture, _ = plant.step([500, -500, 0])  # clipped at the limits
     np.testing.assert_allclose(posture, [150, 0, 30.25], atol=1e-12)
 
@@ -196,8 +204,8 @@ def test_kinematic_plant_steps_and_clips(physics):
 def test_kinematic_step_is_set_posture_with_mj_forward_bit_for_bit(physics):
     """The plant's direct step (views into MjData, mj_kinematics) against the public, checked
     set_posture (mj_forward), over a walk that also runs into the limits; and step_many row by row."""
-    plant = arm.Plant("kinematic", physics=physics)
-    reference = arm.Plant("kinematic")
+    plant = Plant("kinematic", physics=physics)
+    reference = Plant("kinematic")
     rng = np.random.default_rng(4)
     posture, _ = plant.reset([10, 20, 30])
     reference.reset([10, 20, 30])
@@ -209,7 +217,7 @@ def test_kinematic_step_is_set_posture_with_mj_forward_bit_for_bit(physics):
         assert np.array_equal(hand, reference.hand_position())
     # postures as the plant reports them (degrees of MjData's radians), as reaching passes them back
     starts = np.array([reference.reset(s)[0] for s in
-                       rng.uniform(arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1], (20, 3))])
+                       rng.uniform(paper_arm.JOINT_RANGES_DEG[:, 0], paper_arm.JOINT_RANGES_DEG[:, 1], (20, 3))])
     changes = rng.normal(scale=5.0, size=(20, 3))
     many_p, many_h = plant.step_many(starts, changes)
     for s, c, p, h in zip(starts, changes, many_p, many_h):
@@ -220,13 +228,13 @@ def test_kinematic_step_is_set_posture_with_mj_forward_bit_for_bit(physics):
     with pytest.raises(ValueError, match="finite"):
         plant.step_many(starts, changes * np.nan)
     with pytest.raises(ValueError, match="kinematic"):
-        arm.Plant("dynamic").step_many(starts, changes)
+        Plant("dynamic").step_many(starts, changes)
 
 
 def test_plant_refuses_bad_input(physics):
     with pytest.raises(ValueError, match="mode"):
-        arm.Plant("teleport", physics=physics)
-    plant = arm.Plant("kinematic", physics=physics)
+        Plant("teleport", physics=physics)
+    plant = Plant("kinematic", physics=physics)
     with pytest.raises(ValueError, match="shoulder"):
         plant.reset([200, 0, 0])
     with pytest.raises(ValueError, match="finite"):
@@ -236,7 +244,7 @@ def test_plant_refuses_bad_input(physics):
 
 
 def test_dynamic_plant_reaches_commanded_postures():
-    plant = arm.Plant("dynamic")
+    plant = Plant("dynamic")
     start = np.array([40.0, 60.0, 50.0])
     plant.reset(start)
     rng = np.random.default_rng(6)
@@ -245,8 +253,8 @@ def test_dynamic_plant_reaches_commanded_postures():
         wanted = wanted + change
         posture, hand = plant.step(wanted - plant.posture())
         np.testing.assert_allclose(posture, wanted, atol=0.01)
-        assert plant.last_settle_steps < arm.MAX_SETTLE_STEPS
-        np.testing.assert_allclose(hand, arm.forward_kinematics(posture), atol=1e-9)
+        assert plant.last_settle_steps < MAX_SETTLE_STEPS
+        np.testing.assert_allclose(hand, paper_arm.forward_kinematics(posture), atol=1e-9)
     # a command beyond a limit ends at the limit
     posture, _ = plant.step([0, -500, 0])
     assert posture[1] == pytest.approx(0.0, abs=0.01)
@@ -258,7 +266,7 @@ def test_dynamic_plant_reaches_commanded_postures():
 
 def test_sample_training_data_shapes_and_ranges():
     n = 5000
-    context, change, hand_change = arm.sample_training_data(n, 0.1, np.random.default_rng(0))
+    context, change, hand_change = sample_training_data(n, 0.1, np.random.default_rng(0))
     assert context.shape == (n, 3) and change.shape == (n, 3) and hand_change.shape == (n, 2)
     assert context.min() >= 0.1 and context.max() <= 0.9  # inside the train border
     assert np.all(np.count_nonzero(change, axis=1) == 1)
@@ -268,18 +276,18 @@ def test_sample_training_data_shapes_and_ranges():
 
 
 def test_sample_training_data_hand_change_is_fk_difference():
-    context, change, hand_change = arm.sample_training_data(500, 0.0, np.random.default_rng(1))
-    start = arm.denormalise_posture(context)
-    expected = arm.forward_kinematics(start + change) - arm.forward_kinematics(start)
+    context, change, hand_change = sample_training_data(500, 0.0, np.random.default_rng(1))
+    start = denormalise_posture(context, SPEC_RANGES)
+    expected = paper_arm.forward_kinematics(start + change) - paper_arm.forward_kinematics(start)
     np.testing.assert_allclose(hand_change, expected, atol=1e-9)
 
 
 def test_sample_training_data_is_reproducible_and_leaves_plant_alone(physics):
-    plant = arm.Plant("kinematic", physics=physics)
+    plant = Plant("kinematic", physics=physics)
     plant.reset([1, 2, 3])
-    a = arm.sample_training_data(300, 0.1, np.random.default_rng(42), plant=plant)
-    b = arm.sample_training_data(300, 0.1, np.random.default_rng(42))
-    c = arm.sample_training_data(300, 0.1, np.random.default_rng(43))
+    a = sample_training_data(300, 0.1, np.random.default_rng(42), plant=plant)
+    b = sample_training_data(300, 0.1, np.random.default_rng(42))
+    c = sample_training_data(300, 0.1, np.random.default_rng(43))
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
     assert not np.array_equal(a[0], c[0])
@@ -287,16 +295,16 @@ def test_sample_training_data_is_reproducible_and_leaves_plant_alone(physics):
 
 
 def test_sample_training_data_with_dynamic_plant():
-    context, change, hand_change = arm.sample_training_data(
-        5, 0.1, np.random.default_rng(2), plant=arm.Plant("dynamic"))
-    start = arm.denormalise_posture(context)
+    context, change, hand_change = sample_training_data(
+        5, 0.1, np.random.default_rng(2), plant=Plant("dynamic"))
+    start = denormalise_posture(context, SPEC_RANGES)
     assert np.abs(change).max() <= 0.18 + 0.01
-    np.testing.assert_allclose(hand_change, arm.forward_kinematics(start + change) - arm.forward_kinematics(start),
+    np.testing.assert_allclose(hand_change, paper_arm.forward_kinematics(start + change) - paper_arm.forward_kinematics(start),
                                atol=1e-9)
 
 
 def test_sample_training_data_refuses_bad_arguments():
     with pytest.raises(TypeError, match="Generator"):
-        arm.sample_training_data(10, 0.1, 0)
+        sample_training_data(10, 0.1, 0)
     with pytest.raises(ValueError, match="border"):
-        arm.sample_training_data(10, 0.6, np.random.default_rng(0))
+        sample_training_data(10, 0.6, np.random.default_rng(0))

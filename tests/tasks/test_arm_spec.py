@@ -3,7 +3,15 @@ the two 3-D arms shipped beside the paper's."""
 import numpy as np
 import pytest
 
-from tasks import arm
+from tasks import paper_arm
+
+from tasks.arm_spec import model_path
+
+from tasks.babbling import sample_training_data
+
+from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
+
+from tasks.postures import denormalise_posture
 from tasks.arm_spec import ArmFileError, ArmSpec
 
 
@@ -21,16 +29,16 @@ HAND = '<site name="hand" pos="0.5 0 0"/>'
 
 
 def test_the_paper_arm_is_read_from_its_file():
-    spec = ArmSpec.from_mjcf(arm.MODEL_PATH)
-    assert spec.joint_names == arm.JOINT_NAMES and spec.n_joints == 3 and spec.hand_dims == 2
-    np.testing.assert_allclose(spec.ranges_deg, arm.JOINT_RANGES_DEG, atol=1e-12)
-    np.testing.assert_allclose(spec.limb_lengths, arm.LIMB_LENGTHS, atol=1e-12)
-    assert spec.reach == pytest.approx(arm.REACH)
+    spec = ArmSpec.from_mjcf(paper_arm.MODEL_PATH)
+    assert spec.joint_names == paper_arm.JOINT_NAMES and spec.n_joints == 3 and spec.hand_dims == 2
+    np.testing.assert_allclose(spec.ranges_deg, paper_arm.JOINT_RANGES_DEG, atol=1e-12)
+    np.testing.assert_allclose(spec.limb_lengths, paper_arm.LIMB_LENGTHS, atol=1e-12)
+    assert spec.reach == pytest.approx(paper_arm.REACH)
 
 
 @pytest.mark.parametrize("name, n", [("arm_4dof.xml", 4), ("arm_7dof.xml", 7)])
 def test_the_3d_arms_follow_the_convention(name, n):
-    spec = ArmSpec.from_mjcf(arm.model_path(name))
+    spec = ArmSpec.from_mjcf(model_path(name))
     assert spec.n_joints == n and spec.hand_dims == 3
     assert spec.reach == pytest.approx(0.30 + 0.27 + 0.09)
     assert np.all(spec.ranges_deg[:, 1] > spec.ranges_deg[:, 0])
@@ -41,7 +49,7 @@ def test_4dof_arm_hand_is_the_yaw_and_pitch_chain():
     joints in the vertical plane that the yaw turns (limbs 0.30, 0.27, 0.09 from (0, 0, 0.40))."""
     import mujoco
 
-    m = mujoco.MjModel.from_xml_path(str(arm.model_path("arm_4dof.xml")))
+    m = mujoco.MjModel.from_xml_path(str(model_path("arm_4dof.xml")))
     d = mujoco.MjData(m)
     spec = ArmSpec.from_model(m)
     rng = np.random.default_rng(0)
@@ -107,9 +115,9 @@ def test_pinv_on_the_true_jacobian_steers_the_3d_arms(name):
     100/100 (its redundancy has room to go round them)."""
     import mujoco
 
-    from control.methods import make_controller
+    from tests.control._arms import make_controller
 
-    m = mujoco.MjModel.from_xml_path(str(arm.model_path(name)))
+    m = mujoco.MjModel.from_xml_path(str(model_path(name)))
     d = mujoco.MjData(m)
     spec = ArmSpec.from_model(m)
     hand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "hand")
@@ -146,7 +154,7 @@ def test_the_physics_and_the_plant_take_any_arm(name, n):
     """ArmPhysics, Plant and the training samples on a 3-D arm: shapes from the file, hand positions
     from MuJoCo's site, the hand Jacobian against finite differences, one plant step as place_many
     gives it, hand changes to first order J * change."""
-    physics = arm.load_physics(arm.model_path(name))
+    physics = load_physics(model_path(name))
     assert physics.spec.n_joints == n
     rng = np.random.default_rng(1)
     lo, hi = physics.spec.ranges_deg.T
@@ -160,26 +168,26 @@ def test_the_physics_and_the_plant_take_any_arm(name, n):
     for j in range(n):
         dq = np.zeros(n)
         dq[j] = np.degrees(eps)
-        up, down = arm.hand_positions(np.array([q + dq, q - dq]), physics=physics)
+        up, down = hand_positions(np.array([q + dq, q - dq]), physics=physics)
         np.testing.assert_allclose((up - down) / (2 * eps), J[:, j], atol=1e-7)
-    plant = arm.Plant("kinematic", physics)
+    plant = Plant("kinematic", physics)
     change = rng.uniform(-1, 1, n)
     posture, hand = plant.step(change)
     P, H = plant.step_many(q[None], change[None])
     assert np.array_equal(P[0], posture) and np.array_equal(H[0], hand)
-    ctx, dq, dh = arm.sample_training_data(200, 0.1, np.random.default_rng(2), plant=arm.Plant("kinematic", physics))
+    ctx, dq, dh = sample_training_data(200, 0.1, np.random.default_rng(2), plant=Plant("kinematic", physics))
     assert ctx.shape == (200, n) and dq.shape == (200, n) and dh.shape == (200, 3)
     assert np.all((ctx >= 0) & (ctx <= 1)) and np.all(np.count_nonzero(dq, axis=1) == 1)
-    postures = arm.denormalise_posture(ctx, physics.spec.ranges_deg)
+    postures = denormalise_posture(ctx, physics.spec.ranges_deg)
     for p, c, h in zip(postures[:20], dq[:20], dh[:20]):
         physics.set_posture(p)
         np.testing.assert_allclose(h, physics.hand_jacobian() @ np.radians(c), atol=1e-5)
 
 
 def test_a_dynamic_step_reaches_the_command_on_the_7dof_arm():
-    plant = arm.Plant("dynamic", arm.load_physics(arm.model_path("arm_7dof.xml")))
+    plant = Plant("dynamic", load_physics(model_path("arm_7dof.xml")))
     start = np.array([30.0, 20.0, 10.0, 60.0, 0.0, 10.0, 5.0])
     plant.reset(start)
     posture, _ = plant.step(np.full(7, 1.8 / np.sqrt(7)))
     np.testing.assert_allclose(posture, start + 1.8 / np.sqrt(7), atol=2e-3)
-    assert plant.last_settle_steps < arm.MAX_SETTLE_STEPS
+    assert plant.last_settle_steps < MAX_SETTLE_STEPS

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from tasks import arm, reach_tests, reachability, reaching
+from tasks import reach_tests, reachability, reaching
 from tasks.closed_loop import TRAJECTORY_KEYS, run_suite
 from tasks.training import train_arm_model
 

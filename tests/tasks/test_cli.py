@@ -1,4 +1,5 @@
-"""The xcsf-arm command line: commands work, every bad input is one line on stderr and a non-zero exit."""
+"""The command lines (xcsf-arm, and xcsf-experiments for the paper's arm figures): commands work, every
+bad input is one line on stderr and a non-zero exit, the estimator's parameter names in every command."""
 
 import json
 import os
@@ -9,9 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tasks import arm
+from tasks.physics import hand_positions
+from tasks.cli import experiments as experiments_cli
 from tasks.cli.main import main
-from tasks.forward_model import ArmForwardModel, sidecar_path
+from tasks.learned.forward import ArmForwardModel
+from tasks.learned.record import sidecar_path
 from tasks.training import train_arm_model
 from tasks.reaching import random_tests, save_tests
 
@@ -25,18 +28,18 @@ def model_file(tmp_path_factory):
     return path
 
 
-def _run(capsys, argv):
-    rc = main(argv)
+def _run(capsys, argv, command=main):
+    rc = command(argv)
     out, err = capsys.readouterr()
     return rc, out, err
 
 
-def _assert_one_line_error(capsys, argv, *fragments):
-    rc, out, err = _run(capsys, argv)
+def _assert_one_line_error(capsys, argv, *fragments, command=main, prog="xcsf-arm"):
+    rc, out, err = _run(capsys, argv, command)
     assert rc != 0, (argv, out, err)
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith("xcsf-arm: error: "), err
+    assert lines[0].startswith(f"{prog}: error: "), err
     assert "Traceback" not in err
     for f in fragments:
         assert f in lines[0], (f, lines[0])
@@ -48,8 +51,9 @@ def test_help_runs_as_a_module():
     p = subprocess.run([sys.executable, "-m", "tasks.cli.main", "--help"], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 0, p.stderr
-    for cmd in ("train", "reach", "demo", "fig4", "fig56"):
+    for cmd in ("train", "reach", "compare", "demo", "adapt", "render", "conditions", "jacobians"):
         assert cmd in p.stdout
+    assert "fig4" not in p.stdout  # the paper's figures are xcsf-experiments commands
 
 
 def test_train_and_reach(tmp_path, capsys):
@@ -75,19 +79,35 @@ def test_train_and_reach(tmp_path, capsys):
 
 def test_the_compaction_kind_reaches_the_model_and_the_figure_runs(tmp_path, capsys):
     model = tmp_path / "m.npz"
-    rc, _, err = _run(capsys, ["train", "--iterations", "1200", "--compaction", "1000", "--compaction-kind",
+    rc, _, err = _run(capsys, ["train", "--iterations", "1200", "--compaction-iteration", "1000", "--compaction",
                                "closest", "--n-max", "200", "--no-progress", "--out", str(model)])
     assert rc == 0, err
-    assert ArmForwardModel.load(model).xcsf.compaction == "closest"
-    from tasks.cli.main import build_parser
+    loaded = ArmForwardModel.load(model).xcsf
+    assert loaded.compaction == "closest" and loaded.compaction_iteration == 1000
     from tasks.experiments.arm_runs import fig4_specs
 
-    a = build_parser().parse_args(["fig4", "--compaction-kind", "accurate-ga"])
-    assert a.compaction_kind == "accurate-ga" and build_parser().parse_args(["fig56"]).compaction_kind is None
+    a = experiments_cli.build_parser().parse_args(["figure4", "--compaction", "accurate-ga"])
+    assert a.compaction == "accurate-ga" and experiments_cli.build_parser().parse_args(["figure56"]).compaction is None
     names = {fig4_specs(1, xcsf_kwargs=kw)[0]["name"] for kw in (None, {"compaction": "matching"}, {"compaction": "closest"})}
     assert len(names) == 2          # the default is named in the run's file name; another kind is another file
-    rc, _, err = _run(capsys, ["train", "--iterations", "10", "--compaction-kind", "lazy", "--out", str(model)])
+    rc, _, err = _run(capsys, ["train", "--iterations", "10", "--compaction", "lazy", "--out", str(model)])
     assert rc == 2 and "lazy" in err
+
+
+def test_old_spellings_are_refused_with_the_new_ones(tmp_path, capsys):
+    out = str(tmp_path / "m.npz")
+    e = lambda argv, *f: _assert_one_line_error(capsys, argv, *f)  # noqa: E731
+    e(["train", "--iterations", "10", "--compaction", "9000", "--out", out], "--compaction-iteration 9000")
+    e(["train", "--iterations", "10", "--compaction-kind", "closest", "--out", out], "--compaction-kind is now --compaction")
+    e(["fig4", "--runs", "1"], "'xcsf-arm fig4' is now 'xcsf-experiments figure4'")
+    e(["fig56"], "'xcsf-arm fig56' is now 'xcsf-experiments figure56'")
+    e(["figure7", "--method", "pinv"], "'xcsf-arm figure7' is now 'xcsf-experiments figure7'")
+    x = lambda argv, *f: _assert_one_line_error(capsys, argv, *f, command=experiments_cli.main,  # noqa: E731
+                                                prog="xcsf-experiments")
+    x(["figure2", "--kind", "closest"], "--kind is now --compaction")
+    x(["figure2", "--engine", "serial"], "--engine is now --backend")
+    x(["figure2", "--compaction", "400000"], "--compaction-iteration 400000")
+    x(["compaction", "--kinds", "closest"], "--kinds is now --compaction")
 
 
 def test_reach_oracle_with_a_tests_file(tmp_path, capsys):
@@ -117,13 +137,16 @@ def test_demo(tmp_path, capsys):
 
 
 def test_figure_commands(tmp_path, capsys):
-    rc, out, err = _run(capsys, ["fig4", "--runs", "1", "--iterations", "1000", "--compaction", "none",
-                                 "--train-borders", "0.1", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")])
+    ex = experiments_cli.main
+    rc, out, err = _run(capsys, ["figure4", "--runs", "1", "--iterations", "1000", "--compaction-iteration", "none",
+                                 "--train-borders", "0.1", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")],
+                        ex)
     assert rc == 0, err
     assert (tmp_path / "f4" / "fig4.png").is_file() and "1 computed" in out
-    rc, out, err = _run(capsys, ["fig56", "--runs", "1", "--iterations", "1000", "--compaction", "none",
+    rc, out, err = _run(capsys, ["figure56", "--runs", "1", "--iterations", "1000", "--compaction-iteration", "none",
                                  "--eval-every", "1000", "--test-borders", "0.3", "--methods", "pinv",
-                                 "--max-steps", "100", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f5")])
+                                 "--max-steps", "100", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f5")],
+                        ex)
     assert rc == 0, err
     assert (tmp_path / "f5" / "fig56.json").is_file() and "pinv" in out
 
@@ -148,7 +171,7 @@ def test_bad_inputs_give_one_line(tmp_path, capsys, model_file):
     e(["train", "--iterations", "10", "--train-border", "-0.1", "--out", out], "border")
     e(["train", "--iterations", "10", "--seed", "-1", "--out", out], "seed")
     e(["train", "--iterations", "10", "--plant", "wobbly", "--out", out], "plant")
-    e(["train", "--iterations", "10", "--compaction", "-4", "--out", out], "compaction")
+    e(["train", "--iterations", "10", "--compaction-iteration", "-4", "--out", out], "compaction")
     e(["train", "--iterations", "10", "--out", str(tmp_path)], "folder")
     e(["reach", "--method", "pinv", "--out", out], "--model")
     e(["reach", "--method", "telepathy", "--model", m, "--out", out], "invalid choice")
@@ -181,18 +204,20 @@ def test_bad_inputs_give_one_line(tmp_path, capsys, model_file):
     e(r + [_tests_file(tmp_path, [good, {"start": [-70, 10, 10], "goal": [1.0, 2.0]}])], "test 1", "shoulder")
     e(r + [_tests_file(tmp_path, [{"start": [10, 160, 10], "goal": [1.0, 2.0]}])], "test 0", "elbow", "range")
     start = [10.0, 20.0, 30.0]
-    here = arm.hand_positions(np.array([start]))[0].tolist()
+    here = hand_positions(np.array([start]))[0].tolist()
     e(r + [_tests_file(tmp_path, [{"start": start, "goal": here}])], "test 0", "already")
 
     # figures and demo
-    f4 = ["fig4", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")]
-    e(f4 + ["--runs", "0"], "runs")
-    e(f4 + ["--compaction", "100"], "--iterations")
-    e(f4 + ["--iterations", "1000", "2000", "--compaction", "500"], "one --compaction per")
-    e(f4 + ["--train-borders", "0.5"], "border")
-    e(["fig56", "--test-borders", "0.1", "0.6", "--out", str(tmp_path / "f5")], "border")
-    e(["fig56", "--methods", "guess", "--out", str(tmp_path / "f5")], "invalid choice")
-    e(["fig56", "--eval-every", "0", "--out", str(tmp_path / "f5")], "eval-every")
+    x = lambda argv, *f: _assert_one_line_error(capsys, argv, *f, command=experiments_cli.main,  # noqa: E731
+                                                prog="xcsf-experiments")
+    f4 = ["figure4", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")]
+    x(f4 + ["--runs", "0"], "runs")
+    x(f4 + ["--compaction-iteration", "100"], "--iterations")
+    x(f4 + ["--iterations", "1000", "2000", "--compaction-iteration", "500"], "one --compaction-iteration per")
+    x(f4 + ["--train-borders", "0.5"], "border")
+    x(["figure56", "--test-borders", "0.1", "0.6", "--out", str(tmp_path / "f5")], "border")
+    x(["figure56", "--methods", "guess", "--out", str(tmp_path / "f5")], "invalid choice")
+    x(["figure56", "--eval-every", "0", "--out", str(tmp_path / "f5")], "eval-every")
     e(["demo", "--iterations", "-3"], "iterations")
     notdir = tmp_path / "file"
     notdir.write_text("x")

@@ -7,37 +7,40 @@ import os
 import numpy as np
 import pytest
 
-from tasks import arm
+from tasks import paper_arm
+
+from tasks.physics import ArmPhysics, Plant, hand_positions, load_physics
 from tasks.experiments import arm_runs as ex
-from tasks.closed_loop import reach, run_suite
+from tasks.closed_loop import run_suite, run_test
 from tasks.reaching import OUTCOMES, ReachTest, suite_tests
 from tasks.results import format_table, load_results, save_results
+from tests._feeds import FakeFeed
 
 RECORD_KEYS = {"index", "start", "goal", "success", "outcome", "steps", "path_efficiency", "final_distance",
                "min_distance", "postures", "hand_path"}
 
 
-class ExactModel:
+class ExactModel(FakeFeed):
     """A fake learned model whose match set is the true (analytic) Jacobian, split over 3 classifiers."""
 
     def __init__(self):
         self.calls = 0
 
-    def jacobians(self, posture_deg):
+    def maps(self, posture_deg):
         self.calls += 1
-        J = arm.analytic_jacobian(posture_deg)
+        J = paper_arm.analytic_jacobian(posture_deg)
         return np.stack([J, J, J]), np.array([1.0, 2.0, 3.0]), np.array([0.2, 0.3, 0.5])
 
 
-class EmptyModel:
-    def jacobians(self, posture_deg):
+class EmptyModel(FakeFeed):
+    def maps(self, posture_deg):
         return np.zeros((0, 2, 3)), np.zeros(0), np.zeros(0)
 
 
-class FlatModel:
+class FlatModel(FakeFeed):
     """Predicts that no joint moves the hand: every controller's command is zero."""
 
-    def jacobians(self, posture_deg):
+    def maps(self, posture_deg):
         return np.zeros((1, 2, 3)), np.ones(1), np.ones(1)
 
 
@@ -70,13 +73,13 @@ def test_zero_method_on_exact_model_reaches_some(tests03):
 
 def test_record_fields_and_trajectory(tests03, tmp_path):
     test = tests03[5]
-    rec = reach(ExactModel(), test, "pinv")
+    rec = run_test(ExactModel(), test, "pinv")
     assert set(rec) == RECORD_KEYS
     assert rec["success"] and rec["outcome"] == "reached" and rec["index"] == 5
     assert np.allclose(rec["postures"][0], test.start)
     assert rec["start"] == test.start.tolist() and rec["goal"] == test.goal.tolist()
     assert len(rec["postures"]) == len(rec["hand_path"]) == rec["steps"] + 1
-    assert np.allclose(rec["hand_path"][0], arm.hand_positions(test.start[None])[0], atol=1e-7)
+    assert np.allclose(rec["hand_path"][0], hand_positions(test.start[None])[0], atol=1e-7)
     assert np.linalg.norm(np.subtract(rec["hand_path"][-1], test.goal)) <= 0.05
     assert 0.9 < rec["path_efficiency"] <= 1.0
     steps = np.linalg.norm(np.diff(np.array(rec["postures"]), axis=0), axis=1)
@@ -100,18 +103,18 @@ def test_record_fields_and_trajectory(tests03, tmp_path):
 
 def test_outcomes_are_records_not_exceptions(tests03):
     t = tests03[0]
-    rec = reach(EmptyModel(), t, "pinv")
+    rec = run_test(EmptyModel(), t, "pinv")
     assert rec["outcome"] == "no_model" and not rec["success"] and rec["steps"] == 0
     assert rec["path_efficiency"] is None and len(rec["postures"]) == 1
     for method in ("zero", "transpose", "pinv"):
-        rec = reach(FlatModel(), t, method)
+        rec = run_test(FlatModel(), t, method)
         assert rec["outcome"] == "stalled" and rec["steps"] == 0
-    rec = reach(ExactModel(), t, "pinv", max_steps=5)
+    rec = run_test(ExactModel(), t, "pinv", max_steps=5)
     assert rec["outcome"] == "timeout" and rec["steps"] == 5 and len(rec["postures"]) == 6
     # a start already within the radius: reached without moving
     start = np.array([10.0, 20.0, 30.0])
-    near = ReachTest(start, arm.hand_positions(start[None])[0] + [0.01, 0.0])
-    rec = reach(ExactModel(), near, "pinv")
+    near = ReachTest(start, hand_positions(start[None])[0] + [0.01, 0.0])
+    rec = run_test(ExactModel(), near, "pinv")
     assert rec["success"] and rec["steps"] == 0 and rec["path_efficiency"] == 1.0
     assert set(OUTCOMES) == {"reached", "timeout", "stalled", "no_model", "unreachable"}
 
@@ -119,12 +122,12 @@ def test_outcomes_are_records_not_exceptions(tests03):
 def test_oracle_stalls_at_a_joint_limit():
     # SPEC: from a raised shoulder at border 0.1 the straight line to the all-low goal crosses the
     # unreachable region; the loop ends pressed against a limit, which is detected as 'stalled'
-    rec = reach(None, suite_tests(0.1)[23], "oracle")
+    rec = run_test(None, suite_tests(0.1)[23], "oracle")
     assert rec["outcome"] == "stalled" and rec["steps"] < 1000
 
 
 def test_dynamic_plant_oracle_reaches(tests03):
-    rec = reach(None, tests03[40], "oracle", plant_mode="dynamic")
+    rec = run_test(None, tests03[40], "oracle", plant_mode="dynamic")
     assert rec["success"]
 
 
@@ -135,11 +138,11 @@ def test_run_suite_table_and_errors(tests03):
     assert text.startswith("T\n") and "pinv" in text and "4/4" in text
     assert len([ln for ln in text.splitlines() if "reached" in ln]) >= 5  # 4 rows + summary
     assert "pinv" in format_table([summary])
-    with pytest.raises(ValueError, match="needs a model"):
+    with pytest.raises(ValueError, match="needs a forward model"):
         run_suite(None, "pinv", tests03[:1])
     with pytest.raises(ValueError, match="unknown method"):
         run_suite(ExactModel(), "magic", tests03[:1])
-    with pytest.raises(TypeError, match="jacobians"):
+    with pytest.raises(TypeError, match="fed by a learned forward model .* or a Feed, got object"):
         run_suite(object(), "pinv", tests03[:1])
     with pytest.raises(ValueError, match="at least one"):
         run_suite(ExactModel(), "pinv", [])
@@ -226,7 +229,7 @@ def test_learned_model_reaches_like_the_paper():
             assert s["n_success"] == 78 and s["mean_path_efficiency"] >= 0.93
 
 
-class ReferencePhysics(arm.ArmPhysics):
+class ReferencePhysics(ArmPhysics):
     """The kinematic step through the public, checked ``set_posture`` (a full ``mj_forward``)."""
 
     def _place(self, change_deg):
@@ -249,11 +252,11 @@ def test_compiled_loop_reproduces_the_numpy_reference_loop(learned_model, method
     from tests.control.reference_control import REFERENCE_CONTROLLERS
 
     tests = suite_tests(0.1)[::7] + suite_tests(0.3)[::5]
-    fast_physics, slow_physics = arm.load_physics(), ReferencePhysics.from_xml_path(str(arm.MODEL_PATH))
+    fast_physics, slow_physics = load_physics(), ReferencePhysics.from_xml_path(str(paper_arm.MODEL_PATH))
     reached = 0
     for t in tests:
-        fast = reach(learned_model, t, method, physics=fast_physics, max_steps=300)
-        slow = reach(learned_model, t, method, physics=slow_physics, max_steps=300,
+        fast = run_test(learned_model, t, method, physics=fast_physics, max_steps=300)
+        slow = run_test(learned_model, t, method, physics=slow_physics, max_steps=300,
                      controller=REFERENCE_CONTROLLERS[method]())
         assert (fast["outcome"], fast["steps"]) == (slow["outcome"], slow["steps"]), t.index
         if fast["success"]:  # (a run that times out circling near a limit lets rounding grow)
@@ -265,44 +268,46 @@ def test_compiled_loop_reproduces_the_numpy_reference_loop(learned_model, method
 
 
 @pytest.mark.parametrize("method", ["zero", "transpose", "pinv"])
-def test_lockstep_engine_gives_the_sequential_records_bit_for_bit(learned_model, method):
+def test_batched_engine_gives_the_sequential_records_bit_for_bit(learned_model, method):
     tests = suite_tests(0.1)[::4] + suite_tests(0.3)[::3]
-    tests.append(ReachTest(np.array([30.0, 60.0, 40.0]), arm.hand_positions(np.array([[30.0, 60.0, 40.0]]))[0]
+    tests.append(ReachTest(np.array([30.0, 60.0, 40.0]), hand_positions(np.array([[30.0, 60.0, 40.0]]))[0]
                            + [0.01, 0.0], index=99))  # reached before the first step
     for max_steps in (300, 7):  # 7: most tests time out, at different steps from those that reach
         _, seq = run_suite(learned_model, method, tests, max_steps=max_steps, engine="sequential")
-        s, lock = run_suite(learned_model, method, tests, max_steps=max_steps, engine="lockstep")
+        s, lock = run_suite(learned_model, method, tests, max_steps=max_steps, engine="batched")
         assert lock == seq
         assert s["outcomes"]["reached"] >= 1 and lock[-1]["steps"] == 0 and lock[-1]["success"]
     assert {r["outcome"] for r in lock} >= {"reached", "timeout"}
 
 
 def test_engine_choice_and_errors(learned_model, tests03):
-    from tasks.closed_loop import reach_lockstep
+    from tasks.closed_loop import run_batched
+    from tasks.feeds import ForwardFeed
+    from tasks.reaching import EpisodeRules
 
     with pytest.raises(ValueError, match="engine"):
         run_suite(learned_model, "pinv", tests03[:1], engine="parallel")
-    with pytest.raises(ValueError, match="lockstep"):
-        run_suite(None, "oracle", tests03[:1], engine="lockstep")
-    with pytest.raises(ValueError, match="lockstep"):
-        run_suite(ExactModel(), "pinv", tests03[:1], engine="lockstep")  # no jacobians_batch
-    with pytest.raises(ValueError, match="lockstep"):
-        run_suite(learned_model, "pinv", tests03[:1], plant_mode="dynamic", engine="lockstep")
-    from control.methods import make_controller
+    with pytest.raises(ValueError, match="batched"):
+        run_suite(None, "oracle", tests03[:1], engine="batched")
+    with pytest.raises(ValueError, match="batched"):
+        run_suite(learned_model, "pinv", tests03[:1], plant_mode="dynamic", engine="batched")
+    from tests.control._arms import make_controller
     with pytest.raises(ValueError, match="max_steps"):
-        reach_lockstep(learned_model, tests03[:1], make_controller("pinv"), arm.Plant(), max_steps=-1)
+        run_suite(learned_model, "pinv", tests03[:1], max_steps=-1, engine="batched")
+    with pytest.raises(ValueError, match="max_steps"):
+        EpisodeRules(0.05, -1)
     with pytest.raises(TypeError, match="ReachTest"):
-        reach_lockstep(learned_model, [object()], make_controller("pinv"), arm.Plant())
+        run_batched(ForwardFeed(learned_model), [object()], make_controller("pinv"), Plant(), EpisodeRules(0.05))
     # a custom controller (its own _raw) runs test after test, with the same records as its parent's
     from tests.control.reference_control import ReferencePinv
-    assert not ReferencePinv().batched and make_controller("pinv").batched
+    assert not ReferencePinv(joint_ranges_deg=paper_arm.JOINT_RANGES_DEG).batched and make_controller("pinv").batched
 
 
-def test_lockstep_trajectories_longer_than_the_first_buffer(learned_model):
+def test_batched_trajectories_longer_than_the_first_buffer(learned_model):
     """Trajectory rows are kept in a buffer that doubles past 256 steps: a long timeout crosses it."""
     tests = [suite_tests(0.1)[i] for i in (0, 5, 15)]  # 42, 369 and (timeout) 600 steps with this model
     _, seq = run_suite(learned_model, "zero", tests, max_steps=600, engine="sequential")
-    _, lock = run_suite(learned_model, "zero", tests, max_steps=600, engine="lockstep")
+    _, lock = run_suite(learned_model, "zero", tests, max_steps=600, engine="batched")
     assert lock == seq
     assert max(r["steps"] for r in lock) > 512
 
@@ -310,10 +315,10 @@ def test_lockstep_trajectories_longer_than_the_first_buffer(learned_model):
 def _plain_dm_env_loop(model, test, method):
     """One test through nothing but a dm_env loop over ``reaching.load``: the agent reads the
     observation, asks the model (or the env's true Jacobian) for the local models and steps."""
-    from control.methods import make_controller
+    from tests.control._arms import make_controller
     from tasks import reaching
 
-    env = reaching.load("reach", test=test)
+    env = reaching.environment(test=test)
     controller = make_controller(method)
     ts = env.reset()
     while not ts.last():
@@ -329,7 +334,7 @@ def _plain_dm_env_loop(model, test, method):
 @pytest.mark.parametrize("method", ["pinv", "transpose", "zero", "oracle"])
 def test_suite_runner_implements_the_dm_env_task(learned_model, method):
     """The 78 tests (border 0.3) and 100 random ones (border 0.1) through a plain dm_env loop and
-    through run_suite (its lockstep engine for the learned methods): the same outcome and step count
+    through run_suite (its batched engine for the learned methods): the same outcome and step count
     on every test, and the same hand path to the last bit."""
     from tasks.reaching import random_tests
 
@@ -343,3 +348,16 @@ def test_suite_runner_implements_the_dm_env_task(learned_model, method):
         assert rec["hand_path"] == np.round(hands, 8).tolist(), t.index
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
     assert outcomes.get("reached", 0) >= 170, outcomes
+
+
+def test_both_engines_apply_the_tasks_rules_to_every_command(learned_model, tests03):
+    """The task clips each joint's change to 1.8 degrees whichever engine runs the episode: with a
+    controller that asks for 3.6 degrees (its l1 norm spread over the joints) the batched engine
+    gives the sequential records, and no step moves a joint by more than 1.8 degrees."""
+    tests = tests03[::9]
+    kw = {"step_deg": 3.6, "norm": "l1"}
+    _, seq = run_suite(learned_model, "pinv", tests, engine="sequential", controller_kwargs=kw, max_steps=200)
+    _, bat = run_suite(learned_model, "pinv", tests, engine="batched", controller_kwargs=kw, max_steps=200)
+    assert bat == seq
+    steps = np.concatenate([np.abs(np.diff(np.array(r["postures"]), axis=0)) for r in bat])
+    assert steps.max() <= 1.8 + 1e-6 and steps.max() > 1.7

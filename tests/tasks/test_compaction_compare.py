@@ -64,7 +64,7 @@ def test_rows_average_the_runs_and_count_where_the_error_held(tmp_path):
 
 
 def test_compaction_command_refuses_unknown_kinds(capsys):
-    assert main(["compaction", "--kinds", "closest,lazy"]) == 2
+    assert main(["compaction", "--compaction", "closest,lazy"]) == 2
     assert "lazy" in capsys.readouterr().err
 
 
@@ -82,6 +82,6 @@ def test_exported_runs_are_taken_by_a_figure2_sweep_as_its_own(tmp_path, monkeyp
     def must_not_run(spec):
         raise AssertionError("the exported run was recomputed")
     monkeypatch.setattr(fr, "run_one", must_not_run)
-    got = fr.run_sweep([spec], tmp_path / "runs", engine="serial", progress=False)
+    got = fr.run_sweep([spec], tmp_path / "runs", backend="serial", progress=False)
     want = [r for r in results[0]["records"] if r["spec"]["params"]["compaction"] == "matching"]
     assert got == want

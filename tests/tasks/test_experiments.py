@@ -112,7 +112,7 @@ def sweep_specs():
 
 def test_process_sweep_saves_resumes_and_aggregates(tmp_path):
     specs = sweep_specs()
-    recs = run_sweep(specs, tmp_path, engine="process", jobs=2, progress=False)
+    recs = run_sweep(specs, tmp_path, backend="process", jobs=2, progress=False)
     files = sorted(tmp_path.glob("*.json"))
     assert [f.name for f in files] == sorted(f"{s.name()}.json" for s in specs)
     assert not list(tmp_path.glob("*.tmp"))
@@ -125,7 +125,7 @@ def test_process_sweep_saves_resumes_and_aggregates(tmp_path):
     mtimes = {f.name: f.stat().st_mtime_ns for f in files}
     victim = spec_path(specs[1], tmp_path)
     victim.unlink()
-    recs2 = run_sweep(specs, tmp_path, engine="process", jobs=2, progress=False)
+    recs2 = run_sweep(specs, tmp_path, backend="process", jobs=2, progress=False)
     assert victim.exists()
     for f in files:
         if f != victim:
@@ -160,15 +160,15 @@ def test_resume_counts_runs_and_recomputes_bad_files(tmp_path, monkeypatch):
 
     monkeypatch.setattr(ex, "run_one", counting)
     specs = sweep_specs()
-    run_sweep(specs, tmp_path, engine="serial", progress=False)
+    run_sweep(specs, tmp_path, backend="serial", progress=False)
     assert len(calls) == 3
     calls.clear()
-    run_sweep(specs, tmp_path, engine="serial", progress=False)
+    run_sweep(specs, tmp_path, backend="serial", progress=False)
     assert calls == []
     spec_path(specs[2], tmp_path).unlink()
     spec_path(specs[0], tmp_path).write_text('{"truncated')          # a file cut off mid-write
     with pytest.warns(UserWarning, match="unreadable"):
-        run_sweep(specs, tmp_path, engine="serial", progress=False)
+        run_sweep(specs, tmp_path, backend="serial", progress=False)
     assert sorted(calls) == sorted([specs[0].name(), specs[2].name()])
 
 
@@ -183,7 +183,7 @@ def test_failed_run_keeps_the_others(tmp_path, monkeypatch):
     monkeypatch.setattr(ex, "run_one", flaky)
     specs = sweep_specs()
     with pytest.raises(RuntimeError, match="1 of 3 runs failed.*boom"):
-        run_sweep(specs, tmp_path, engine="serial", progress=False)
+        run_sweep(specs, tmp_path, backend="serial", progress=False)
     assert spec_path(specs[0], tmp_path).exists() and spec_path(specs[2], tmp_path).exists()
     assert not spec_path(specs[1], tmp_path).exists()
 
@@ -191,14 +191,14 @@ def test_failed_run_keeps_the_others(tmp_path, monkeypatch):
 def test_dask_local_cluster_matches_process_engine(tmp_path):
     pytest.importorskip("distributed")
     specs = sweep_specs()
-    dask_recs = run_sweep(specs, tmp_path / "dask", engine="dask", jobs=2, progress=False,
+    dask_recs = run_sweep(specs, tmp_path / "dask", backend="dask", jobs=2, progress=False,
                           cluster_kwargs={"processes": False})
     assert len(list((tmp_path / "dask").glob("*.json"))) == 3
     serial = [run_one(s) for s in specs]
     for d, s in zip(dask_recs, serial):
         assert curves_equal(d, s)
     # the process pool gave the same curves in the test above; here compare on one run directly
-    proc = run_sweep(specs[:1], tmp_path / "proc", engine="process", jobs=1, progress=False)
+    proc = run_sweep(specs[:1], tmp_path / "proc", backend="process", jobs=1, progress=False)
     assert curves_equal(proc[0], dask_recs[0])
 
 
@@ -207,16 +207,16 @@ def test_dask_with_an_existing_client(tmp_path):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        recs = run_sweep(sweep_specs()[:1], tmp_path, engine="dask", address=client, progress=False)
+        recs = run_sweep(sweep_specs()[:1], tmp_path, backend="dask", address=client, progress=False)
         assert client.status == "running"   # a client we were handed is not closed
-        recs2 = run_sweep(sweep_specs()[:1], tmp_path / "b", engine="dask",
+        recs2 = run_sweep(sweep_specs()[:1], tmp_path / "b", backend="dask",
                           address=cluster.scheduler_address, progress=False)
     assert curves_equal(recs[0], recs2[0])
 
 
 
 def test_load_records_skips_other_json(tmp_path):
-    run_sweep(sweep_specs()[:1], tmp_path, engine="serial", progress=False)
+    run_sweep(sweep_specs()[:1], tmp_path, backend="serial", progress=False)
     (tmp_path / "figure2.json").write_text(json.dumps({"configs": []}))
     (tmp_path / "broken.json").write_text("{")
     assert len(load_records(tmp_path)) == 1
@@ -252,8 +252,8 @@ def test_ellipse_geometry_matches_the_model():
 # ---------------------------------------------------------------------------------------- command
 def test_figure2_command(tmp_path, capsys):
     out = tmp_path / "fig2"
-    rc = main(["figure2", "--runs", "1", "--iterations", "1500", "--compaction", "1000",
-               "--n-max", "60", "--eval-every", "500", "--n-test", "100", "--engine", "serial",
+    rc = main(["figure2", "--runs", "1", "--iterations", "1500", "--compaction-iteration", "1000",
+               "--n-max", "60", "--eval-every", "500", "--n-test", "100", "--backend", "serial",
                "--no-progress", "--out", str(out)])
     assert rc == 0
     assert len(list((out / "runs").glob("*.json"))) == 18
@@ -270,8 +270,8 @@ def test_figure2_command(tmp_path, capsys):
 
 def test_figure13_command(tmp_path, capsys):
     out = tmp_path / "fig13"
-    rc = main(["figure13", "--iterations", "1500", "--compaction", "1000", "--snapshot", "900",
-               "--n-max", "60", "--eval-every", "500", "--n-test", "100", "--engine", "serial",
+    rc = main(["figure13", "--iterations", "1500", "--compaction-iteration", "1000", "--snapshot", "900",
+               "--n-max", "60", "--eval-every", "500", "--n-test", "100", "--backend", "serial",
                "--no-progress", "--out", str(out)])
     assert rc == 0
     for name in ("figure1.png", "figure3.png"):
@@ -286,7 +286,7 @@ def test_figure13_command(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, match", [
     (["figure2", "--runs", "0"], "--runs must be >= 1"),
-    (["figure2", "--engine", "spark"], "invalid choice: 'spark'"),
+    (["figure2", "--backend", "spark"], "invalid choice: 'spark'"),
     (["figure2", "--iterations", "ten"], "--iterations must be an integer"),
     (["figure9"], "invalid choice: 'figure9'"),
     ([], "required"),

@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from tasks import arm
-from tasks.forward_model import JOINT_SCALE_DEG, ArmForwardModel, ModelLoadError, sidecar_path
+from tasks import paper_arm
+
+from tasks.babbling import sample_training_data
+
+from tasks.postures import normalise_posture
+from tasks.learned.base import JOINT_SCALE_DEG
+from tasks.learned.forward import ArmForwardModel
+from tasks.learned.record import ModelLoadError, sidecar_path
 from tasks.training import continue_training, make_arm_model, prediction_error, sample_rng, train_arm_model
 from xcsf import XCSF
 
@@ -28,7 +34,7 @@ def _cosines(a, b):
 def test_model_learns_to_predict_hand_changes(model30k):
     rng = np.random.default_rng(123)
     err = prediction_error(model30k, 4000, rng, train_border=0.1)
-    _, _, hand = arm.sample_training_data(4000, 0.1, np.random.default_rng(123))
+    _, _, hand = sample_training_data(4000, 0.1, np.random.default_rng(123))
     zero_err = float(np.mean(np.abs(hand)))  # the error of predicting no change
     assert err < 0.2 * zero_err, (err, zero_err)
     assert model30k.n_iter == 30_000
@@ -39,7 +45,7 @@ def test_learned_jacobians_point_like_the_true_ones(model30k):
     for p in POSTURES:
         J, num, fit = model30k.jacobians(p)
         assert J.shape[1:] == (2, 3) and J.shape[0] == num.shape[0] == fit.shape[0] > 0
-        true = arm.analytic_jacobian(p)
+        true = paper_arm.analytic_jacobian(p)
         for w in (fit, num):
             mean = np.tensordot(w / w.sum(), J, axes=1)
             cos = _cosines(mean, true)
@@ -52,12 +58,12 @@ def test_learned_jacobians_point_like_the_true_ones(model30k):
 
 def test_jacobians_unit_conversion_from_exactly_linear_data():
     posture = np.array([30.0, 60.0, 90.0])
-    J_true = arm.analytic_jacobian(posture)  # per radian
+    J_true = paper_arm.analytic_jacobian(posture)  # per radian
     rng = np.random.default_rng(0)
     n = 3000
     u_deg = rng.uniform(-JOINT_SCALE_DEG, JOINT_SCALE_DEG, size=(n, 3))
     hand = np.radians(u_deg) @ J_true.T
-    ctx = np.repeat(arm.normalise_posture(posture)[None], n, axis=0)
+    ctx = np.repeat(normalise_posture(posture, paper_arm.JOINT_RANGES_DEG)[None], n, axis=0)
     est = XCSF(n_max=50, eps0=1e-6, random_state=1)
     est.fit(u_deg / JOINT_SCALE_DEG, hand, context=ctx)
     model = ArmForwardModel(est)
@@ -171,14 +177,14 @@ def test_dynamic_plant_trains():
 
 def test_jacobians_batch_equals_jacobians_per_posture(model30k):
     rng = np.random.default_rng(8)
-    postures = rng.uniform(arm.JOINT_RANGES_DEG[:, 0], arm.JOINT_RANGES_DEG[:, 1], (25, 3))
+    postures = rng.uniform(paper_arm.JOINT_RANGES_DEG[:, 0], paper_arm.JOINT_RANGES_DEG[:, 1], (25, 3))
     J, num, fit, offsets = model30k.jacobians_batch(postures)
     assert offsets[0] == 0 and offsets[-1] == len(J) == len(num) == len(fit)
     for r, p in enumerate(postures):
         sl = slice(offsets[r], offsets[r + 1])
         for a, b in zip((J[sl], num[sl], fit[sl]), model30k.jacobians(p)):
             assert np.array_equal(a, b)
-    lm = model30k.xcsf.local_models_batch(arm.normalise_posture(postures))
+    lm = model30k.xcsf.local_models_batch(normalise_posture(postures, paper_arm.JOINT_RANGES_DEG))
     assert np.array_equal(lm["offsets"], offsets)
     with pytest.raises(ValueError, match="shoulder"):
         model30k.jacobians_batch([[500.0, 0.0, 0.0]])

@@ -35,10 +35,11 @@ ENTRY = st.one_of(
 def valid_entry(draw):
     """A test as documented: a start inside the joint ranges, a goal the hand reaches (the hand
     position of another posture inside the ranges), not already at the start's hand."""
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import load_physics
     start = draw(VALID_POSTURE)
-    goal = arm.forward_kinematics(np.array(draw(VALID_POSTURE)))
-    assume(np.linalg.norm(arm.forward_kinematics(np.array(start)) - goal) > 0.06)
+    goal = paper_arm.forward_kinematics(np.array(draw(VALID_POSTURE)))
+    assume(np.linalg.norm(paper_arm.forward_kinematics(np.array(start)) - goal) > 0.06)
     return {"start": start, "goal": [float(v) for v in goal]}
 
 
@@ -48,7 +49,8 @@ def valid_entry(draw):
                          st.lists(ENTRY, max_size=4).map(json.dumps),
                          TEXT(max_size=40), st.dictionaries(TEXT(max_size=4), ENTRY).map(json.dumps)))
 def test_tests_files_are_the_documented_json_or_refused(tmp_path_factory, content):
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import load_physics
     from tasks.reaching import load_tests
 
     path = tmp_path_factory.mktemp("tests") / "t.json"
@@ -61,10 +63,10 @@ def test_tests_files_are_the_documented_json_or_refused(tmp_path_factory, conten
         return
     event("tests file: accepted")
     assert tests
-    lo, hi = arm.JOINT_RANGES_DEG.T
+    lo, hi = paper_arm.JOINT_RANGES_DEG.T
     for t in tests:
         assert np.all(t.start >= lo) and np.all(t.start <= hi)
-        assert np.hypot(*t.goal) <= arm.REACH + 1e-9
+        assert np.hypot(*t.goal) <= paper_arm.REACH + 1e-9
 
 
 @functools.lru_cache(maxsize=None)
@@ -74,8 +76,9 @@ def _arm_model():
 
 
 def _hand(posture):
-    from tasks import arm
-    return [float(v) for v in arm.forward_kinematics(np.array(posture))]
+    from tasks import paper_arm
+    from tasks.physics import load_physics
+    return [float(v) for v in paper_arm.forward_kinematics(np.array(posture))]
 
 
 VALID_POSTURE = st.tuples(st.floats(-60, 150), st.floats(0, 150), st.floats(-10, 150)).map(list)
@@ -89,19 +92,20 @@ POSTURE = st.one_of(VALID_POSTURE, VALID_POSTURE, st.lists(
                                      st.lists(st.one_of(st.floats(-5, 5), st.just(math.nan)), min_size=1, max_size=3)),
        method=st.sampled_from(["zero", "transpose", "pinv", "oracle"]))
 def test_reaching_gives_a_clear_error_or_an_outcome(start, goal, method):
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import load_physics
     from tasks.reaching import ReachTest
-    from tasks.closed_loop import reach
+    from tasks.closed_loop import run_test
     from tasks.reaching import OUTCOMES
 
     try:
         test = ReachTest(start=start, goal=goal)
-        rec = reach(_arm_model(), test, method, max_steps=60)
+        rec = run_test(_arm_model(), test, method, max_steps=60)
     except ValueError as exc:
         msg = str(exc)
         s = np.asarray(start)
         bad_start = (s.shape != (3,) or not np.all(np.isfinite(s))
-                     or np.any(s < arm.JOINT_RANGES_DEG[:, 0]) or np.any(s > arm.JOINT_RANGES_DEG[:, 1]))
+                     or np.any(s < paper_arm.JOINT_RANGES_DEG[:, 0]) or np.any(s > paper_arm.JOINT_RANGES_DEG[:, 1]))
         bad_goal = len(goal) != 2 or not np.all(np.isfinite(goal))
         assert bad_start or bad_goal, msg
         assert any(w in msg for w in ("start", "goal", "posture", "shoulder", "elbow", "wrist")), msg
@@ -110,14 +114,15 @@ def test_reaching_gives_a_clear_error_or_an_outcome(start, goal, method):
     event(f"reach: {rec['outcome']}")
     assert rec["outcome"] in OUTCOMES and 0 <= rec["steps"] <= 60
     postures = np.array(rec["postures"])
-    assert np.all(postures >= arm.JOINT_RANGES_DEG[:, 0] - 1e-6)
-    assert np.all(postures <= arm.JOINT_RANGES_DEG[:, 1] + 1e-6)
+    assert np.all(postures >= paper_arm.JOINT_RANGES_DEG[:, 0] - 1e-6)
+    assert np.all(postures <= paper_arm.JOINT_RANGES_DEG[:, 1] + 1e-6)
 
 
 @settings(max_examples=100, **SETTINGS)
 @given(posture=st.one_of(POSTURE, st.just("elbow"), st.just([[0.0, 10.0, 0.0]])))
 def test_arm_model_gives_a_clear_error_or_finite_jacobians(posture):
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import load_physics
     model = _arm_model()
     try:
         J, num, fit = model.jacobians(posture)
@@ -127,7 +132,7 @@ def test_arm_model_gives_a_clear_error_or_finite_jacobians(posture):
         return
     event("jacobians: accepted")
     p = np.asarray(posture, dtype=float).reshape(3)
-    assert np.all(p >= arm.JOINT_RANGES_DEG[:, 0] - 0.01) and np.all(p <= arm.JOINT_RANGES_DEG[:, 1] + 0.01)
+    assert np.all(p >= paper_arm.JOINT_RANGES_DEG[:, 0] - 0.01) and np.all(p <= paper_arm.JOINT_RANGES_DEG[:, 1] + 0.01)
     assert J.shape[1:] == (2, 3) and J.shape[0] == num.shape[0] >= 1 and np.all(np.isfinite(J))
 
 
@@ -136,8 +141,9 @@ def test_arm_model_gives_a_clear_error_or_finite_jacobians(posture):
     "<mujoco/>", "<mujoco><worldbody/></mujoco>", "<mujoco><worldbody><body>",
     "<mujoco><worldbody><body name='a'><joint name='shoulder'/><geom size='.1'/></body></worldbody></mujoco>"])))
 def test_malformed_mjcf_is_refused_by_name(tmp_path_factory, xml):
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import load_physics
     path = tmp_path_factory.mktemp("mjcf") / "arm.xml"
     path.write_text(xml)
     with pytest.raises(ValueError, match="arm.xml"):
-        arm.load_physics(path)
+        load_physics(path)

@@ -10,10 +10,14 @@ import numpy as np
 import pytest
 
 from control.direct_inverse import LocalInverse
-from tasks import arm, reaching
+from tasks import reaching
+from tasks import paper_arm
+from tasks.babbling import sample_training_data
 from tasks.closed_loop import run_suite
-from tasks.forward_model import ArmForwardModel, ModelLoadError
-from tasks.inverse_model import ArmInverseModel, direction_context, hand_scale_of, load_arm_model
+from tasks.learned.forward import ArmForwardModel
+from tasks.learned.record import ModelLoadError
+from tasks.learned.inverse import ArmInverseModel, direction_context, hand_scale_of
+from tasks.learned.loader import load_model
 from tasks.training import make_arm_model, prediction_error, train_arm_model
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -42,11 +46,11 @@ def test_learned_local_inverse_is_the_pseudo_inverse_of_the_true_jacobian(invers
     # directions 0.69..0.997 (mean over all 0.93), trace(J B)/2 0.55..0.75 (RLS on noisy targets
     # shrinks the maps a little; the command is rescaled, so only a units error of 57x or 0.18x
     # matters). Bounds: worst cosine 0.5 per posture, mean 0.85, gain in [0.3, 1.3].
-    controller = LocalInverse()
+    controller = LocalInverse(joint_ranges_deg=paper_arm.JOINT_RANGES_DEG)
     cosines = []
     for p in POSTURES:
         B = controller.mean_map(*inverse20k.inverse_maps(p))
-        JB = arm.analytic_jacobian(p) @ B
+        JB = paper_arm.analytic_jacobian(p) @ B
         V = JB @ DIRECTIONS
         c = np.sum(V * DIRECTIONS, axis=0) / np.linalg.norm(V, axis=0)
         assert c.min() > 0.5, (p, c.min())
@@ -72,7 +76,7 @@ def test_inverse_xcsf_reaches_easy_tests(inverse20k):
 def test_file_round_trip_and_kinds_refused_by_name(inverse20k, forward_file, tmp_path):
     path = tmp_path / "inverse.npz"
     inverse20k.save(path)
-    back = load_arm_model(path)
+    back = load_model(path)
     assert isinstance(back, ArmInverseModel) and back.hand_scale == inverse20k.hand_scale
     for p in POSTURES[:2]:
         for a, b in zip(back.inverse_maps(p), inverse20k.inverse_maps(p)):
@@ -82,12 +86,12 @@ def test_file_round_trip_and_kinds_refused_by_name(inverse20k, forward_file, tmp
     with pytest.raises(ModelLoadError, match="is a forward model.*train --inverse"):
         ArmInverseModel.load(forward_file)
     with pytest.raises(ModelLoadError, match="is a forward model"):
-        load_arm_model(forward_file, "inverse")
-    assert isinstance(load_arm_model(forward_file), ArmForwardModel)
+        load_model(forward_file, "inverse")
+    assert isinstance(load_model(forward_file), ArmForwardModel)
     forward = ArmForwardModel.load(forward_file)
-    with pytest.raises(ValueError, match="needs an inverse model, got a forward model"):
+    with pytest.raises(ValueError, match="inverse-xcsf.*the model is a forward model.*needs an inverse model"):
         run_suite(forward, "inverse-xcsf", reaching.suite_tests(0.3)[:1])
-    with pytest.raises(ValueError, match="needs a forward model, got an inverse model"):
+    with pytest.raises(ValueError, match="pinv.*the model is an inverse model"):
         run_suite(inverse20k, "pinv", reaching.suite_tests(0.3)[:1])
 
 
@@ -110,7 +114,7 @@ def test_untrained_inverse_model_is_set_up_for_its_arm():
     m = make_arm_model(0, inverse=True)
     assert isinstance(m, ArmInverseModel) and m.info["eps0"] == 0.15 and m.info["inverse"]
     assert m.hand_scale == pytest.approx(hand_scale_of(3.6)) == pytest.approx(np.radians(0.18) * 3.6)
-    ctx, change, hand = arm.sample_training_data(4, 0.1, np.random.default_rng(0))
+    ctx, change, hand = sample_training_data(4, 0.1, np.random.default_rng(0))
     x, y, context = m.training_sample(ctx, change, hand)
     np.testing.assert_array_equal(x, hand / m.hand_scale)
     np.testing.assert_array_equal(y, change / 0.18)
@@ -121,7 +125,7 @@ def test_direction_context_conditions_on_the_hand_change_direction():
     # (no training: the k = 5 kernels of this mode would be a second compile; the mode's numbers
     # come from tasks.experiments.inverse_compare --contexts)
     m = make_arm_model(0, inverse=True, inverse_context="posture+direction")
-    ctx, change, hand = arm.sample_training_data(4, 0.1, np.random.default_rng(0))
+    ctx, change, hand = sample_training_data(4, 0.1, np.random.default_rng(0))
     x, y, context = m.training_sample(ctx, change, hand)
     unit = hand / np.linalg.norm(hand, axis=1, keepdims=True)
     np.testing.assert_array_equal(context[:, :3], ctx)
@@ -141,7 +145,7 @@ def test_commands_train_an_inverse_model_and_refuse_the_wrong_kind(inverse20k, f
     model = tmp_path / "inv.npz"
     assert main(["train", "--inverse", "--iterations", "1000", "--no-progress", "--out", str(model)]) == 0
     out = capsys.readouterr().out
-    assert "joint-change error" in out and isinstance(load_arm_model(model), ArmInverseModel)
+    assert "joint-change error" in out and isinstance(load_model(model), ArmInverseModel)
     inverse20k.save(model)
     tests = tmp_path / "tests.json"
     tests.write_text('[{"start": [30, 60, 60], "goal": [1.5, 3.0]}]')
@@ -160,9 +164,9 @@ def test_commands_train_an_inverse_model_and_refuse_the_wrong_kind(inverse20k, f
 
 
 def test_forward_model_runs_refuse_inverse_xcsf(tmp_path, capsys):
-    from tasks.cli.main import main
+    from tasks.cli.experiments import main
 
-    assert main(["fig56", "--methods", "inverse-xcsf", "--runs", "1", "--out", str(tmp_path / "f")]) == 2
+    assert main(["figure56", "--methods", "inverse-xcsf", "--runs", "1", "--out", str(tmp_path / "f")]) == 2
     assert "needs an inverse model" in capsys.readouterr().err
 
 

@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tasks.forward_model import ArmForwardModel, ModelLoadError, sidecar_path
+from tasks.learned.forward import ArmForwardModel
+
+from tasks.learned.record import ModelLoadError, sidecar_path
 
 from tasks.training import train_arm_model
 from xcsf import XCSF, ModelFileError

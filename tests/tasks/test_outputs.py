@@ -17,13 +17,13 @@ from xcsf._files import atomic_write, clean_stale_temporaries, write_json
 NEVER = ["--iterations", str(10 ** 9), "--no-progress"]   # would run for days if the check came after
 
 
-def _error(capsys, argv, *fragments):
+def _error(capsys, argv, *fragments, command=main, prog="xcsf-arm"):
     t0 = time.perf_counter()
-    rc = main(argv)
+    rc = command(argv)
     out, err = capsys.readouterr()
     assert rc == 2, (argv, out, err)
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("xcsf-arm: error: "), err
+    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: "), err
     for f in fragments:
         assert f in lines[0], (f, lines[0])
     assert time.perf_counter() - t0 < 20  # refused before the work
@@ -52,7 +52,10 @@ def test_train_checks_its_outputs_before_training(tmp_path, capsys):
     _error(capsys, ["train", *NEVER, "--out", str(tmp_path / "m.npz"), "--checkpoint", str(blocker / "c")],
            "--checkpoint", "is a file")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
-    _error(capsys, ["fig4", "--runs", "1", "--out", str(blocker)], "not a folder")
+    from tasks.cli import experiments
+
+    _error(capsys, ["figure4", "--runs", "1", "--out", str(blocker)], "not a folder", command=experiments.main,
+           prog="xcsf-experiments")
     _error(capsys, ["demo", "--out-dir", str(blocker)], "not a folder")
 
 
@@ -129,7 +132,7 @@ def test_ctrl_c_inside_compiled_code_is_an_interrupt(capsys):
 
 def test_another_gl_backend_is_refused_by_name_before_any_work(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
-    line = _error(capsys, ["figure7", "--method", "oracle", "--out", str(tmp_path / "f.png")],
+    line = _error(capsys, ["render", "--method", "oracle", "--test", "0", "--out", str(tmp_path / "videos")],
                   "MUJOCO_GL='osmesa'", "set MUJOCO_GL=egl")
     assert "{!r}" not in line and "install" not in line
     assert not list(tmp_path.iterdir())

@@ -4,8 +4,9 @@ misses, the records and summary, and the errors of a missing model."""
 import numpy as np
 import pytest
 
-from control.methods import get_method
-from tasks import arm
+from tasks.methods import get_method
+from tasks import paper_arm
+from tasks.physics import hand_positions
 from tasks.closed_loop import run_suite
 from tasks.planning import learned_graph
 from tasks.reach_tests import suite_tests
@@ -30,14 +31,14 @@ def missed():
 def test_the_learned_graph_is_the_models(learned_model):
     g = learned_graph(learned_model)
     assert learned_graph(learned_model) is g  # built once per model
-    ranges = arm.JOINT_RANGES_DEG
+    ranges = paper_arm.JOINT_RANGES_DEG
     assert np.all((g.postures >= ranges[:, 0]) & (g.postures <= ranges[:, 1]))
     assert len(g.postures) <= learned_model.xcsf.n_macro_ and len(g.edges) > len(g.postures)
     # a node's Jacobian is the model's (fitness-weighted) match-set mean at it
     J, num, fit = learned_model.jacobians(g.postures[7])
     assert np.allclose(g.jacobians[7], np.einsum("m,mdn->dn", fit / fit.sum(), J))
     # the hand map, integrated from predicted hand changes only, follows the true hand
-    true = arm.hand_positions(g.postures)
+    true = hand_positions(g.postures)
     err = np.linalg.norm(g.hands - g.hands.mean(0) - (true - true.mean(0)), axis=1)
     assert np.median(err) < 0.3
 
@@ -55,9 +56,9 @@ def test_a_planned_detour_reaches_what_the_greedy_oracle_misses(learned_model, m
 
 
 def test_the_methods_are_registered_and_need_what_they_say(learned_model, missed):
-    assert get_method("plan").whole_model and get_method("plan").needs_model
+    assert get_method("plan").needs_model and get_method("plan").model_kind == "forward"
     assert not get_method("plan-oracle").needs_model
-    with pytest.raises(ValueError, match="needs a model"):
+    with pytest.raises(ValueError, match="needs a forward model"):
         run_suite(None, "plan", missed)
     with pytest.raises(ValueError, match="lock"):
         run_suite(learned_model, "plan", missed, locked_joints=["wrist"])
@@ -70,3 +71,24 @@ def test_where_greedy_is_predicted_to_reach_plan_is_pinv_record_for_record(learn
     assert planned["detours"] == 0
     for r, g in zip(records, greedy):
         assert r.pop("controller")["plans"] == 0 and r == g
+
+
+def test_an_adapted_model_with_a_narrowed_range_plans_in_its_own_frame(learned_model, tmp_path):
+    """A model carried over to a body whose elbow range is halved keeps the frame its conditions were
+    made in: its graph's nodes are the same classifiers' centres at the same postures as the original
+    model's, those inside the narrowed range (mapped with the narrowed range instead, the nodes would
+    sit elsewhere than their classifiers)."""
+    from tasks.body_change import write_changed_arm
+    from tasks.physics import load_physics
+
+    narrow = load_physics(write_changed_arm(paper_arm.MODEL_PATH, ["range:elbow:0.5"], tmp_path / "narrow.xml"))
+    adapted = learned_model.for_changed_body(narrow)
+    graph = learned_graph(adapted)
+    ranges = narrow.joint_ranges_deg()
+    assert np.all(graph.postures >= ranges[:, 0] - 1e-9) and np.all(graph.postures <= ranges[:, 1] + 1e-9)
+    original = {tuple(p) for p in np.round(learned_model.posture_conditions().postures_deg, 9)}
+    adapted_nodes = {tuple(p) for p in np.round(graph.postures, 9)}
+    assert adapted_nodes <= original and 0 < len(adapted_nodes) < len(original)
+    q = learned_model.posture_conditions().postures_deg
+    own = np.asarray(adapted.arm_record["ranges_deg"])  # the changed body's, as its file gives them
+    assert len(graph.postures) == np.sum(np.all((q >= own[:, 0]) & (q <= own[:, 1]), axis=1))

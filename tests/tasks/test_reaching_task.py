@@ -6,7 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from tasks import arm, reaching
+from tasks import reaching
+
+from tasks import paper_arm
+
+from tasks.postures import shrink_ranges
 from tasks.reaching import ReachTest
 
 
@@ -19,10 +23,10 @@ def test_suite_tests_are_the_papers_78(border):
     tests = reaching.suite_tests(border)
     assert len(tests) == 78
     assert [t.index for t in tests] == list(range(78))
-    lo, hi = arm.shrink_ranges(border).T
+    lo, hi = shrink_ranges(border, paper_arm.JOINT_RANGES_DEG).T
     levels = np.stack([lo, (lo + hi) / 2, hi])
     goal_postures = levels  # all-low, all-centre, all-high
-    goals = arm.forward_kinematics(goal_postures)
+    goals = paper_arm.forward_kinematics(goal_postures)
     for t in tests:
         on_grid = [np.isclose(t.start[j], levels[:, j]).any() for j in range(3)]
         assert all(on_grid), t.start
@@ -103,15 +107,15 @@ def test_random_tests_are_reachable_and_reproducible():
     border = 0.3
     a = reaching.random_tests(20, border, np.random.default_rng(3))
     b = reaching.random_tests(20, border, np.random.default_rng(3))
-    lo, hi = arm.shrink_ranges(border).T
+    lo, hi = shrink_ranges(border, paper_arm.JOINT_RANGES_DEG).T
     assert len(a) == 20 and [t.index for t in a] == list(range(20))
     for s, t in zip(a, b):
         np.testing.assert_array_equal(s.start, t.start)
         np.testing.assert_array_equal(s.goal, t.goal)
         assert np.all(s.start >= lo) and np.all(s.start <= hi)
         assert np.all(s.goal_posture >= lo) and np.all(s.goal_posture <= hi)
-        np.testing.assert_allclose(s.goal, arm.forward_kinematics(s.goal_posture), atol=1e-9)
-        assert np.linalg.norm(arm.forward_kinematics(s.start) - s.goal) > reaching.SUCCESS_RADIUS
+        np.testing.assert_allclose(s.goal, paper_arm.forward_kinematics(s.goal_posture), atol=1e-9)
+        assert np.linalg.norm(paper_arm.forward_kinematics(s.start) - s.goal) > reaching.SUCCESS_RADIUS
 
 
 # --------------------------------------------------------------------------------------------------
@@ -119,29 +123,32 @@ def test_random_tests_are_reachable_and_reproducible():
 
 
 def far_test():
-    return ReachTest(start=[3, 45, 38], goal=arm.forward_kinematics([87, 105, 102]))
+    return ReachTest(start=[3, 45, 38], goal=paper_arm.forward_kinematics([87, 105, 102]))
 
 
 def test_registry():
-    assert "reach" in reaching.SUITE
-    assert "reach" in reaching.SUITE.tagged("paper")
+    """One task per shipped arm, named as --arm names them; a test index goes into the arm's suite."""
+    assert list(reaching.SUITE) == ["planar", "4dof", "7dof"]
+    assert list(reaching.SUITE.tagged("paper")) == ["planar"]
+    env = reaching.load("planar", test=5)
+    assert env.task.test.goal.tolist() == reaching.suite_tests(0.3)[5].goal.tolist()
     with pytest.raises(ValueError, match="unknown task"):
         reaching.load("fly")
 
 
 def test_reset_puts_arm_at_test_start_and_target_at_goal():
     test = reaching.suite_tests(0.3)[17]
-    env = reaching.load("reach", test=test, plant_mode="kinematic")
+    env = reaching.environment(test=test, plant_mode="kinematic")
     ts = env.reset()
     assert ts.first()
     np.testing.assert_allclose(ts.observation["posture"], test.start, atol=1e-12)
     np.testing.assert_allclose(ts.observation["target"], test.goal, atol=1e-12)
-    np.testing.assert_allclose(ts.observation["hand"], arm.forward_kinematics(test.start), atol=1e-9)
+    np.testing.assert_allclose(ts.observation["hand"], paper_arm.forward_kinematics(test.start), atol=1e-9)
     np.testing.assert_allclose(ts.observation["to_target"], ts.observation["target"] - ts.observation["hand"])
 
 
 def test_action_spec_is_bounded_joint_change():
-    spec = reaching.load("reach").action_spec()
+    spec = reaching.environment().action_spec()
     assert spec.shape == (3,)
     np.testing.assert_array_equal(spec.minimum, -1.8)
     np.testing.assert_array_equal(spec.maximum, 1.8)
@@ -149,7 +156,7 @@ def test_action_spec_is_bounded_joint_change():
 
 def test_kinematic_step_moves_joints_by_the_action():
     test = far_test()
-    env = reaching.load("reach", test=test, plant_mode="kinematic")
+    env = reaching.environment(test=test, plant_mode="kinematic")
     env.reset()
     action = np.array([1.2, -0.7, 0.4])
     ts = env.step(action)
@@ -162,7 +169,7 @@ def test_kinematic_step_moves_joints_by_the_action():
 
 
 def test_joint_limits_clip_in_the_environment():
-    env = reaching.load("reach", test=ReachTest(start=[149, 1, 0], goal=[1.0, 1.0]))
+    env = reaching.environment(test=ReachTest(start=[149, 1, 0], goal=[1.0, 1.0]))
     env.reset()
     ts = env.step([1.8, -1.8, 0])
     np.testing.assert_allclose(ts.observation["posture"], [150, 0, 0], atol=1e-9)
@@ -171,8 +178,8 @@ def test_joint_limits_clip_in_the_environment():
 def test_reward_and_termination_at_the_goal():
     start = np.array([40.0, 60.0, 50.0])
     action = np.array([1.8, 0.0, 0.0])
-    test = ReachTest(start=start, goal=arm.forward_kinematics(start + action))
-    env = reaching.load("reach", test=test)
+    test = ReachTest(start=start, goal=paper_arm.forward_kinematics(start + action))
+    env = reaching.environment(test=test)
     ts = env.reset()
     assert np.linalg.norm(ts.observation["to_target"]) > reaching.SUCCESS_RADIUS
     ts = env.step(action)
@@ -180,7 +187,7 @@ def test_reward_and_termination_at_the_goal():
 
 
 def test_step_budget_ends_episode_without_success():
-    env = reaching.load("reach", test=far_test(), max_steps=3)
+    env = reaching.environment(test=far_test(), max_steps=3)
     ts = env.reset()
     for _ in range(3):
         assert not ts.last()
@@ -190,7 +197,7 @@ def test_step_budget_ends_episode_without_success():
 
 
 def test_zero_action_stalls_at_once_without_a_step():
-    env = reaching.load("reach", test=far_test())
+    env = reaching.environment(test=far_test())
     env.reset()
     ts = env.step(np.zeros(3))
     assert ts.last() and ts.discount == 0.0
@@ -199,7 +206,7 @@ def test_zero_action_stalls_at_once_without_a_step():
 
 def test_pushing_against_a_limit_stalls_after_stall_steps():
     start = np.array([150.0, 60.0, 50.0])  # shoulder at its upper limit
-    env = reaching.load("reach", test=ReachTest(start=start, goal=arm.forward_kinematics(np.array([0.0, 60, 50]))))
+    env = reaching.environment(test=ReachTest(start=start, goal=paper_arm.forward_kinematics(np.array([0.0, 60, 50]))))
     ts = env.reset()
     n = 0
     while not ts.last():
@@ -216,12 +223,12 @@ def test_decide_outcomes_order_of_rules():
 
 def test_dynamic_step_moves_joints_by_the_action():
     test = far_test()
-    env = reaching.load("reach", test=test, plant_mode="dynamic")
+    env = reaching.environment(test=test, plant_mode="dynamic")
     env.reset()
     action = np.array([1.2, -0.7, 0.4])
     ts = env.step(action)
     np.testing.assert_allclose(ts.observation["posture"], test.start + action, atol=0.01)
-    np.testing.assert_allclose(ts.observation["hand"], arm.forward_kinematics(ts.observation["posture"]),
+    np.testing.assert_allclose(ts.observation["hand"], paper_arm.forward_kinematics(ts.observation["posture"]),
                                atol=1e-9)
 
 
@@ -231,7 +238,7 @@ def test_true_jacobian_pseudo_inverse_reaches_goals_in_the_dm_env_loop(mode):
     tests = reaching.suite_tests(0.3)
     tests = tests if mode == "kinematic" else tests[::13]
     for test in tests:
-        env = reaching.load("reach", test=test, plant_mode=mode)
+        env = reaching.environment(test=test, plant_mode=mode)
         ts = env.reset()
         while not ts.last():
             u = np.linalg.pinv(env.physics.hand_jacobian()) @ ts.observation["to_target"]

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+from tests._feeds import FakeFeed
 import pytest
 
 from tests import _ckpt_child as child
@@ -37,7 +38,7 @@ def test_train_arm_model_killed_by_sigkill_resumes_bit_identical(tmp_path):
 
 def test_cli_train_killed_by_sigkill_resumes_bit_identical(tmp_path, capsys):
     from tasks.cli.main import main
-    from tasks.forward_model import ArmForwardModel
+    from tasks.learned.forward import ArmForwardModel
     from tasks.training import train_arm_model
 
     ck, out = tmp_path / "ck" / "train.ckpt.npz", tmp_path / "m.npz"
@@ -118,7 +119,7 @@ def test_sweep_whose_worker_is_killed_reruns_only_its_unfinished_runs(tmp_path, 
     logs.mkdir()
     monkeypatch.setenv("XCSF_TEST_KILL_DIR", str(logs))
     monkeypatch.setattr(ex, "run_one", child.sweep_run_one)
-    recs = run_sweep(specs, tmp_path / "out", engine="process", jobs=1, progress=False)
+    recs = run_sweep(specs, tmp_path / "out", backend="process", jobs=1, progress=False)
     starts = [ln.split()[1] for ln in (logs / "log.txt").read_text().splitlines()]
     assert starts.count("0") == 1 and starts.count("1") == 2 and starts.count("2") == 1
     monkeypatch.setattr(ex, "run_one", run_one)
@@ -128,28 +129,28 @@ def test_sweep_whose_worker_is_killed_reruns_only_its_unfinished_runs(tmp_path, 
 
 
 # ================================================================================ reaching loop
-class _WrongShoulderModel:
+class _WrongShoulderModel(FakeFeed):
     """The true Jacobian with the shoulder column's sign flipped: the controller drives the shoulder
     the wrong way, into its limit."""
 
-    def jacobians(self, posture_deg):
-        from tasks import arm
-        J = arm.analytic_jacobian(posture_deg).copy()
+    def maps(self, posture_deg):
+        from tasks import paper_arm
+        J = paper_arm.analytic_jacobian(posture_deg).copy()
         J[:, 0] *= -1
         return J[None], np.ones(1), np.ones(1)
 
 
 def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges():
-    from tasks import arm
+    from tasks import paper_arm
     from tasks.reaching import suite_tests
-    from tasks.closed_loop import reach
+    from tasks.closed_loop import run_test
     from tasks.reaching import OUTCOMES
 
-    lo, hi = arm.JOINT_RANGES_DEG.T
+    lo, hi = paper_arm.JOINT_RANGES_DEG.T
     outcomes = []
     for test in suite_tests(0.1)[::9]:
         for method in ("pinv", "transpose", "zero"):
-            rec = reach(_WrongShoulderModel(), test, method, max_steps=300)
+            rec = run_test(_WrongShoulderModel(), test, method, max_steps=300)
             assert rec["outcome"] in OUTCOMES
             postures = np.array(rec["postures"])
             assert np.all(postures >= lo - 1e-6) and np.all(postures <= hi + 1e-6)
@@ -160,19 +161,19 @@ def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges()
 def test_reaching_with_a_real_model_without_classifiers_is_no_model(tmp_path):
     from tasks.training import train_arm_model
     from tasks.reaching import suite_tests
-    from tasks.closed_loop import reach
+    from tasks.closed_loop import run_test
 
     model = train_arm_model(1, seed=0, n_max=10)
     model.xcsf.population_.meta[:2] = 0            # an empty population
-    rec = reach(model, suite_tests(0.3)[5], "pinv")
+    rec = run_test(model, suite_tests(0.3)[5], "pinv")
     assert rec["outcome"] == "no_model" and rec["steps"] == 0 and not rec["success"]
 
 
 def test_arm_model_refuses_postures_outside_its_ranges():
-    from tasks.forward_model import RANGE_SLACK_DEG
+    from tasks.learned.base import MODEL_RANGE_SLACK_DEG
     from tasks.training import train_arm_model
     from tasks.reaching import ReachTest
-    from tasks.closed_loop import reach
+    from tasks.closed_loop import run_test
 
     model = train_arm_model(300, seed=0, n_max=30)
     for posture, words in [([151.0, 10, 10], "shoulder angle 151"), ([0, -0.5, 10], "elbow"),
@@ -180,14 +181,14 @@ def test_arm_model_refuses_postures_outside_its_ranges():
                            ("abc", "joint angles")]:
         with pytest.raises(ValueError, match=words):
             model.jacobians(posture)
-    model.jacobians([150.0 + RANGE_SLACK_DEG / 2, 0.0, -10.0])     # round-off at the ends is fine
+    model.jacobians([150.0 + MODEL_RANGE_SLACK_DEG / 2, 0.0, -10.0])     # round-off at the ends is fine
     with pytest.raises(ValueError, match="outside the model's range"):
         model.predict_hand_change([[0, 0, 0], [200, 0, 0]], np.zeros((2, 3)))
     with pytest.raises(ValueError, match="joint changes per posture"):
         model.predict_hand_change([[0, 0, 0]], np.zeros((2, 3)))
     assert model.predict_hand_change([[0, 10, 0]], [[0.1, 0, 0]]).shape == (1, 2)
     with pytest.raises(ValueError, match="shoulder angle 200"):
-        reach(model, ReachTest(start=[200.0, 0.0, 0.0], goal=[1.0, 1.0]), "pinv")
+        run_test(model, ReachTest(start=[200.0, 0.0, 0.0], goal=[1.0, 1.0]), "pinv")
 
 
 # ================================================================================ dm_control
@@ -203,7 +204,7 @@ class TestReachEnvironmentContract(test_utils.EnvironmentTestMixin, absltest.Tes
         from dm_control.suite.wrappers import action_noise
 
         from tasks import reaching
-        return action_noise.Wrapper(reaching.load("reach", test=3, max_steps=25), scale=0.05)
+        return action_noise.Wrapper(reaching.environment(test=3, max_steps=25), scale=0.05)
 
     def make_action_sequence(self):
         rng = np.random.default_rng(0)
@@ -215,7 +216,7 @@ def test_dm_control_loop_with_action_scale_wrapper_reaches_the_goal():
     from dm_control.suite.wrappers import action_scale
 
     from tasks import reaching
-    env = action_scale.Wrapper(reaching.load("reach", test=40), minimum=-1.0, maximum=1.0)
+    env = action_scale.Wrapper(reaching.environment(test=40), minimum=-1.0, maximum=1.0)
     spec = env.action_spec()
     np.testing.assert_array_equal(spec.minimum, -1.0)
     ts, steps, rewards = env.reset(), 0, []
@@ -231,7 +232,7 @@ def test_dm_control_loop_with_action_scale_wrapper_reaches_the_goal():
 
 def test_dm_control_environment_refuses_bad_actions():
     from tasks import reaching
-    env = reaching.load("reach", test=0)
+    env = reaching.environment(test=0)
     env.reset()
     for bad in ([np.nan, 0, 0], [1.0, 2.0], "left"):
         with pytest.raises(ValueError, match="action"):

@@ -196,15 +196,16 @@ def test_gif_writes(rendered):
 
 
 def test_joint_positions_match_mujoco_bodies():
-    from tasks import arm
+    from tasks import paper_arm
+    from tasks.physics import hand_positions, load_physics
 
-    physics = arm.load_physics()
+    physics = load_physics()
     posture = [35.0, 70.0, -5.0]
     physics.set_posture(posture)
     d = physics.named.data
     mujoco_pts = np.array([d.xpos["base"][:2], d.xpos["forearm"][:2], d.xpos["hand_limb"][:2],
                            d.site_xpos["hand"][:2]])
-    np.testing.assert_allclose(arm.joint_positions(posture), mujoco_pts, atol=1e-9)
+    np.testing.assert_allclose(paper_arm.joint_positions(posture), mujoco_pts, atol=1e-9)
 
 
 def test_importing_render_does_not_import_mujoco():
@@ -345,14 +346,16 @@ def _png_ok(path):
 
 
 def test_figure7_writes_a_png(tmp_path):
-    from tasks import arm, reaching
+    from tasks import reaching
+    from tasks import paper_arm
+    from tasks.physics import hand_positions, load_physics
     from tasks.plots.arm import figure7
 
     tests = reaching.suite_tests(0.3)
     trajs, goals = [], []
     for i in (0, 13, 26, 39, 52, 65):  # two starts for each of the three goals
         t = tests[i]
-        trajs.append(arm.joint_positions(np.linspace(t.start, t.goal_posture, 25)))
+        trajs.append(paper_arm.joint_positions(np.linspace(t.start, t.goal_posture, 25)))
         goals.append(t.goal)
     figure7(trajs, goals, tmp_path / "f7.png", titles=["low", "centre", "high"], suptitle="straight lines")
     img = _png_ok(tmp_path / "f7.png")
@@ -405,8 +408,9 @@ def test_projected_ellipse_is_the_shadow_of_the_ellipsoid():
 
 
 def test_plot_jacobian_field_writes_a_png(tmp_path):
-    from tasks import arm
-    from tasks.forward_model import jacobian_field
+    from tasks import paper_arm
+    from tasks.physics import hand_positions, load_physics
+    from tasks.experiments.jacobian_field import jacobian_field
     from tasks.plots.arm import plot_jacobian_field
 
     class Model:  # the ArmForwardModel.jacobians shape: (J (M,2,3), numerosity, fitness)
@@ -414,12 +418,12 @@ def test_plot_jacobian_field_writes_a_png(tmp_path):
 
         def jacobians(self, posture):
             self.calls.append(posture)
-            J = arm.analytic_jacobian(posture)
+            J = paper_arm.analytic_jacobian(posture)
             return np.stack([J * 0.9, J * 1.2]), np.array([1.0, 1.0]), np.array([0.75, 0.25])
 
-    hands, learned, true, wrist = jacobian_field(Model(), n=4)
+    hands, learned, true, wrist = jacobian_field(Model().jacobians, n=4)
     assert len(Model.calls) == 16 and wrist == 70.0
     np.testing.assert_allclose(learned, true * (0.9 * 0.75 + 1.2 * 0.25))  # the fitness-weighted mean
-    np.testing.assert_allclose(hands, arm.hand_positions(np.array(Model.calls)), atol=1e-12)
+    np.testing.assert_allclose(hands, hand_positions(np.array(Model.calls)), atol=1e-12)
     plot_jacobian_field(hands, learned, true, tmp_path / "jac.png", wrist_deg=wrist)
     _png_ok(tmp_path / "jac.png")

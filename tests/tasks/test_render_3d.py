@@ -21,16 +21,17 @@ from pathlib import Path
 import numpy as np
 out, root = Path(sys.argv[1]), Path(sys.argv[2])
 posture, start = json.loads(sys.argv[3]), json.loads(sys.argv[4])
-from tasks import arm, render
+from tasks import render
+from tasks.physics import hand_positions, load_physics
 try:
     render.gl_backend_check()
 except render.RenderUnavailable as e:
     (out / "result.json").write_text(json.dumps({"unavailable": str(e)}))
     sys.exit(0)
 import mujoco
-physics = arm.load_physics(root / "models" / "arm_7dof.xml")
+physics = load_physics(root / "models" / "arm_7dof.xml")
 m, d = physics.model.ptr, physics.data.ptr
-trace = arm.hand_positions(np.linspace(start, posture, 25), physics=physics)
+trace = hand_positions(np.linspace(start, posture, 25), physics=physics)
 goal = trace[-1] + [0.05, 0.25, -0.2]
 res = {}
 with render.Renderer(640, 480, arm=physics) as r:
@@ -68,7 +69,7 @@ with render.Renderer(320, 240, arm=physics, camera="side") as side:
     res["side_camera"] = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_CAMERA, side.camera_id)
 path4 = root / "models" / "arm_4dof.xml"
 frames = render.render_trajectory(np.linspace([-40.0, 20.0, 60.0, 0.0], [40.0, 60.0, 30.0, -20.0], 6),
-                                  arm.hand_positions([[40.0, 60.0, 30.0, -20.0]], physics=arm.load_physics(path4))[0],
+                                  hand_positions([[40.0, 60.0, 30.0, -20.0]], physics=load_physics(path4))[0],
                                   arm=path4, width=160, height=120, fps=10, hold_s=0.2)
 res["arm4_frames"] = [len(frames), list(frames[0].shape)]
 res["trace"] = trace.tolist()

@@ -1,27 +1,24 @@
-"""The three-joint planar arm of the paper (section 4, footnote 3; SPEC section 3) on MuJoCo.
+"""The MuJoCo physics of any arm the testbed reads (``tasks.arm_spec``), and its plant.
 
-One module for the arm itself:
-
-- constants (limb lengths, joint names and ranges) and the MJCF model ``models/planar_arm.xml``;
-- ``ArmPhysics``: a dm_control ``Physics`` with named accessors (posture in degrees, hand, target,
-  hand Jacobian);
-- the analytic kinematics of SPEC section 3, used to check the model and to test goals for
-  reachability;
-- posture utilities (normalising, shrinking the ranges by a border, validating);
-- ``Plant``, the thing the learner and the controllers act on, and ``sample_training_data``.
+- ``ArmPhysics``: a dm_control ``Physics`` with named accessors in the testbed's units (posture in
+  degrees, hand, target, hand Jacobian) and ``move``, the one definition of a control step in every
+  plant mode (``tasks.plant_modes``);
+- ``load_physics`` / ``utility_physics`` (a private, cached copy for batch computations) /
+  ``arm_physics`` (what an ``arm`` argument names); ``hand_positions``, MuJoCo's hand for many
+  postures; ``control_ranges``, the ranges the controllers and the learned models use;
+- ``TrueKinematics``: the plant's true kinematics as ``control.context.Kinematics`` (for ``oracle``'s
+  planner and mink);
+- ``Plant``: what the learner and the controllers act on (joint changes in, posture and hand out).
 
 Units: postures and joint changes in DEGREES everywhere in this API (the paper's unit); MuJoCo keeps
-radians internally. Jacobians are per RADIAN (``hand_jacobian``, ``analytic_jacobian``), which is what
-``control.inverse`` expects. Hand positions are always read from MuJoCo's ``hand`` site; the formula is
-there to check the model, not to replace it.
+radians internally. Jacobians are per RADIAN (``hand_jacobian``), which is what ``control.inverse``
+expects. Hand positions are always read from MuJoCo's ``hand`` site.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import os
-from importlib import resources
 from pathlib import Path
 from typing import Sequence, Union
 
@@ -29,64 +26,24 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
+from tasks import paper_arm
 from tasks.arm_spec import HAND_SITE, ArmSpec
-from tasks.modes import PLANT_MODES
+from tasks.plant_modes import PLANT_MODES
+from tasks.postures import finite_vector, validate_posture
 
 __all__ = [
-    "LIMB_LENGTHS",
-    "REACH",
-    "JOINT_NAMES",
-    "JOINT_RANGES_DEG",
-    "MAX_TRAINING_CHANGE_DEG",
-    "MODEL_PATH",
     "ArmPhysics",
+    "ArmLike",
+    "JointRefs",
     "load_physics",
-    "forward_kinematics",
-    "analytic_jacobian",
-    "joint_positions",
-    "model_path",
-    "hand_positions",
     "utility_physics",
     "arm_physics",
-    "is_paper_arm",
+    "hand_positions",
     "control_ranges",
-    "normalise_posture",
-    "denormalise_posture",
-    "shrink_ranges",
-    "validate_posture",
-    "finite_vector",
-    "PLANT_MODES",
+    "TrueKinematics",
+    "true_kinematics",
     "Plant",
-    "sample_training_data",
 ]
-
-
-def _frozen(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
-#: Upper arm, forearm, hand limb (arm units).
-LIMB_LENGTHS = _frozen([1.4, 1.4, 0.8])
-#: Distance from the base to the hand with the arm stretched.
-REACH = float(LIMB_LENGTHS.sum())
-JOINT_NAMES = ("shoulder", "elbow", "wrist")
-#: (3, 2): low and high end of each joint's range in degrees, in JOINT_NAMES order.
-JOINT_RANGES_DEG = _frozen([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
-#: Training samples move one joint by U(-0.18, 0.18) degrees (paper footnote 3).
-MAX_TRAINING_CHANGE_DEG = 0.18
-
-
-
-def model_path(name: str = "planar_arm.xml") -> Path:
-    """Where a shipped MJCF model is: ``models/<name>`` of the checkout, installed as the package
-    data ``tasks.models`` (so it is found the same way in a wheel, an editable install or a checkout)."""
-    return Path(os.fspath(resources.files("tasks.models").joinpath(name)))
-
-
-#: The paper's arm.
-MODEL_PATH = model_path()
 
 TARGET_SITE = "target"
 TARGET_BODY = "target"
@@ -97,110 +54,6 @@ TARGET_BODY = "target"
 SETTLE_TOL_DEG = 1e-3
 SETTLE_CHECK_EVERY = 10
 MAX_SETTLE_STEPS = 2000
-
-#: Positions may sit this far outside a joint range (floating-point round trips) and still count as inside.
-_RANGE_SLACK_DEG = 1e-9
-
-
-# --------------------------------------------------------------------------------------------------
-# posture utilities
-
-
-def shrink_ranges(border: float, ranges=JOINT_RANGES_DEG) -> np.ndarray:
-    """Ranges with ``border`` (a fraction of each range) cut off at both ends: the paper's train/test border."""
-    border = float(border)
-    if not 0.0 <= border < 0.5:
-        raise ValueError(f"border must be a fraction in [0, 0.5), got {border}")
-    r = np.asarray(ranges, dtype=float)
-    width = r[:, 1] - r[:, 0]
-    return np.stack([r[:, 0] + border * width, r[:, 1] - border * width], axis=1)
-
-
-def normalise_posture(posture_deg, ranges=JOINT_RANGES_DEG) -> np.ndarray:
-    """Posture(s) (..., 3) in degrees mapped to [0, 1]^3 over the joint ranges: XCSF's condition input."""
-    r = np.asarray(ranges, dtype=float)
-    return (np.asarray(posture_deg, dtype=float) - r[:, 0]) / (r[:, 1] - r[:, 0])
-
-
-def denormalise_posture(unit, ranges=JOINT_RANGES_DEG) -> np.ndarray:
-    """Inverse of ``normalise_posture``."""
-    r = np.asarray(ranges, dtype=float)
-    return r[:, 0] + np.asarray(unit, dtype=float) * (r[:, 1] - r[:, 0])
-
-
-def validate_posture(posture_deg, ranges=JOINT_RANGES_DEG, name: str = "posture",
-                     joint_names=JOINT_NAMES) -> np.ndarray:
-    """Returns the posture as a float array (n,) in degrees (n: the rows of ``ranges``), or raises
-    ValueError saying what is wrong.
-
-    Values within 1e-9 degrees outside a range (round-off) are clipped onto it rather than refused.
-    """
-    r = np.asarray(ranges, dtype=float)
-    joints = ", ".join(joint_names) if len(joint_names) == len(r) else f"{len(r)} joints"
-    try:
-        p = np.asarray(posture_deg, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {len(r)} numbers ({joints} in degrees), got {posture_deg!r}") from None
-    if p.shape != (len(r),):
-        raise ValueError(f"{name} must have shape ({len(r)},) ({joints} in degrees), got shape {p.shape}")
-    names = joint_names if len(joint_names) == len(r) else [f"joint {j}" for j in range(len(r))]
-    for joint, value, (lo, hi) in zip(names, p, r):
-        if not np.isfinite(value):
-            raise ValueError(f"{name}: {joint} angle is {value}, not a finite number")
-        if not lo - _RANGE_SLACK_DEG <= value <= hi + _RANGE_SLACK_DEG:
-            raise ValueError(f"{name}: {joint} angle {value:g} degrees is outside its range [{lo:g}, {hi:g}]")
-    return np.clip(p, r[:, 0], r[:, 1])
-
-
-def finite_vector(x, n: int, name: str) -> np.ndarray:
-    """``x`` as a finite float array of shape (n,), or ValueError naming ``name``."""
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} numbers, got {x!r}") from None
-    if a.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got shape {a.shape}")
-    if not all(map(math.isfinite, a.ravel().tolist())):  # 3x cheaper than np.isfinite for a few values
-        raise ValueError(f"{name} must be finite, got {a}")
-    return a
-
-
-# --------------------------------------------------------------------------------------------------
-# analytic kinematics (SPEC section 3), to check the model against
-
-
-def forward_kinematics(posture_deg) -> np.ndarray:
-    """Hand position(s): (..., 3) postures in degrees -> (..., 2) xy. The formula of SPEC section 3."""
-    phi = np.cumsum(np.radians(np.asarray(posture_deg, dtype=float)), axis=-1)
-    return np.stack([np.cos(phi) @ LIMB_LENGTHS, np.sin(phi) @ LIMB_LENGTHS], axis=-1)
-
-
-def analytic_jacobian(posture_deg) -> np.ndarray:
-    """d hand / d joint angle, per RADIAN: (..., 3) postures in degrees -> (..., 2, 3).
-
-    Joint j turns every limb from j outwards, so column j sums those limbs' contributions.
-    """
-    phi = np.cumsum(np.radians(np.asarray(posture_deg, dtype=float)), axis=-1)
-    dx = -LIMB_LENGTHS * np.sin(phi)  # each limb's x-velocity per radian of its absolute angle
-    dy = LIMB_LENGTHS * np.cos(phi)
-    # suffix sums: column j = sum over limbs k >= j
-    jx = np.flip(np.cumsum(np.flip(dx, -1), -1), -1)
-    jy = np.flip(np.cumsum(np.flip(dy, -1), -1), -1)
-    return np.stack([jx, jy], axis=-2)
-
-
-def joint_positions(posture_deg) -> np.ndarray:
-    """(..., 3) postures in degrees -> (..., 4, 2): base, elbow, wrist, hand (the same numbers as
-    MuJoCo's bodies, tested), for drawing the arm."""
-    phi = np.cumsum(np.radians(np.asarray(posture_deg, dtype=float)), axis=-1)
-    seg = np.stack([np.cos(phi), np.sin(phi)], axis=-1) * LIMB_LENGTHS[:, None]
-    pts = np.cumsum(seg, axis=-2)
-    zero = np.zeros(pts.shape[:-2] + (1, 2))
-    return np.concatenate([zero, pts], axis=-2)
-
-
-# --------------------------------------------------------------------------------------------------
-# the MuJoCo model
 
 
 class ArmPhysics(dm_mujoco.Physics):
@@ -379,7 +232,7 @@ class ArmPhysics(dm_mujoco.Physics):
         return steps
 
 
-def load_physics(path=MODEL_PATH) -> ArmPhysics:
+def load_physics(path=paper_arm.MODEL_PATH) -> ArmPhysics:
     """Loads the arm's MJCF. A missing file -> FileNotFoundError; one that is not a usable arm -> ValueError."""
     path = Path(path)
     if not path.is_file():
@@ -397,7 +250,7 @@ def load_physics(path=MODEL_PATH) -> ArmPhysics:
 def utility_physics(path=None) -> ArmPhysics:
     """A private physics of the arm at ``path`` (default: the paper's), one per file, cached: for
     batch computations (hand positions, training samples) that must not disturb a caller's state."""
-    return _utility_physics(str(Path(MODEL_PATH if path is None else path).resolve()))
+    return _utility_physics(str(Path(paper_arm.MODEL_PATH if path is None else path).resolve()))
 
 
 @functools.lru_cache(maxsize=8)
@@ -405,16 +258,22 @@ def _utility_physics(resolved: str) -> ArmPhysics:
     return load_physics(resolved)
 
 
-def is_paper_arm(physics: ArmPhysics) -> bool:
-    """Whether ``physics`` is the paper's arm (loaded from ``MODEL_PATH``)."""
-    return Path(physics.spec.path).resolve() == MODEL_PATH.resolve()
+def true_kinematics(path=None) -> "TrueKinematics":
+    """The true kinematics of the arm at ``path`` (default: the paper's) on its private physics
+    (``utility_physics``), one per file, cached (a planner keeps its graph of them)."""
+    return _true_kinematics(str(Path(paper_arm.MODEL_PATH if path is None else path).resolve()))
+
+
+@functools.lru_cache(maxsize=8)
+def _true_kinematics(resolved: str) -> "TrueKinematics":
+    return TrueKinematics(_utility_physics(resolved))
 
 
 def control_ranges(physics: ArmPhysics) -> np.ndarray:
     """The joint ranges (n, 2), degrees, that the controllers and the forward model use: the paper's
-    constants ``JOINT_RANGES_DEG`` for its arm (SPEC's numbers exactly; the model's own come back
+    constants ``paper_arm.JOINT_RANGES_DEG`` for its arm (SPEC's numbers exactly; the model's own come back
     from radians a few ulps off), the model's own for any other arm."""
-    return JOINT_RANGES_DEG if is_paper_arm(physics) else physics.joint_ranges_deg()
+    return paper_arm.JOINT_RANGES_DEG if paper_arm.is_paper_arm(physics.spec) else physics.joint_ranges_deg()
 
 
 #: What an ``arm`` argument may be: None (the paper's arm), an MJCF path, or a loaded ArmPhysics.
@@ -454,6 +313,30 @@ def hand_positions(postures_deg, physics: ArmPhysics | None = None) -> np.ndarra
     qpos[:] = saved
     mujoco.mj_kinematics(m, d)
     return out
+
+
+class TrueKinematics:
+    """The plant's true kinematics (``control.context.Kinematics``) on a physics of its own, so that
+    asking never disturbs an episode: MuJoCo's hand and hand Jacobian at any posture. ``physics``
+    is that physics (mink builds its IK from its model)."""
+
+    def __init__(self, physics: ArmPhysics):
+        self.physics = physics
+        self._ranges = control_ranges(physics)
+
+    def hands(self, postures_deg) -> np.ndarray:
+        """MuJoCo's hand positions (k, d) at postures (k, n), degrees (``hand_positions``)."""
+        return hand_positions(postures_deg, self.physics)
+
+    def hand(self, posture_deg) -> np.ndarray:
+        """The hand (d,) at a posture (n,), degrees."""
+        return self.hands(np.asarray(posture_deg, dtype=float)[None])[0]
+
+    def jacobian(self, posture_deg) -> np.ndarray:
+        """(d, n) d hand / d joint angles per RADIAN at a posture in degrees (clipped onto the
+        ranges the controllers use, ``control_ranges``)."""
+        self.physics.set_posture(np.clip(posture_deg, self._ranges[:, 0], self._ranges[:, 1]))
+        return self.physics.hand_jacobian()
 
 
 # --------------------------------------------------------------------------------------------------
@@ -510,60 +393,3 @@ class Plant:
         return self.physics.place_many(P, U)
 
 
-def sample_training_data(n: int, train_border: float, rng: np.random.Generator,
-                         max_change_deg: float = MAX_TRAINING_CHANGE_DEG, plant: Plant | None = None):
-    """n training samples of SPEC section 3: (context (n, J), joint_change_deg (n, J), hand_change (n, d))
-    for an arm of J joints and d hand dimensions (the paper's: 3 and 2).
-
-    - posture uniform inside the ranges shrunk by ``train_border`` (fraction of each range, each side);
-      ``context`` is that posture normalised to [0, 1]^J over the full ranges (``normalise_posture``);
-    - one joint picked at random moved by U(-max_change_deg, max_change_deg) degrees, the others 0;
-      the change returned is the one actually made: clipped at a joint limit (only possible with
-      border 0), and with a dynamic plant the posture actually reached minus the start (so there the
-      other joints may show tiny coupled movements);
-    - ``hand_change`` = hand after - hand before, read from MuJoCo's hand site.
-
-    The plant (by default a kinematic one on a private, cached model) is put back in its state afterwards. The kinematic
-    path reuses one MjData and runs only mj_kinematics; same ``rng`` seed, same arrays.
-    """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy Generator (np.random.default_rng(seed)), got {type(rng).__name__}")
-    n = int(n)
-    if n < 0:
-        raise ValueError(f"n must be >= 0, got {n}")
-    if not 0.0 < max_change_deg:
-        raise ValueError(f"max_change_deg must be positive, got {max_change_deg}")
-    plant = plant if plant is not None else Plant("kinematic", physics=utility_physics())
-    ranges = plant.ranges_deg
-    lo, hi = shrink_ranges(train_border, ranges).T
-    n_joints, dims = len(ranges), plant.physics.spec.hand_dims
-    start = rng.uniform(lo, hi, size=(n, n_joints))
-    joint = rng.integers(0, n_joints, size=n)
-    amount = rng.uniform(-max_change_deg, max_change_deg, size=n)
-    change = np.zeros((n, n_joints))
-    change[np.arange(n), joint] = amount
-    change = np.clip(start + change, ranges[:, 0], ranges[:, 1]) - start  # exact zeros stay zeros
-
-    physics = plant.physics
-    m, d = physics.model.ptr, physics.data.ptr
-    saved = (d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), d.time)
-    hand_before = np.empty((n, dims))
-    hand_after = np.empty((n, dims))
-    if plant.mode == "kinematic":
-        qpos, hand = physics._fast_views()
-        for i, (q0, q1) in enumerate(zip(np.radians(start), np.radians(start + change))):
-            qpos[:] = q0
-            mujoco.mj_kinematics(m, d)
-            hand_before[i] = hand
-            qpos[:] = q1
-            mujoco.mj_kinematics(m, d)
-            hand_after[i] = hand
-    else:
-        for i in range(n):
-            _, hand_before[i] = plant.reset(start[i])
-            reached, hand_after[i] = plant.step(change[i])
-            change[i] = reached - start[i]
-    d.qpos[:], d.qvel[:], d.ctrl[:] = saved[0], saved[1], saved[2]
-    d.time = saved[3]
-    mujoco.mj_forward(m, d)
-    return normalise_posture(start, ranges), change, hand_after - hand_before

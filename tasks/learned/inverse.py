@@ -8,7 +8,7 @@ For an arm of n joints and d hand dimensions XCSF sees, per babbling sample,
 - condition input (context): the posture normalised to [0, 1]^n, as the forward model's;
 - prediction input: the hand change divided by ``hand_scale`` (``radians(0.18) * reach``: the most
   one babbling step can move the hand), so it lies in [-1, 1] as the forward model's joint input
-  does (the RLS prior ``rls_delta * I`` assumes inputs of order 1, ``tasks.forward_model``);
+  does (the RLS prior ``rls_delta * I`` assumes inputs of order 1, ``tasks.learned.forward``);
 - target: the joint change divided by ``joint_scale_deg`` = 0.18 degrees (n outputs).
 
 So each classifier holds a local linear inverse ``dq = B dx`` over its posture region. Why it is
@@ -31,18 +31,16 @@ reader refuses it by name, and ``ArmInverseModel.load`` refuses a forward model 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tasks import arm
-from tasks.forward_model import (INVERSE_FORMAT, JOINT_SCALE_DEG, ArmForwardModel, ArmModel, ModelLoadError,
-                                 _check_arm_meta, file_kind, read_arm_file)
+from tasks.learned.base import JOINT_SCALE_DEG, ArmModel
+from tasks.learned.record import INVERSE_FORMAT, INVERSE_VERSION, ModelLoadError, check_arm_entry
+from tasks.postures import normalise_posture
 from xcsf import XCSF
 
-__all__ = ["INVERSE_EPS0", "CONTEXTS", "ArmInverseModel", "direction_context", "hand_scale_of", "load_arm_model",
-           "noise_floor"]
+__all__ = ["INVERSE_EPS0", "CONTEXTS", "ArmInverseModel", "direction_context", "hand_scale_of", "noise_floor"]
 
 #: What an inverse model's conditions see: the posture alone (the default), or the posture and the
 #: direction of the hand change (the issue's wording: "context: posture and the desired hand
@@ -78,8 +76,8 @@ class ArmInverseModel(ArmModel):
     ``info`` and ``arm_record`` as ``ArmForwardModel``'s."""
 
     FORMAT = INVERSE_FORMAT
-    VERSION = 1
-    KIND = "inverse"
+    VERSION = INVERSE_VERSION
+    MODEL_KIND = "inverse"
 
     def __init__(self, xcsf: XCSF, joint_scale_deg: float = JOINT_SCALE_DEG, info: dict | None = None,
                  arm_record: dict | None = None, *, hand_scale: float, context: str = "posture"):
@@ -130,7 +128,7 @@ class ArmInverseModel(ArmModel):
             raise ValueError(f"hand_change must hold {self.hand_dims} coordinates per posture ({p.shape[0]} "
                              f"postures), got shape {x.shape}")
         x = x.reshape(-1, self.hand_dims)
-        u, _y, context = self.training_sample(arm.normalise_posture(p, self._ranges), np.zeros_like(p), x)
+        u, _y, context = self.training_sample(normalise_posture(p, self._ranges), np.zeros_like(p), x)
         return self.xcsf.predict(u, context=context) * self.joint_scale_deg
 
     def summary(self) -> dict:
@@ -145,7 +143,7 @@ class ArmInverseModel(ArmModel):
 
     @classmethod
     def _read_entry(cls, path, model, entry):
-        scale, info, record = _check_arm_meta(entry, f"{path} (arm record)", cls.FORMAT, cls.VERSION)
+        scale, info, record = check_arm_entry(entry, f"{path} (arm record)", cls.FORMAT, cls.VERSION)
         if entry.get("n_iter") != model.n_iter_:
             raise ModelLoadError(f"{path}: the arm record says {entry.get('n_iter')!r} iterations, "
                                  f"the model holds {model.n_iter_}")
@@ -166,17 +164,6 @@ def _finite(x, name: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or infinity: {a.tolist()}")
     return a
-
-
-def load_arm_model(path, kind: str | None = None) -> ArmForwardModel | ArmInverseModel:
-    """The model in ``path``: of ``kind`` ('forward' or 'inverse'; a file of the other kind is refused
-    by name), or with None forward or inverse as its file says. ``ModelLoadError`` otherwise."""
-    if kind not in (None, "forward", "inverse"):
-        raise ValueError(f"kind must be None, 'forward' or 'inverse', got {kind!r}")
-    if kind is None:
-        _model, entry = read_arm_file(Path(path))
-        kind = file_kind(entry)
-    return (ArmInverseModel if kind == "inverse" else ArmForwardModel).load(path)
 
 
 def noise_floor(joint_change_deg: np.ndarray, hand_change: np.ndarray, jacobians: np.ndarray,

@@ -1,0 +1,97 @@
+"""What the commands read, in one place: the model a method needs, the arm a command runs on (the
+model's own unless ``--arm`` says otherwise), a saved suite run's records, and a suite run with
+its table. Each refusal is a ``UsageError``, one line."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tasks.cli._args import UsageError
+
+__all__ = ["load_model_for", "arm_for", "records_from_results", "postures_of", "run_tests"]
+
+
+def load_model_for(path, method: str | None = None):
+    """The model file ``path`` as ``method`` needs it: a method on the true Jacobian needs none (None
+    without a path); a method on a learned model needs one of its kind (the other kind refused by
+    name); without a method, a forward model (what the pictures draw)."""
+    from tasks.methods import get_method, needs_model_message
+
+    m = get_method(method) if method is not None else None
+    if m is not None and not m.needs_model and not path:
+        return None
+    if not path:
+        raise UsageError(needs_model_message(m))
+    from tasks.learned import load_model
+
+    try:
+        return load_model(path, "forward" if m is None else m.model_kind)
+    except (ValueError, OSError) as e:  # ModelLoadError is a ValueError
+        raise UsageError(f"cannot load model: {e}") from None
+
+
+def arm_for(arm, model=None, meta: dict | None = None):
+    """The arm a command runs on: ``--arm`` (``arm``), else the arm the model was trained on, else
+    the arm a results file's ``meta`` names, else the paper's (None)."""
+    if arm is not None:
+        return arm
+    if model is not None:
+        path = model.arm_path()
+        if path is None:
+            raise UsageError(f"the model's arm file {model.arm_record['file']} is not there: give the arm with --arm")
+        return path
+    name = (meta or {}).get("arm")
+    if name and name != "planar_arm.xml":
+        from tasks.cli._args import arm_file
+
+        return arm_file(name)
+    return None
+
+
+def records_from_results(path, indices=None) -> tuple[list, str | None, dict]:
+    """(records, method, meta) of a results file (``tasks.results.save_results``), the records
+    ``indices`` only where given."""
+    from tasks import results
+
+    try:
+        data = results.load_results(path)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    records = list(data.get("tests") or [])
+    meta = data.get("meta") or {}
+    if indices:
+        by_index = {int(r["index"]): r for r in records}
+        missing = [i for i in indices if i not in by_index]
+        if missing:
+            raise UsageError(f"{path}: has no test {missing[0]}")
+        records = [by_index[i] for i in dict.fromkeys(indices)]
+    if not records:
+        raise UsageError(f"{path}: no test records")
+    return records, data.get("summary", {}).get("method"), meta
+
+
+def postures_of(record) -> list:
+    """A test record's joint-angle trajectory."""
+    for key in ("postures", "trajectory_deg", "trajectory"):
+        if key in record:
+            return record[key]
+    raise UsageError(f"test record {record.get('index')} has no joint-angle trajectory ('postures')")
+
+
+def run_tests(method: str, tests, model, plant: str, max_steps: int, arm=None, stream=None):
+    """``run_suite`` of the tests with its table on ``stream`` (default stdout); (summary, records)."""
+    from tasks import closed_loop, results
+
+    stream = stream or sys.stdout
+    try:
+        summary, records = closed_loop.run_suite(model, method, tests, plant_mode=plant, max_steps=max_steps, arm=arm)
+    except (ValueError, TypeError) as e:
+        raise UsageError(str(e)) from None
+    stream.write(results.format_table([summary]) + "\n")
+    stream.flush()
+    return summary, records
+
+
+def arm_name(arm) -> str:
+    """How records and tables name an arm: its file name (the paper's for None)."""
+    return Path(arm).name if arm is not None else "planar_arm.xml"
