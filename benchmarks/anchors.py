@@ -23,13 +23,13 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from tasks import reaching  # noqa: E402
-
-from tasks import paper_arm
-
-from tasks.physics import load_physics
+from tasks import (
+    paper_arm,
+    reaching,  # noqa: E402
+)
 from tasks.anchors import MinkInverse  # noqa: E402
 from tasks.closed_loop import TrueJacobian, run_episode, run_suite  # noqa: E402
+from tasks.physics import load_physics
 from tasks.results import summarise_records  # noqa: E402
 
 

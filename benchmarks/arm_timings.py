@@ -54,7 +54,6 @@ for _p in (ROOT, HERE):
         sys.path.insert(0, _p)
 
 import numpy as np  # noqa: E402
-
 from scaling import loadavg, machine_meta, shown, write_json  # noqa: E402
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "arm_timings.json")
@@ -170,9 +169,9 @@ def controller_table(rows) -> str:
 
 
 def _warm_up():
-    from tasks.training import train_arm_model
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_suite
+    from tasks.reaching import suite_tests
+    from tasks.training import train_arm_model
 
     with Clock() as c:
         m = train_arm_model(2000, seed=99, n_max=100)
@@ -184,8 +183,8 @@ def _warm_up():
 def _suite(model, method, border, engine="auto"):
     import gc
 
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_suite
+    from tasks.reaching import suite_tests
 
     tests = suite_tests(border)
     gc.collect()  # the previous run's garbage is not this one's cost
@@ -201,11 +200,11 @@ def _suite(model, method, border, engine="auto"):
 
 
 def _render(lines, left=3):
-    widths = [max(len(l[i]) for l in lines) for i in range(len(lines[0]))]
+    widths = [max(len(row[i]) for row in lines) for i in range(len(lines[0]))]
     out = []
-    for j, l in enumerate(lines):
+    for j, row in enumerate(lines):
         out.append("  ".join(c.ljust(w) if i < left else c.rjust(w)
-                             for i, (c, w) in enumerate(zip(l, widths))).rstrip())
+                             for i, (c, w) in enumerate(zip(row, widths))).rstrip())
         if j == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)

@@ -46,7 +46,6 @@ if ROOT not in sys.path:
     sys.path.insert(1, ROOT)
 
 import numpy as np  # noqa: E402
-
 import problems  # noqa: E402
 from throughput import PEER_PY, _env  # noqa: E402  (single-thread env, PYTHONPATH dropped for the peer)
 

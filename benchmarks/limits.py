@@ -36,6 +36,7 @@ sys.path[:0] = [HERE, ROOT]
 
 import problems  # noqa: E402
 from scaling import write_json  # noqa: E402
+
 from xcsf import XCSF, learning  # noqa: E402
 
 

@@ -43,8 +43,8 @@ STAGES = ("baseline", "data", "run")
 
 def child(stage: str, problem: str, n_max: int, iterations: int, seed: int) -> None:
     import numpy as np
-
     import problems
+
     from xcsf import XCSF
 
     x, y = np.random.default_rng(seed).random((1000, problems.dims(problem)[0])), None

@@ -29,8 +29,8 @@ if _ROOT not in sys.path:
     sys.path.insert(1, _ROOT)  # our package lives at <repo>/xcsf
 
 import numpy as np  # noqa: E402
-
 import problems  # noqa: E402
+
 from xcsf import XCSF  # noqa: E402  (ours, not PyPI's)
 
 IMPL = "ours"

@@ -21,7 +21,6 @@ import json
 import sys
 
 import numpy as np
-
 import peer_xcsf  # scrubs sys.path and imports PyPI's xcsf (exits if that fails)
 import problems
 

@@ -45,7 +45,6 @@ def _scrub_sys_path() -> None:
 
 _scrub_sys_path()
 
-import numpy as np  # noqa: E402
 
 import problems  # noqa: E402
 

@@ -118,8 +118,8 @@ class _Timers:
 
 def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
-    from tasks.physics import ArmPhysics, Plant
     from tasks.closed_loop import run_suite
+    from tasks.physics import ArmPhysics, Plant
     from xcsf import learning
 
     with _Timers() as t:
@@ -183,7 +183,8 @@ def limit(model, rows, match_size, peak_before) -> dict:
     matching = model.n_macro * (2 * k * k + k)
     jacobian = match_size * (2 * m * (p - 1) + 1)
     top = 0.5 * (peak_before + peak_after)
-    out = {"peak_flops_mul_add": top, "peak_before": peak_before, "peak_after": peak_after, "k": k, "m": m, "p": p, "mean_match_set": match_size,
+    out = {"peak_flops_mul_add": top, "peak_before": peak_before, "peak_after": peak_after, "k": k, "m": m, "p": p,
+           "mean_match_set": match_size,
            "flops_matching": matching, "flops_jacobian": jacobian, "rows": []}
     for r in rows:
         at_peak = 1e6 * (matching + jacobian) / top
@@ -200,9 +201,9 @@ def limit_table(lim) -> str:
     lines = [head] + [[r["method"], r["engine"], f"{flops:,.0f}", f"{r['us_per_step']:.1f}",
                        f"{r['us_at_peak']:.2f}", f"{r['x_peak']:.1f}",
                        f"{r['matching_us']:.1f} ({r['matching_us_at_peak']:.2f})"] for r in lim["rows"]]
-    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
-    out = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths)))
-           for l in lines]
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
+    out = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths)))
+           for row in lines]
     out.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(out)
 
@@ -229,8 +230,8 @@ def profile(model, method, tests, top, engine) -> dict:
 def _trim(text):
     """pstats output from the column header on (drops the preamble lines)."""
     lines = text.rstrip().splitlines()
-    start = next((i for i, l in enumerate(lines) if l.lstrip().startswith("ncalls")), 0)
-    head = [l for l in lines[:start] if "function calls" in l]
+    start = next((i for i, row in enumerate(lines) if row.lstrip().startswith("ncalls")), 0)
+    head = [row for row in lines[:start] if "function calls" in row]
     return "\n".join(head + lines[start:])
 
 
@@ -241,10 +242,10 @@ def share_table(rows) -> str:
         lines.append([r["method"], r["engine"], f"{r['steps']:,}", f"{r['us_per_step']:.0f}",
                       *[f"{r['us_per_step_by_part'][p]:.0f} ({100 * r['share'][p]:.0f}%)" for p in PARTS],
                       f"{r['loadavg']:.2f}"])
-    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
     out = []
-    for j, l in enumerate(lines):
-        out.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths))))
+    for j, row in enumerate(lines):
+        out.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))))
         if j == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)
@@ -262,8 +263,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=DEFAULT_OUT)
     a = ap.parse_args(argv)
 
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_suite
+    from tasks.reaching import suite_tests
 
     meta = machine_meta(sys.argv[1:] if argv is None else argv)
     model, how = load_or_train(a.model, a.iterations, a.seed)

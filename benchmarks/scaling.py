@@ -39,7 +39,6 @@ for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import argparse  # noqa: E402
 import datetime as _dt  # noqa: E402
 import json  # noqa: E402
-import math  # noqa: E402
 import platform  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -209,11 +208,11 @@ def table(rows: list[dict]) -> str:
                       _fmt_rate(r["iters_per_sec"]), _fmt_rate(r["iters_per_cpu_sec"]),
                       f"{1e6 / _rate(r, True):.1f}", f"{r['macro_size']:,}", f"{r['micro_size']:,}",
                       f"{r['mean_match_set']:.1f}", f"{r['test_mae']:.4f}", f"{r['loadavg_before']:.2f}"])
-    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
     out = []
-    for j, l in enumerate(lines):
+    for j, row in enumerate(lines):
         out.append("  ".join(c.ljust(w) if i < 1 else c.rjust(w)
-                             for i, (c, w) in enumerate(zip(l, widths))).rstrip())
+                             for i, (c, w) in enumerate(zip(row, widths))).rstrip())
         if j == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)
@@ -313,7 +312,8 @@ def main(argv=None) -> int:
     print()
     print(note)
     print(f"load average (1, 5, 15 min): start {meta['loadavg_start']}, end {meta['loadavg_end']}")
-    print(f"\nrows written to {shown(a.out)}" + (f", plot to {shown(png)}" if plot(rows, png) else " (no matplotlib: no plot)"))
+    print(f"\nrows written to {shown(a.out)}" + (f", plot to {shown(png)}" if plot(rows,
+                                                                                   png) else " (no matplotlib: no plot)"))
     return 0
 
 

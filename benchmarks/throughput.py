@@ -160,10 +160,10 @@ def table(summary: list[dict]) -> str:
                       _fmt(s.get("speed_ratio"), "ratio"), _fmt(s.get("cpu_speed_ratio"), "ratio"),
                       _fmt(s.get("mae_ratio"), "ratio"),
                       _fmt(s.get("predict_ratio"), "ratio")])
-    widths = [max(len(l[i]) for l in lines) for i in range(len(head))]
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
     out = []
-    for j, l in enumerate(lines):
-        cells = [c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(l, widths))]
+    for j, row in enumerate(lines):
+        cells = [c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))]
         out.append("  ".join(cells).rstrip())
         if j == 0:
             out.append("  ".join("-" * w for w in widths))

@@ -72,10 +72,14 @@ def _mean(B, num, fit):
     return np.einsum("m,mij->ij", w / w.sum(), B)
 
 
-_MESSAGES = {_k.BAD_J: "maps contain NaN or infinite values", _k.BAD_NUM: "numerosity contains NaN or infinite values",
-             _k.BAD_FIT: "fitness contains NaN or infinite values", _k.BAD_POSTURE: "posture_deg contains NaN or infinite values",
-             _k.BAD_HAND: "hand contains NaN or infinite values", _k.BAD_GOAL: "goal contains NaN or infinite values",
-             _k.NEG_NUM: "numerosity must be non-negative with a positive sum", _k.NEG_FIT: "fitness must be non-negative"}
+_MESSAGES = {_k.BAD_J: "maps contain NaN or infinite values",
+             _k.BAD_NUM: "numerosity contains NaN or infinite values",
+             _k.BAD_FIT: "fitness contains NaN or infinite values",
+             _k.BAD_POSTURE: "posture_deg contains NaN or infinite values",
+             _k.BAD_HAND: "hand contains NaN or infinite values",
+             _k.BAD_GOAL: "goal contains NaN or infinite values",
+             _k.NEG_NUM: "numerosity must be non-negative with a positive sum",
+             _k.NEG_FIT: "fitness must be non-negative"}
 
 
 def _checked(maps, numerosity, fitness, posture_deg=None, hand=None, goal=None):

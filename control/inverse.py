@@ -13,7 +13,8 @@ norm is ``step_deg`` (1.8 degrees: "normalized to a total angular movement of 1.
 usable direction exists. Redundancy (Stalph & Butz, GPEM 2012): any controller may hold some joints
 still (``locked_joints``: their columns are removed before inverting and their command is exactly 0);
 the pseudo-inverse spends the rest of the null space on a secondary goal (``secondary``: away from the
-joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per call
+joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per
+call
 (``control._kernels``: closed forms for the paper's 2x3 maps, numba's linear algebra for any other
 shape); nothing here knows about XCSF or MuJoCo.
 """

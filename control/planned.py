@@ -55,7 +55,8 @@ class PlannedReach(Controller):
         self.always_plan = bool(always_plan)
         self.drift_tolerance = 3.0 * planner.radius if drift_tolerance is None else float(drift_tolerance)
         self.waypoint_tolerance_deg = self.step_deg if waypoint_tolerance_deg is None else float(waypoint_tolerance_deg)
-        for name, v in (("drift_tolerance", self.drift_tolerance), ("waypoint_tolerance_deg", self.waypoint_tolerance_deg)):
+        for name, v in (("drift_tolerance", self.drift_tolerance), ("waypoint_tolerance_deg",
+                                                                    self.waypoint_tolerance_deg)):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
         if not (isinstance(patience, int) and patience >= 1 and isinstance(max_plans, int) and max_plans >= 1):

@@ -41,9 +41,8 @@ from scipy.spatial import cKDTree
 
 from .inverse import Controller
 
-__all__ = ["PostureGraph", "Plan", "PosturePlanner", "ellipsoid_overlap_edges",
-           "box_overlap_edges", "neighbour_edges", "nearest_edges", "mean_jacobian", "edge_displacements", "integrate_hands", "shortest_paths",
-           "path_to"]
+__all__ = ["PostureGraph", "Plan", "PosturePlanner", "ellipsoid_overlap_edges", "box_overlap_edges", "neighbour_edges",
+           "nearest_edges", "mean_jacobian", "edge_displacements", "integrate_hands", "shortest_paths", "path_to"]
 
 _DEG = math.pi / 180.0
 #: Pairs per chunk of the overlap tests (bounds memory: ~ chunk * k * k floats at once).
@@ -345,7 +344,8 @@ class PosturePlanner:
         ranges = _array(joint_ranges_deg, "joint_ranges_deg", 2)
         n = graph.postures.shape[1]
         if ranges.shape != (n, 2) or np.any(ranges[:, 1] <= ranges[:, 0]):
-            raise ValueError(f"joint_ranges_deg must be ({n}, 2) [low, high] rows with low < high, got {ranges.tolist()}")
+            raise ValueError(f"joint_ranges_deg must be ({n}, 2) [low, high] rows with low < high, got "
+                             f"{ranges.tolist()}")
         for name, v in (("radius", radius), ("hand_weight", hand_weight), ("max_correction_deg", max_correction_deg)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")

@@ -21,11 +21,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from tasks import closed_loop, reaching  # noqa: E402
-
 from tasks.arm_spec import model_path
-
-from tasks.physics import load_physics
 from tasks.learned.forward import ArmForwardModel  # noqa: E402
+from tasks.physics import load_physics
 
 #: A relaxed posture of the 7-DOF arm: upper arm a little forward and out, elbow bent, wrist straight.
 COMFORT_7DOF = [20.0, 20.0, 0.0, 60.0, 0.0, 0.0, 5.0]
@@ -47,7 +45,8 @@ def main(argv=None):
     p.add_argument("--out", default="results/redundancy.json")
     a = p.parse_args(argv)
     rows = []
-    for name, comfort, model_file in (("arm_7dof.xml", COMFORT_7DOF, a.model7), ("arm_4dof.xml", COMFORT_4DOF, a.model4)):
+    for name, comfort, model_file in (("arm_7dof.xml", COMFORT_7DOF, a.model7), ("arm_4dof.xml", COMFORT_4DOF,
+                                                                                 a.model4)):
         path = model_path(name)
         physics = load_physics(path)
         ranges = physics.joint_ranges_deg()

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from tasks import render
-
 from tasks.physics import hand_positions, load_physics
 
 ROOT = Path(__file__).resolve().parents[1]

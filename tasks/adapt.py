@@ -28,9 +28,9 @@ import numpy as np
 
 from control.inverse import Controller, NoLocalModel
 from tasks import closed_loop, reaching
+from tasks.learned.forward import ArmForwardModel
 from tasks.methods import get_method
 from tasks.physics import ArmLike, ArmPhysics, load_physics
-from tasks.learned.forward import ArmForwardModel
 from tasks.reaching import DEFAULT_MAX_STEPS, ReachTest
 
 __all__ = ["SAMPLE_POSTURES", "Babbling", "MovementLearner", "is_fitted", "act_and_learn", "evaluate"]

@@ -10,7 +10,8 @@ program at the current posture:
 with a position-only ``FrameTask`` on the ``hand`` site (orientation cost 0; the target keeps the
 hand's current orientation, so the task error is the position error alone), a small ``PostureTask``
 toward the middle of the joint ranges (cost c), mink's ``ConfigurationLimit`` (a step may go at most
-``limit_gain`` of the way to a limit) and the QP solver ``daqp``. The result, in degrees, is rescaled to ``step_deg`` as every controller's command is
+``limit_gain`` of the way to a limit) and the QP solver ``daqp``. The result, in degrees, is rescaled to ``step_deg``
+as every controller's command is
 (``control.inverse.Controller``), so mink chooses the direction and the loop the step length.
 
 The controller keeps its own MjModel, MjData and mink ``Configuration`` (built from the arm's MJCF
@@ -23,7 +24,6 @@ runs in the sequential closed loop (``batched`` is False)::
 from __future__ import annotations
 
 import math
-import os
 
 import mink
 import mujoco
@@ -32,9 +32,9 @@ import qpsolvers
 
 from control.inverse import Controller
 from tasks import paper_arm
-from tasks.postures import finite_vector
 from tasks.arm_spec import HAND_SITE
 from tasks.physics import ArmPhysics
+from tasks.postures import finite_vector
 
 __all__ = ["MinkInverse", "POSTURE_SLACK_DEG"]
 

@@ -38,8 +38,16 @@ from tasks import paper_arm, reaching
 from tasks.feeds import Feed, feed_for
 from tasks.learned.base import ArmModel
 from tasks.methods import get_method
-from tasks.physics import (ArmLike, ArmPhysics, JointRefs, Plant, TrueKinematics, control_ranges, load_physics,
-                           true_kinematics)
+from tasks.physics import (
+    ArmLike,
+    ArmPhysics,
+    JointRefs,
+    Plant,
+    TrueKinematics,
+    control_ranges,
+    load_physics,
+    true_kinematics,
+)
 from tasks.plant_modes import PLANT_MODES
 from tasks.reaching import DEFAULT_MAX_STEPS, EpisodeRules, Episodes, ReachTest, unreachable_rows
 from tasks.results import format_table, make_record, summarise_records

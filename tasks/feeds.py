@@ -117,7 +117,8 @@ def feed_for(method: Method, model: Any, physics: ArmPhysics, kinematics: Kinema
     if isinstance(model, wanted):
         return ForwardFeed(model) if wanted is ArmForwardModel else InverseFeed(model)
     if isinstance(model, ArmModel):
-        raise ValueError(f"method {method.name!r}: {wrong_kind_message('the model', model.MODEL_KIND, method.model_kind)}")
+        why = wrong_kind_message("the model", model.MODEL_KIND, method.model_kind)
+        raise ValueError(f"method {method.name!r}: {why}")
     if isinstance(model, Feed):
         return model
     raise TypeError(f"method {method.name!r} is fed by a learned {method.model_kind} model ({wanted.__name__}) or a "

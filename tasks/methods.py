@@ -15,7 +15,8 @@ from typing import Mapping
 
 from control.context import ArmContext
 from control.inverse import Controller
-from control.methods import LEARNED, METHODS as CONTROL_METHODS, TRUE, Method
+from control.methods import LEARNED, TRUE, Method
+from control.methods import METHODS as CONTROL_METHODS
 
 __all__ = ["METHODS", "get_method", "needs_model_message"]
 

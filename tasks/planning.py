@@ -23,8 +23,15 @@ import numpy as np
 from control.context import ArmContext, Kinematics
 from control.inverse import OracleInverse, PseudoInverse
 from control.planned import PlannedReach
-from control.planning import (PostureGraph, PosturePlanner, box_overlap_edges, ellipsoid_overlap_edges, mean_jacobian,
-                              nearest_edges, neighbour_edges)
+from control.planning import (
+    PostureGraph,
+    PosturePlanner,
+    box_overlap_edges,
+    ellipsoid_overlap_edges,
+    mean_jacobian,
+    nearest_edges,
+    neighbour_edges,
+)
 from tasks.learned.forward import ArmForwardModel
 
 __all__ = ["learned_graph", "true_graph", "plan_controller", "plan_oracle_controller", "TRUE_NODES",

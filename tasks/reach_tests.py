@@ -30,14 +30,10 @@ from typing import Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tasks import reachability
-
-from tasks import paper_arm
-
-from tasks.physics import ArmLike, arm_physics, control_ranges, hand_positions
-
-from tasks.postures import RANGE_SLACK_DEG, finite_vector, shrink_ranges
+from tasks import paper_arm, reachability
 from tasks.arm_spec import ArmSpec
+from tasks.physics import ArmLike, arm_physics, control_ranges, hand_positions
+from tasks.postures import RANGE_SLACK_DEG, finite_vector, shrink_ranges
 from xcsf._files import unique_keys_hook
 
 __all__ = [

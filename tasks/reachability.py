@@ -26,9 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tasks import paper_arm
-
 from tasks.physics import ArmLike, ArmPhysics, utility_physics
-
 from tasks.postures import finite_vector
 
 __all__ = ["POOL_SIZE", "closest_postures", "closest_posture"]
@@ -121,7 +119,8 @@ def _pool(arm_key, ranges_bytes: bytes):
     return postures, cKDTree(kin.hands(postures))
 
 
-def closest_postures(goals: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16, iterations: int = 60,
+def closest_postures(goals: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLike | None = None,
+                     n_candidates: int = 16, iterations: int = 60,
                      chunk: int = 4096, stop_below: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For each of k goals (k, d): the posture (degrees) inside the ranges whose hand comes closest
     and that distance: (postures (k, n), distances (k,)). Method: the module docstring.

@@ -54,9 +54,24 @@ from tasks.arm_spec import SHIPPED_ARMS, ArmSpec, model_path
 from tasks.physics import ArmPhysics, JointRefs, load_physics
 from tasks.plant_modes import PLANT_MODES
 from tasks.postures import finite_vector
-from tasks.reach_tests import (DEFAULT_TEST_BORDER, SUCCESS_RADIUS, SUITE_SEED, SUITE_SIZE, ReachTest, check_test,
-                               closest_distances, level_tests, load_tests, random_tests, save_tests, success_radius,
-                               success_radius_or_default, suite_file, suite_tests, write_suite)
+from tasks.reach_tests import (
+    DEFAULT_TEST_BORDER,
+    SUCCESS_RADIUS,
+    SUITE_SEED,
+    SUITE_SIZE,
+    ReachTest,
+    check_test,
+    closest_distances,
+    level_tests,
+    load_tests,
+    random_tests,
+    save_tests,
+    success_radius,
+    success_radius_or_default,
+    suite_file,
+    suite_tests,
+    write_suite,
+)
 
 __all__ = [
     "SUCCESS_RADIUS",
@@ -137,7 +152,8 @@ def locked_joint_indices(locked: JointRefs, spec: ArmSpec) -> tuple[int, ...]:
     return tuple(sorted(out))
 
 
-def locked_unreachable(physics: ArmPhysics, start: ArrayLike, goal: ArrayLike, locked: tuple[int, ...], radius: float) -> bool:
+def locked_unreachable(physics: ArmPhysics, start: ArrayLike, goal: ArrayLike, locked: tuple[int, ...],
+                       radius: float) -> bool:
     """Whether ``goal`` is out of reach (by more than ``radius``) of an arm whose ``locked`` joints stay
     at their ``start`` angles: ``reachability.closest_posture`` with those ranges collapsed."""
     if not locked:
@@ -148,7 +164,8 @@ def locked_unreachable(physics: ArmPhysics, start: ArrayLike, goal: ArrayLike, l
     return dist > radius
 
 
-def decide_outcomes(distance: ArrayLike, still: ArrayLike, steps: ArrayLike, success_radius: float, max_steps: int) -> np.ndarray:
+def decide_outcomes(distance: ArrayLike, still: ArrayLike, steps: ArrayLike, success_radius: float,
+                    max_steps: int) -> np.ndarray:
     """The outcome of each episode after a step (or at the start), '' while it runs: 'reached' within
     the radius, else 'stalled' after ``STALL_STEPS`` still steps, else 'timeout' once ``max_steps``
     steps are spent. ``distance``, ``still`` (steps in a row without movement) and ``steps``: (n,)."""

@@ -17,9 +17,9 @@ from typing import Sequence
 
 import numpy as np
 
-from xcsf._files import write_json
 from tasks import metrics
 from tasks.reaching import OUTCOMES, ReachTest
+from xcsf._files import write_json
 
 __all__ = ["RESULTS_FORMAT", "RESULTS_VERSION", "make_record", "summarise_records", "format_table",
            "save_results", "load_results"]

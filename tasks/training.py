@@ -23,18 +23,14 @@ from typing import Callable
 import numpy as np
 
 from tasks import paper_arm
-
 from tasks.babbling import sample_training_data
-
-from tasks.physics import ArmLike, Plant, arm_physics, load_physics, utility_physics
-
-from tasks.plant_modes import PLANT_MODES
-
-from tasks.postures import denormalise_posture
-from tasks.learned.record import CONTEXT_RANGES_KEY, PAPER_ARM, record_arm
 from tasks.learned.base import JOINT_SCALE_DEG, ArmModel
 from tasks.learned.forward import ArmForwardModel
 from tasks.learned.inverse import INVERSE_EPS0, ArmInverseModel, hand_scale_of
+from tasks.learned.record import CONTEXT_RANGES_KEY, PAPER_ARM, record_arm
+from tasks.physics import ArmLike, Plant, arm_physics, load_physics, utility_physics
+from tasks.plant_modes import PLANT_MODES
+from tasks.postures import denormalise_posture
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
 

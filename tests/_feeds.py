@@ -1,6 +1,5 @@
 """Stand-in models for the closed-loop tests: a ``tasks.feeds.Feed`` made of one function of the
 posture (the match set it returns), the batch made of one call per posture."""
-import numpy as np
 
 from tasks.feeds import _stacked
 

@@ -10,8 +10,7 @@ import pytest
 from tasks import closed_loop, reaching
 from tasks.training import train_arm_model
 from tests import _ckpt_child as child
-from xcsf import XCSF
-from xcsf import evolution
+from xcsf import XCSF, evolution
 from xcsf.population import N_MACRO, N_MICRO, Population
 
 

@@ -8,7 +8,6 @@ import inspect
 from tests._helpers import ROOT
 from xcsf import XCSF
 
-
 LIBRARY = [p for d in ("xcsf", "control", "tasks") for p in sorted((ROOT / d).rglob("*.py"))]
 CLI_PACKAGE = ROOT / "tasks" / "cli"
 

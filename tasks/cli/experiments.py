@@ -32,16 +32,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-
 import os
+import sys
 
 # MuJoCo needs no GL context for these figures (Figure 7 is drawn by matplotlib)
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 from tasks.cli import arm_figures  # noqa: E402
-from tasks.cli._args import (Parser, UsageError, add_compaction_options, integer, renamed_option,  # noqa: E402
-                             run_command)
+from tasks.cli._args import Parser, UsageError, add_compaction_options, integer, renamed_option, run_command  # noqa: E402
 from tasks.experiments.compaction_compare import FIG2_CONFIGS, compare  # noqa: E402
 from tasks.experiments.function_runs import BACKENDS, RunSpec, aggregate, run_sweep  # noqa: E402
 from tasks.plots.functions import plot_figure1, plot_figure2, plot_figure3  # noqa: E402

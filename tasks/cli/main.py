@@ -10,7 +10,8 @@ Subcommands (``xcsf-arm <command> --help`` for every option):
   iteration) and ends with the model an uninterrupted run would have given, bit for bit.
   ``--inverse`` learns the direct inverse model instead (joint change from hand change), for
   ``--method inverse-xcsf``.
-- ``reach --model MODEL --method {zero,transpose,pinv,oracle,mink,plan,plan-oracle,inverse-xcsf} --test-border B [--tests FILE] --out RESULTS.json``:
+- ``reach --model MODEL --method {zero,transpose,pinv,oracle,mink,plan,plan-oracle,inverse-xcsf} --test-border B
+[--tests FILE] --out RESULTS.json``:
   runs the 78 tests (or the tests of FILE, a JSON list of {"start": [deg x3], "goal": [x, y]}),
   prints the summary table, writes the results JSON. ``oracle`` needs no model.
 - ``demo``: the README's main job: trains on defaults, runs the 78 tests at test border 0.3 with
@@ -34,9 +35,19 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import time
 from pathlib import Path
 
-from tasks.cli import adapt as adapt_cli, render as render_cli
-from tasks.cli._args import (Parser, UsageError, add_arm_option, add_compaction_options, border, degrees, fail,
-                             integer, run_command)
+from tasks.cli import adapt as adapt_cli
+from tasks.cli import render as render_cli
+from tasks.cli._args import (
+    Parser,
+    UsageError,
+    add_arm_option,
+    add_compaction_options,
+    border,
+    degrees,
+    fail,
+    integer,
+    run_command,
+)
 from tasks.cli._inputs import arm_for, arm_name, load_model_for
 from tasks.methods import METHODS
 from tasks.plant_modes import PLANT_MODES
@@ -160,9 +171,8 @@ def _compaction_kwargs(a) -> dict:
 
 
 def cmd_train(a) -> int:
-    from tasks.training import prediction_error, train_arm_model
-
     from tasks.learned.record import SIDECAR_SUFFIX
+    from tasks.training import prediction_error, train_arm_model
 
     if a.out == "-":
         raise UsageError("--out -: a model file is binary, not JSON; give a file name")
@@ -311,9 +321,9 @@ def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
 
 def cmd_demo(a) -> int:
     from tasks import reaching
-    from tasks.training import prediction_error, train_arm_model
     from tasks.closed_loop import run_suite
     from tasks.results import format_table, save_results
+    from tasks.training import prediction_error, train_arm_model
     from xcsf._files import write_json
 
     out_dir = _out_folder(a.out_dir, "--out-dir")

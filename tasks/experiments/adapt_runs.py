@@ -32,14 +32,11 @@ from typing import Sequence
 
 import numpy as np
 
-from tasks import adapt, reaching, training
-
-from tasks import paper_arm
-
-from tasks.physics import ArmLike, arm_physics, load_physics
+from tasks import adapt, paper_arm, reaching, training
 from tasks.body_change import parse_change, write_changed_arm
-from tasks.learned.forward import ArmForwardModel
 from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
+from tasks.learned.forward import ArmForwardModel
+from tasks.physics import ArmLike, arm_physics, load_physics
 from xcsf._files import write_json
 from xcsf.retune import set_learning_params
 

@@ -110,9 +110,8 @@ def _arm_entry(config: dict, arm) -> dict:
     only for arms other than the paper's, so that the paper's runs keep their file names."""
     if arm is not None:
         from tasks import paper_arm
-        from tasks.arm_spec import model_path
-        from tasks.physics import arm_physics
         from tasks.learned.record import record_arm
+        from tasks.physics import arm_physics
 
         physics = arm_physics(arm)
         if not paper_arm.is_paper_arm(physics.spec):
@@ -124,9 +123,7 @@ def _arm_of(config: dict):
     """The arm of a run's configuration: a path, or None for the paper's."""
     if "arm" not in config:
         return None
-    from tasks import paper_arm
     from tasks.arm_spec import model_path
-    from tasks.physics import arm_physics
 
     path = Path(config["arm"])
     return path if path.is_absolute() else model_path(path.name)
@@ -241,9 +238,9 @@ def run_fig4(spec: dict) -> dict:
 
 def run_fig56(spec: dict) -> dict:
     """Trains one model, pausing every ``eval_every`` iterations to run the reaching suites."""
-    from tasks.training import continue_training, make_arm_model, sample_rng
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_suite
+    from tasks.reaching import suite_tests
+    from tasks.training import continue_training, make_arm_model, sample_rng
 
     c = spec["config"]
     seed = spec["seed"]

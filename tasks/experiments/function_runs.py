@@ -202,7 +202,7 @@ def run_branches(spec: RunSpec, compactions=None) -> list:
     evaluation point (otherwise each kind runs from the start)."""
     if isinstance(spec, dict):
         spec = RunSpec.from_dict(spec)
-    from xcsf.retune import set_learning_params   # imported here: remote workers import it on first use
+    from xcsf.retune import set_learning_params  # imported here: remote workers import it on first use
 
     stops = set(range(spec.eval_every, spec.iterations + 1, spec.eval_every))
     stops |= {spec.iterations} | set(spec.snapshots)
@@ -312,10 +312,10 @@ def _load_existing(spec: RunSpec, path: Path) -> Optional[dict]:
         with open(path) as fh:
             rec = json.load(fh)
     except (OSError, ValueError) as exc:
-        warnings.warn(f"ignoring unreadable run file {path} ({exc}); it will be recomputed")
+        warnings.warn(f"ignoring unreadable run file {path} ({exc}); it will be recomputed", stacklevel=2)
         return None
     if not isinstance(rec, dict) or rec.get("spec") != spec.to_dict() or "curves" not in rec:
-        warnings.warn(f"run file {path} does not hold this spec; it will be recomputed")
+        warnings.warn(f"run file {path} does not hold this spec; it will be recomputed", stacklevel=2)
         return None
     return rec
 

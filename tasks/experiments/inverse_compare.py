@@ -20,17 +20,15 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np  # noqa: E402
 
-from tasks import reaching  # noqa: E402
-
-from tasks import paper_arm
-
+from tasks import (
+    paper_arm,
+    reaching,  # noqa: E402
+)
 from tasks.babbling import sample_training_data
-
-from tasks.physics import Plant, arm_physics, control_ranges, load_physics, utility_physics
-
-from tasks.postures import denormalise_posture
 from tasks.closed_loop import run_suite  # noqa: E402
 from tasks.learned.inverse import noise_floor  # noqa: E402
+from tasks.physics import Plant, arm_physics, control_ranges, load_physics, utility_physics
+from tasks.postures import denormalise_posture
 from tasks.results import format_table  # noqa: E402
 from tasks.training import continue_training, make_arm_model, prediction_error, sample_rng  # noqa: E402
 

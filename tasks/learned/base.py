@@ -16,9 +16,22 @@ from numpy.typing import ArrayLike
 
 from tasks.arm_spec import ArmSpec, model_path
 from tasks.babbling import MAX_TRAINING_CHANGE_DEG
-from tasks.learned.record import (CONTEXT_RANGES_KEY, FORWARD_FORMAT, FORWARD_VERSION, METADATA_KEY, PAPER_ARM,
-                                  SIDECAR_SUFFIX, ModelLoadError, check_arm_entry, check_arm_record, kind_of_entry,
-                                  legacy_sidecar, read_arm_file, sidecar_path, wrong_kind_message)
+from tasks.learned.record import (
+    CONTEXT_RANGES_KEY,
+    FORWARD_FORMAT,
+    FORWARD_VERSION,
+    METADATA_KEY,
+    PAPER_ARM,
+    SIDECAR_SUFFIX,
+    ModelLoadError,
+    check_arm_entry,
+    check_arm_record,
+    kind_of_entry,
+    legacy_sidecar,
+    read_arm_file,
+    sidecar_path,
+    wrong_kind_message,
+)
 from xcsf import XCSF
 from xcsf._files import jsonable
 

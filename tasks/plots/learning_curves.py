@@ -36,7 +36,8 @@ def plot_fig4(agg: dict, path) -> None:
     for ax, (total, comp), letter in zip(axes[0], configs, "abcdefgh"):
         ax2 = ax.twinx()
         handles = []
-        for i, c in enumerate(sorted((c for c in agg["curves"] if (c["iterations_total"], c["compaction"]) == (total, comp)),
+        for i, c in enumerate(sorted((c for c in agg["curves"] if (c["iterations_total"], c["compaction"]) == (total,
+                                                                                                               comp)),
                                      key=lambda c: c["train_border"])):
             x = np.array(c["iterations"]) / 1000.0
             colour = f"C{i}"

@@ -390,8 +390,8 @@ def iter_trajectory_frames(trajectory_deg, goal, test_index=None, fps: float = 3
 
 def _checked_trajectory(physics, trajectory_deg, goal, hand_path, stride):
     """(postures (T, n), goal (d,), hand path (T, d)) checked against the arm, or ValueError."""
-    from tasks.postures import finite_vector
     from tasks.physics import hand_positions
+    from tasks.postures import finite_vector
 
     traj = _trajectory(trajectory_deg, physics)
     dims = physics.spec.hand_dims

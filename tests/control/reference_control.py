@@ -4,8 +4,8 @@ runs (``test_suite.py``)."""
 
 import numpy as np
 
-from tests.control._arms import PAPER_RANGES as RANGES
 from control import PseudoInverse, TransposeInverse, ZeroJointInverse
+from tests.control._arms import PAPER_RANGES as RANGES
 
 
 def reference_zero(J, num, d, zero, tol=1e-9):

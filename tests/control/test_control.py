@@ -3,12 +3,7 @@ import itertools
 import numpy as np
 import pytest
 
-from control.methods import METHODS
-from tests.control._arms import PAPER_RANGES as RANGES, make_controller
-
-#: control's methods on forward maps (inverse-xcsf takes inverse maps: test_direct_inverse)
-CONTROL_METHODS = [n for n, m in METHODS.items() if m.model_kind != "inverse"]
-from control import (  # noqa: E402
+from control import (
     NoLocalModel,
     OracleInverse,
     PseudoInverse,
@@ -16,9 +11,14 @@ from control import (  # noqa: E402
     ZeroJointInverse,
     step_direction,
 )
+from control.methods import METHODS
 from tasks.metrics import path_efficiency
-
+from tests.control._arms import PAPER_RANGES as RANGES
+from tests.control._arms import make_controller
 from tests.control.reference_control import reference_pinv, reference_zero
+
+#: control's methods on forward maps (inverse-xcsf takes inverse maps: test_direct_inverse)
+CONTROL_METHODS = [n for n, m in METHODS.items() if m.model_kind != "inverse"]
 
 LIMBS = np.array([1.4, 1.4, 0.8])
 
@@ -259,7 +259,7 @@ def test_transpose_closed_form_on_the_arm_jacobian():
     for q, g in itertools.product(POSTURES, GOALS):
         J, num, fit = match_set(q)
         d = g - fk(q)
-        for units, W in (("radian", J), ("degree", J * np.pi / 180)):
+        for W in (J, J * np.pi / 180):  # radians, degrees
             assert_rows_close(TransposeInverse.iterate(W, d, 0.05, 100),
                               TransposeInverse.iterate_reference(W, d, 0.05, 100), 1e-9)
 
@@ -283,7 +283,8 @@ def limit_proximity(q):
 @pytest.mark.parametrize("q", [[30.0, 145.0, 70.0], [30.0, 5.0, 70.0], [30.0, 60.0, -5.0]])
 def test_null_space_moves_away_from_limit_without_changing_hand_motion(q):
     q = np.array(q)
-    with_ns, without = PseudoInverse(null_gain=2.0, joint_ranges_deg=RANGES), PseudoInverse(null_gain=0.0, joint_ranges_deg=RANGES)
+    with_ns, without = PseudoInverse(null_gain=2.0, joint_ranges_deg=RANGES), PseudoInverse(null_gain=0.0,
+                                                                                            joint_ranges_deg=RANGES)
     for goal in (fk(q) + [0.3, 0.3], fk(q) + [-0.3, 0.2], fk(q) + [0.1, -0.4]):
         args = (jac(q)[None], np.ones(1), np.ones(1), q, fk(q), goal)
         diff = np.radians(with_ns.raw_command(*args) - without.raw_command(*args))
@@ -403,7 +404,8 @@ def test_pinv_kernel_null_space_projection_of_rank_one_and_zero_maps():
 
 
 COMFORT = {"secondary": "posture", "posture_goal_deg": [45.0, 90.0, 60.0]}
-BATCH_CASES = [(name, {}) for name in CONTROL_METHODS] + [(name, {"locked_joints": (1,)}) for name in CONTROL_METHODS] + [
+BATCH_CASES = [(name, {}) for name in CONTROL_METHODS] + [(name, {"locked_joints": (1,
+                                                                                    )}) for name in CONTROL_METHODS] + [
     (name, kw) for name in ("pinv", "oracle")
     for kw in (COMFORT, {"secondary": "none"}, {**COMFORT, "locked_joints": (0,)}, {"locked_joints": (0, 2)})]
 

@@ -35,7 +35,8 @@ def test_exact_inverse_maps_give_the_undamped_pseudo_inverse_command(q, gain):
     # B = pinv(J): B d is pinv(J) d and I - B B^+ is pinv's null-space projector I - J^+ J
     args = good(q)
     u = call(LocalInverse(null_gain=gain, joint_ranges_deg=RANGES), args)
-    ref = PseudoInverse(damping=0.0, null_gain=gain, joint_ranges_deg=RANGES)(jacobian(q)[None], np.ones(1), np.ones(1), q, args["hand"],
+    ref = PseudoInverse(damping=0.0, null_gain=gain, joint_ranges_deg=RANGES)(jacobian(q)[None], np.ones(1),
+                                                                              np.ones(1), q, args["hand"],
                                                      args["goal"])
     np.testing.assert_allclose(u, ref, rtol=1e-9, atol=1e-12)
     assert np.linalg.norm(u) == pytest.approx(1.8)
@@ -43,7 +44,8 @@ def test_exact_inverse_maps_give_the_undamped_pseudo_inverse_command(q, gain):
 
 def test_mean_map_weights_by_fitness():
     B1, B2 = np.ones((3, 2)), 3 * np.ones((3, 2))
-    mean = LocalInverse(joint_ranges_deg=RANGES).mean_map(np.stack([B1, B2]), np.array([5.0, 1.0]), np.array([1.0, 3.0]))
+    mean = LocalInverse(joint_ranges_deg=RANGES).mean_map(np.stack([B1, B2]), np.array([5.0, 1.0]), np.array([1.0,
+                                                                                                              3.0]))
     np.testing.assert_allclose(mean, 2.5 * np.ones((3, 2)))   # (1*1 + 3*3) / 4: fitness, not numerosity
 
 
@@ -70,9 +72,11 @@ def test_bad_input_raises_value_error_naming_it(field, value, word):
 
 def test_empty_match_set_and_locked_joints_are_refused():
     with pytest.raises(NoLocalModel):
-        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.zeros((0, 3, 2)), "numerosity": np.zeros(0),
+        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.zeros((0, 3, 2)),
+                                                     "numerosity": np.zeros(0),
                               "fitness": np.zeros(0)})
     with pytest.raises(ValueError, match="cannot hold joints still"):
         LocalInverse(locked_joints=(1,), joint_ranges_deg=RANGES)
     with pytest.raises(ValueError, match="joint_ranges_deg"):
-        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.ones((1, 4, 2)), "posture_deg": np.ones(4)})
+        call(LocalInverse(joint_ranges_deg=RANGES), {**good(POSTURES[0]), "maps": np.ones((1, 4, 2)),
+                                                     "posture_deg": np.ones(4)})

@@ -8,8 +8,17 @@ import pytest
 
 from control.inverse import OracleInverse
 from control.planned import PlannedReach
-from control.planning import (PostureGraph, PosturePlanner, box_overlap_edges, ellipsoid_overlap_edges,
-                              integrate_hands, nearest_edges, neighbour_edges, path_to, shortest_paths)
+from control.planning import (
+    PostureGraph,
+    PosturePlanner,
+    box_overlap_edges,
+    ellipsoid_overlap_edges,
+    integrate_hands,
+    nearest_edges,
+    neighbour_edges,
+    path_to,
+    shortest_paths,
+)
 
 
 def _random_ellipsoids(rng, n, k):
@@ -51,7 +60,8 @@ def test_ellipsoid_overlap_matches_brute_force(k):
     assert not (edges & (all_pairs - maybe))
     # given candidate pairs, it tests those only
     some = np.array(sorted(maybe))[:5]
-    assert {tuple(e) for e in ellipsoid_overlap_edges(centres, axes, candidates=some).tolist()} <= set(map(tuple, some.tolist()))
+    assert {tuple(e) for e in ellipsoid_overlap_edges(centres, axes, candidates=some).tolist()} <= set(map(tuple,
+                                                                                                           some.tolist()))
 
 
 def test_box_overlap_is_the_interval_test():
@@ -172,7 +182,8 @@ def test_where_greedy_reaches_the_plan_method_is_greedy(arm_planner):
     greedy, planned = OracleInverse(joint_ranges_deg=RANGES), PlannedReach(arm_planner)
     planned.reset()
     q, h = start, fk(start)[0]
-    assert np.array_equal(planned(jac(q), np.ones(1), np.ones(1), q, h, goal), greedy(jac(q), np.ones(1), np.ones(1), q, h, goal))
+    assert np.array_equal(planned(jac(q), np.ones(1), np.ones(1), q, h, goal), greedy(jac(q), np.ones(1), np.ones(1),
+                                                                                      q, h, goal))
     assert not planned.episode_info()["detour"]
     forced = PlannedReach(arm_planner, always_plan=True)
     assert _run(forced, start, goal)[0] and forced.episode_info()["detour"]
@@ -220,7 +231,8 @@ def test_drift_off_the_plan_is_replanned_from_the_observed_hand():
     wrong = lambda p: 1.15 * jac(p)  # noqa: E731
     graph = PostureGraph.build(q, wrong(q), neighbour_edges((q - RANGES[:, 0]) / np.ptp(RANGES, axis=1), 10))
     one = np.ones(1)
-    planner = PosturePlanner(graph, lambda p: (wrong(p), one, one), OracleInverse(joint_ranges_deg=RANGES), RANGES, 0.05)
+    planner = PosturePlanner(graph, lambda p: (wrong(p), one, one), OracleInverse(joint_ranges_deg=RANGES), RANGES,
+                             0.05)
     start, goal = np.array([129.0, 75.0, 70.0]), fk([-39.0, 15.0, 6.0])[0]
     controller = PlannedReach(planner)
     controller.reset()

@@ -2,7 +2,6 @@
 (``secondary=``) of the pseudo-inverse and the locked joints (``locked_joints=``) of every
 controller, on synthetic chains with analytic kinematics written here (no MuJoCo): planar chains
 of 3 and 5 links and a 3-D chain (a base yaw and four pitch joints)."""
-import itertools
 
 import numpy as np
 import pytest
@@ -161,7 +160,8 @@ def test_posture_commands_are_positively_homogeneous_in_the_wanted_change():
         d = rng.normal(size=chain.d)
         raw = ctl.raw_command(J, num, fit, q, np.zeros(chain.d), d)
         np.testing.assert_allclose(ctl.raw_command(J, num, fit, q, np.zeros(chain.d), 3.5 * d), 3.5 * raw, rtol=1e-12)
-        np.testing.assert_allclose(ctl(J, num, fit, q, np.zeros(chain.d), 0.01 * d), ctl(J, num, fit, q, np.zeros(chain.d), d),
+        np.testing.assert_allclose(ctl(J, num, fit, q, np.zeros(chain.d), 0.01 * d), ctl(J, num, fit, q,
+                                                                                         np.zeros(chain.d), d),
                                    rtol=1e-12)
 
 
@@ -269,7 +269,8 @@ def test_closed_loop_keeps_a_locked_joint_still_and_reaches_what_the_others_can(
     for _ in range(10):
         start = inside(chain, rng, border=0.15)
         target = start.copy()
-        target[free] = np.clip(start + rng.uniform(-40, 40, chain.n), chain.ranges[:, 0] + pad, chain.ranges[:, 1] - pad)[free]
+        lo, hi = chain.ranges[:, 0] + pad, chain.ranges[:, 1] - pad
+        target[free] = np.clip(start + rng.uniform(-40, 40, chain.n), lo, hi)[free]
         ok, q, visited = closed_loop(chain, ctl, start, chain.fk(target), max_steps=1000, radius=0.05)
         assert np.all(visited[:, locked] == start[locked])
         assert ok
@@ -367,11 +368,14 @@ def test_zero_joint_with_locks_that_leave_no_square_system_names_the_other_metho
     args = (*noisy_match_set(chain, q, rng), q, chain.fk(q), chain.fk(q) + 0.1)
     for locked in ((2,), (0, 1, 2, 3)):
         f = 5 - len(locked)
-        with pytest.raises(ValueError, match=fr"n=5 joints, {f} free with locked_joints=.*d=2: use 'transpose' or 'pinv'"):
+        with pytest.raises(ValueError,
+                           match=fr"n=5 joints, {f} free with locked_joints=.*d=2: use 'transpose' or 'pinv'"):
             ZeroJointInverse(locked_joints=locked)(*args)
 
 
 def test_secondary_gradient_checks_the_posture():
     with pytest.raises(ValueError, match=r"posture_deg must have shape \(3,\)"):
         PseudoInverse(joint_ranges_deg=PAPER_RANGES).secondary_gradient([1.0, 2.0])
-    np.testing.assert_array_equal(PseudoInverse(secondary="none", joint_ranges_deg=PAPER_RANGES).secondary_gradient([1.0, 2.0, 3.0]), np.zeros(3))
+    np.testing.assert_array_equal(PseudoInverse(secondary="none",
+                                                joint_ranges_deg=PAPER_RANGES).secondary_gradient([1.0, 2.0,
+                                                                                                   3.0]), np.zeros(3))

@@ -10,22 +10,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import adapt, reaching, training
-
-from tasks import paper_arm
-
-from tasks.arm_spec import model_path
-
+from tasks import adapt, paper_arm, reaching, training
+from tasks.arm_spec import ArmSpec, model_path
 from tasks.babbling import sample_training_data
-
-from tasks.physics import Plant, hand_positions, load_physics
-
-from tasks.postures import denormalise_posture, normalise_posture
-from tasks.arm_spec import ArmSpec
 from tasks.body_change import parse_change, write_changed_arm
 from tasks.cli.main import main
-from tasks.learned.record import CONTEXT_RANGES_KEY
 from tasks.learned.forward import ArmForwardModel
+from tasks.learned.record import CONTEXT_RANGES_KEY
+from tasks.physics import Plant, hand_positions, load_physics
+from tasks.postures import denormalise_posture, normalise_posture
 from xcsf.retune import set_learning_params
 
 PAPER = paper_arm.MODEL_PATH
@@ -79,7 +72,8 @@ def test_a_range_change_narrows_the_joint_and_its_servo_about_the_centre(tmp_pat
     explicit = tmp_path / "explicit.xml"  # a servo with its own control range (radians), none inherited
     explicit.write_text(PAPER.read_text().replace('<position kp="6400" inheritrange="1"/>', '<position kp="6400"/>')
                         .replace('<position name="elbow" joint="elbow" class="elbow"/>',
-                                 '<position name="elbow" joint="elbow" class="elbow" ctrlrange="0 2.6179938779914944"/>'))
+                                 '<position name="elbow" joint="elbow" class="elbow" '
+                                 'ctrlrange="0 2.6179938779914944"/>'))
     m = mujoco.MjModel.from_xml_path(str(write_changed_arm(explicit, ["range:elbow:0.5"], tmp_path / "c2.xml")))
     np.testing.assert_allclose(np.degrees(m.actuator_ctrlrange[1]), [37.5, 112.5], atol=1e-9)
     physics = load_physics(path)  # the plant keeps the arm inside the new range
@@ -152,7 +146,8 @@ def test_learn_scales_movements_as_training_scales_its_samples(base):
     one, two = (ArmForwardModel(_copy(base.xcsf), base.joint_scale_deg, base.info, base.arm_record)
                 for _ in range(2))
     errors = one.learn(postures, change, hand)
-    two.xcsf.partial_fit(change / two.joint_scale_deg, hand, context=normalise_posture(postures, paper_arm.JOINT_RANGES_DEG))
+    two.xcsf.partial_fit(change / two.joint_scale_deg, hand, context=normalise_posture(postures,
+                                                                                       paper_arm.JOINT_RANGES_DEG))
     np.testing.assert_array_equal(errors, two.xcsf.train_errors_)
     np.testing.assert_array_equal(one.xcsf.classifiers()["weights"], two.xcsf.classifiers()["weights"])
     with pytest.raises(ValueError, match="hand changes"):
@@ -266,7 +261,8 @@ def test_the_arm_practises_on_the_suite_or_on_random_tests_of_the_changed_body(t
     suite = adapt_runs.changed_suite(None, path, 0.3)
     paper = reaching.suite_tests(0.3)
     assert len(suite) == 78 and all(np.allclose(a.start, b.start, rtol=0, atol=1e-9) for a, b in zip(suite, paper))
-    np.testing.assert_allclose(suite[0].goal, _planar_hand(suite[0].goal_posture, np.array([1.4, 1.4, 1.1])), atol=1e-12)
+    np.testing.assert_allclose(suite[0].goal, _planar_hand(suite[0].goal_posture, np.array([1.4, 1.4, 1.1])),
+                               atol=1e-12)
     assert adapt_runs.practice_tests("suite", suite, path, 0.3, 0) is suite
     practice = adapt_runs.practice_tests("random", suite, path, 0.3, 0)
     assert len(practice) == adapt_runs.PRACTICE_SIZE

@@ -9,15 +9,13 @@ import numpy as np
 import pytest
 
 from control.inverse import OracleInverse
-from tasks import reaching
-from tasks import paper_arm
-from tasks.arm_spec import model_path
-from tasks.physics import hand_positions, load_physics
-from tasks.postures import shrink_ranges
+from tasks import paper_arm, reaching
 from tasks.anchors import POSTURE_SLACK_DEG, MinkInverse
-from tasks.arm_spec import ArmFileError, ArmSpec
+from tasks.arm_spec import ArmSpec, model_path
 from tasks.closed_loop import run_episode, run_suite
 from tasks.feeds import TrueFeed
+from tasks.physics import hand_positions, load_physics
+from tasks.postures import shrink_ranges
 
 
 class Recorder:
@@ -94,7 +92,8 @@ def test_a_far_goal_is_asked_for_one_lookahead_at_a_time(paper_mink):
     np.testing.assert_allclose(far, near, rtol=1e-9, atol=1e-12)
     assert paper_mink.last_progress == pytest.approx(1.0, abs=0.02)  # the QP's step gets the hand there
     whole_way = MinkInverse(load_physics(paper_arm.MODEL_PATH), lookahead=math.inf)
-    assert np.linalg.norm(whole_way.raw_command(None, None, None, posture, hand, hand + 2.0 * way)) > 5 * np.linalg.norm(far)
+    assert np.linalg.norm(whole_way.raw_command(None, None, None, posture, hand,
+                                                hand + 2.0 * way)) > 5 * np.linalg.norm(far)
 
 
 def test_with_the_goal_at_hand_the_redundant_joints_turn_toward_the_middle_of_their_ranges():
@@ -137,7 +136,8 @@ def test_a_joint_at_its_limit_is_not_pushed_through_it():
     hand = hand_positions(posture[None])[0]
     turn = math.radians(20.0)
     goal = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]) @ hand
-    limited = MinkInverse(load_physics(paper_arm.MODEL_PATH), posture_cost=0.0)  # no pull toward the middle: the limit alone
+    limited = MinkInverse(load_physics(paper_arm.MODEL_PATH),
+                          posture_cost=0.0)  # no pull toward the middle: the limit alone
     u = limited.raw_command(None, None, None, posture, hand, goal)
     free = MinkInverse(load_physics(paper_arm.MODEL_PATH), posture_cost=0.0)
     free.limits = []
@@ -179,7 +179,8 @@ def _random_reaching(path, controller, n, max_steps, rng):
 
 
 # measured (20 pairs, seed 7, 200 steps): arm_4dof mink 0.55, oracle 0.6; arm_7dof mink 0.9, oracle 0.85
-# (100 pairs, seed 0, 300 steps: arm_4dof mink 0.60, oracle 0.60; arm_7dof mink 0.96, oracle 0.97). The 4-DOF failures are starts with the
+# (100 pairs, seed 0, 300 steps: arm_4dof mink 0.60, oracle 0.60; arm_7dof mink 0.96, oracle 0.97). The 4-DOF failures
+# are starts with the
 # hand behind the shoulder and the goal in front: both controllers turn the yaw joint into its limit
 # instead of lifting the hand over the top, a local minimum of the distance within the limits.
 @pytest.mark.parametrize("name, floor", [("arm_4dof.xml", 0.5), ("arm_7dof.xml", 0.8)])
@@ -249,7 +250,8 @@ def test_mink_is_built_on_an_arm_physics():
     ({"lookahead": 0.0}, "lookahead must be a positive number"), ({"damping": -1.0}, "damping must be a non-neg"),
     ({"damping": math.inf}, "damping must be finite"), ({"min_progress": float("nan")}, "min_progress must be"),
     ({"dt": 0.0}, "dt must be a positive"), ({"dt": "one"}, "dt must be a number"),
-    ({"limit_gain": 1.5}, r"limit_gain must be in \(0, 1\]"), ({"posture_gain": -0.1}, r"posture_gain must be in \[0, 1\]"),
+    ({"limit_gain": 1.5}, r"limit_gain must be in \(0, 1\]"), ({"posture_gain": -0.1},
+                                                               r"posture_gain must be in \[0, 1\]"),
     ({"solver": "gurobi"}, "'gurobi' is not installed"), ({"step_deg": 0.0}, "step_deg must be a positive"),
 ])
 def test_bad_parameters_are_refused(kwargs, problem):

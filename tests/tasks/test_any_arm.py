@@ -9,17 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import closed_loop, reachability, reaching
-
-from tasks import paper_arm
-
-from tasks.arm_spec import model_path
-
-from tasks.physics import hand_positions, load_physics
-
-from tasks.postures import shrink_ranges
-from tasks.arm_spec import ArmSpec
+from tasks import closed_loop, paper_arm, reachability, reaching
+from tasks.arm_spec import ArmSpec, model_path
 from tasks.learned.forward import ArmForwardModel
+from tasks.physics import hand_positions, load_physics
+from tasks.postures import shrink_ranges
 from tasks.training import train_arm_model
 
 ARM4 = model_path("arm_4dof.xml")
@@ -319,7 +313,8 @@ def test_commands_take_an_arm_and_find_a_models_arm(tmp_path, capsys):
     assert [s["method"] for s in json.loads(table.read_text())["summaries"]] == ["pinv", "oracle"]
     capsys.readouterr()
     for argv, words in (
-            (["reach", "--arm", "nosuch", "--method", "oracle", "--out", str(tmp_path / "x.json")], "not a shipped arm"),
+            (["reach", "--arm", "nosuch", "--method", "oracle", "--out", str(tmp_path / "x.json")],
+             "not a shipped arm"),
             (["reach", "--arm", "arm_4dof", "--method", "oracle", "--lock-joint", "knee", "--out",
               str(tmp_path / "x.json")], "cannot lock joint 'knee'"),
             (["reach", "--model", str(model), "--arm", "arm_7dof", "--method", "pinv", "--out",

@@ -4,14 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from tasks import reachability
-
-from tasks import paper_arm
-
+from tasks import paper_arm, reachability
 from tasks.babbling import sample_training_data
-
 from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
-
 from tasks.postures import denormalise_posture, normalise_posture, shrink_ranges, validate_posture
 
 SPEC_RANGES = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])
@@ -299,7 +294,8 @@ def test_sample_training_data_with_dynamic_plant():
         5, 0.1, np.random.default_rng(2), plant=Plant("dynamic"))
     start = denormalise_posture(context, SPEC_RANGES)
     assert np.abs(change).max() <= 0.18 + 0.01
-    np.testing.assert_allclose(hand_change, paper_arm.forward_kinematics(start + change) - paper_arm.forward_kinematics(start),
+    np.testing.assert_allclose(hand_change,
+                               paper_arm.forward_kinematics(start + change) - paper_arm.forward_kinematics(start),
                                atol=1e-9)
 
 

@@ -4,15 +4,10 @@ import numpy as np
 import pytest
 
 from tasks import paper_arm
-
-from tasks.arm_spec import model_path
-
+from tasks.arm_spec import ArmFileError, ArmSpec, model_path
 from tasks.babbling import sample_training_data
-
 from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
-
 from tasks.postures import denormalise_posture
-from tasks.arm_spec import ArmFileError, ArmSpec
 
 
 def _write(tmp_path, body, name="a.xml", compiler='angle="degree"'):
@@ -83,7 +78,8 @@ def test_a_tilted_axis_makes_the_hand_space_3d(tmp_path):
      "'j2' is a slide joint"),
     ('<body name="b"><freejoint name="float"/><geom size="0.1"/>' + HAND + '</body>', "'float' is a free joint"),
     (CHAIN.format(tip=HAND).replace(' range="0 90"', ' limited="false"'), "hinge 'j2' has no range"),
-    (CHAIN.format(tip=HAND) + '<body name="other"><joint name="j3" type="hinge" range="0 10"/><geom size="0.1"/></body>',
+    (CHAIN.format(tip=HAND) + '<body name="other"><joint name="j3" type="hinge" range="0 10"/>'
+                              '<geom size="0.1"/></body>',
      "'j3' is not on the body of 'j2'"),
     ('<site name="hand"/>' + CHAIN.format(tip=""), "not on the last joint's body"),
     ('<geom size="0.1"/><site name="hand"/>', "no joints"),

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tasks.physics import hand_positions
 from tasks.cli import experiments as experiments_cli
 from tasks.cli.main import main
 from tasks.learned.forward import ArmForwardModel
 from tasks.learned.record import sidecar_path
-from tasks.training import train_arm_model
+from tasks.physics import hand_positions
 from tasks.reaching import random_tests, save_tests
+from tasks.training import train_arm_model
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -88,7 +88,8 @@ def test_the_compaction_kind_reaches_the_model_and_the_figure_runs(tmp_path, cap
 
     a = experiments_cli.build_parser().parse_args(["figure4", "--compaction", "accurate-ga"])
     assert a.compaction == "accurate-ga" and experiments_cli.build_parser().parse_args(["figure56"]).compaction is None
-    names = {fig4_specs(1, xcsf_kwargs=kw)[0]["name"] for kw in (None, {"compaction": "matching"}, {"compaction": "closest"})}
+    names = {fig4_specs(1, xcsf_kwargs=kw)[0]["name"] for kw in (None, {"compaction": "matching"},
+                                                                 {"compaction": "closest"})}
     assert len(names) == 2          # the default is named in the run's file name; another kind is another file
     rc, _, err = _run(capsys, ["train", "--iterations", "10", "--compaction", "lazy", "--out", str(model)])
     assert rc == 2 and "lazy" in err
@@ -98,7 +99,8 @@ def test_old_spellings_are_refused_with_the_new_ones(tmp_path, capsys):
     out = str(tmp_path / "m.npz")
     e = lambda argv, *f: _assert_one_line_error(capsys, argv, *f)  # noqa: E731
     e(["train", "--iterations", "10", "--compaction", "9000", "--out", out], "--compaction-iteration 9000")
-    e(["train", "--iterations", "10", "--compaction-kind", "closest", "--out", out], "--compaction-kind is now --compaction")
+    e(["train", "--iterations", "10", "--compaction-kind", "closest", "--out", out],
+      "--compaction-kind is now --compaction")
     e(["fig4", "--runs", "1"], "'xcsf-arm fig4' is now 'xcsf-experiments figure4'")
     e(["fig56"], "'xcsf-arm fig56' is now 'xcsf-experiments figure56'")
     e(["figure7", "--method", "pinv"], "'xcsf-arm figure7' is now 'xcsf-experiments figure7'")
@@ -139,8 +141,8 @@ def test_demo(tmp_path, capsys):
 def test_figure_commands(tmp_path, capsys):
     ex = experiments_cli.main
     rc, out, err = _run(capsys, ["figure4", "--runs", "1", "--iterations", "1000", "--compaction-iteration", "none",
-                                 "--train-borders", "0.1", "--jobs", "1", "--no-progress", "--out", str(tmp_path / "f4")],
-                        ex)
+                                 "--train-borders", "0.1", "--jobs", "1", "--no-progress",
+                                 "--out", str(tmp_path / "f4")], ex)
     assert rc == 0, err
     assert (tmp_path / "f4" / "fig4.png").is_file() and "1 computed" in out
     rc, out, err = _run(capsys, ["figure56", "--runs", "1", "--iterations", "1000", "--compaction-iteration", "none",

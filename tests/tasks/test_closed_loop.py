@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from tasks import paper_arm
-
-from tasks.physics import ArmPhysics, Plant, hand_positions, load_physics
-from tasks.experiments import arm_runs as ex
 from tasks.closed_loop import run_suite, run_test
+from tasks.experiments import arm_runs as ex
+from tasks.physics import ArmPhysics, Plant, hand_positions, load_physics
 from tasks.reaching import OUTCOMES, ReachTest, suite_tests
 from tasks.results import format_table, load_results, save_results
 from tests._feeds import FakeFeed
@@ -315,8 +314,8 @@ def test_batched_trajectories_longer_than_the_first_buffer(learned_model):
 def _plain_dm_env_loop(model, test, method):
     """One test through nothing but a dm_env loop over ``reaching.load``: the agent reads the
     observation, asks the model (or the env's true Jacobian) for the local models and steps."""
-    from tests.control._arms import make_controller
     from tasks import reaching
+    from tests.control._arms import make_controller
 
     env = reaching.environment(test=test)
     controller = make_controller(method)

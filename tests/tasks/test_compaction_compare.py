@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tasks.cli.experiments import main
 from tasks.experiments import compaction_compare as cc
 from tasks.experiments.arm_runs import fig4_specs, run_fig4
 from tasks.experiments.function_runs import RunSpec, run_branches, run_one
-from tasks.cli.experiments import main
 
 KINDS = ["closest", "matching", "nearest-ga"]
 

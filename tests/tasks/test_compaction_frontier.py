@@ -4,8 +4,6 @@ import dataclasses
 import importlib.util
 from pathlib import Path
 
-import pytest
-
 from tasks.experiments.function_runs import RunSpec, run_one
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "compaction_frontier.py"

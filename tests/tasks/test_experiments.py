@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import tasks.experiments.function_runs as ex
-from tasks.experiments.function_runs import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
 from tasks.cli.experiments import main
+from tasks.experiments.function_runs import RunSpec, aggregate, load_records, run_one, run_sweep, spec_path
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -93,8 +93,8 @@ def test_run_one_uneven_eval_points_and_no_compaction():
 def test_run_one_test_error_matches_model():
     """The recorded error is the mean absolute error on the run's own fixed test set."""
     spec = tiny(iterations=1000, eval_every=1000, compaction_iteration=None)
-    from xcsf import XCSF
     from tasks.experiments.functions import sample
+    from xcsf import XCSF
     test = sample(spec.function, spec.n_test, spec.k, spec.m, spec.a, spec.b,
                   np.random.default_rng(np.random.SeedSequence([spec.seed, 0])))
     rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 1]))
@@ -224,10 +224,10 @@ def test_load_records_skips_other_json(tmp_path):
 
 def test_ellipse_geometry_matches_the_model():
     """The drawn ellipse (at scale 1) is the model's matching boundary d2 = 1."""
+    from tasks.experiments.functions import sample
+    from tasks.plots.functions import ellipse_params
     from xcsf import XCSF
     from xcsf.learning import distances
-    from tasks.plots.functions import ellipse_params
-    from tasks.experiments.functions import sample
 
     ctx, inp, out = sample("f3", 3000, 2, 2, rng=0)
     model = XCSF(n_max=80, random_state=0).fit(inp, out, context=ctx)

@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 
 from tasks import paper_arm
-
 from tasks.babbling import sample_training_data
-
-from tasks.postures import normalise_posture
 from tasks.learned.base import JOINT_SCALE_DEG
 from tasks.learned.forward import ArmForwardModel
 from tasks.learned.record import ModelLoadError, sidecar_path
+from tasks.postures import normalise_posture
 from tasks.training import continue_training, make_arm_model, prediction_error, sample_rng, train_arm_model
 from xcsf import XCSF
 

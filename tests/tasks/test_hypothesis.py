@@ -17,7 +17,6 @@ from hypothesis import strategies as st
 
 from tests._strategies import SETTINGS, TEXT
 
-
 # ------------------------------------------------------------------------------ the arm side
 NUMBERS = st.one_of(st.floats(-200, 200), st.sampled_from([math.nan, math.inf, -60.0, 150.0, 150.0001,
                                                            -10.0, 0.0, 3.6, -3.6, 1e300]))
@@ -36,7 +35,6 @@ def valid_entry(draw):
     """A test as documented: a start inside the joint ranges, a goal the hand reaches (the hand
     position of another posture inside the ranges), not already at the start's hand."""
     from tasks import paper_arm
-    from tasks.physics import load_physics
     start = draw(VALID_POSTURE)
     goal = paper_arm.forward_kinematics(np.array(draw(VALID_POSTURE)))
     assume(np.linalg.norm(paper_arm.forward_kinematics(np.array(start)) - goal) > 0.06)
@@ -50,7 +48,6 @@ def valid_entry(draw):
                          TEXT(max_size=40), st.dictionaries(TEXT(max_size=4), ENTRY).map(json.dumps)))
 def test_tests_files_are_the_documented_json_or_refused(tmp_path_factory, content):
     from tasks import paper_arm
-    from tasks.physics import load_physics
     from tasks.reaching import load_tests
 
     path = tmp_path_factory.mktemp("tests") / "t.json"
@@ -77,7 +74,6 @@ def _arm_model():
 
 def _hand(posture):
     from tasks import paper_arm
-    from tasks.physics import load_physics
     return [float(v) for v in paper_arm.forward_kinematics(np.array(posture))]
 
 
@@ -93,10 +89,8 @@ POSTURE = st.one_of(VALID_POSTURE, VALID_POSTURE, st.lists(
        method=st.sampled_from(["zero", "transpose", "pinv", "oracle"]))
 def test_reaching_gives_a_clear_error_or_an_outcome(start, goal, method):
     from tasks import paper_arm
-    from tasks.physics import load_physics
-    from tasks.reaching import ReachTest
     from tasks.closed_loop import run_test
-    from tasks.reaching import OUTCOMES
+    from tasks.reaching import OUTCOMES, ReachTest
 
     try:
         test = ReachTest(start=start, goal=goal)
@@ -122,7 +116,6 @@ def test_reaching_gives_a_clear_error_or_an_outcome(start, goal, method):
 @given(posture=st.one_of(POSTURE, st.just("elbow"), st.just([[0.0, 10.0, 0.0]])))
 def test_arm_model_gives_a_clear_error_or_finite_jacobians(posture):
     from tasks import paper_arm
-    from tasks.physics import load_physics
     model = _arm_model()
     try:
         J, num, fit = model.jacobians(posture)
@@ -141,7 +134,6 @@ def test_arm_model_gives_a_clear_error_or_finite_jacobians(posture):
     "<mujoco/>", "<mujoco><worldbody/></mujoco>", "<mujoco><worldbody><body>",
     "<mujoco><worldbody><body name='a'><joint name='shoulder'/><geom size='.1'/></body></worldbody></mujoco>"])))
 def test_malformed_mjcf_is_refused_by_name(tmp_path_factory, xml):
-    from tasks import paper_arm
     from tasks.physics import load_physics
     path = tmp_path_factory.mktemp("mjcf") / "arm.xml"
     path.write_text(xml)

@@ -10,14 +10,13 @@ import numpy as np
 import pytest
 
 from control.direct_inverse import LocalInverse
-from tasks import reaching
-from tasks import paper_arm
+from tasks import paper_arm, reaching
 from tasks.babbling import sample_training_data
 from tasks.closed_loop import run_suite
 from tasks.learned.forward import ArmForwardModel
-from tasks.learned.record import ModelLoadError
 from tasks.learned.inverse import ArmInverseModel, direction_context, hand_scale_of
 from tasks.learned.loader import load_model
+from tasks.learned.record import ModelLoadError
 from tasks.training import make_arm_model, prediction_error, train_arm_model
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -153,7 +152,8 @@ def test_commands_train_an_inverse_model_and_refuse_the_wrong_kind(inverse20k, f
                  "--out", str(tmp_path / "r.json")]) == 0
     assert "reached=1" in capsys.readouterr().out
     for argv, words in (
-            (["reach", "--model", str(model), "--method", "pinv", "--out", str(tmp_path / "r.json")], "is an inverse model"),
+            (["reach", "--model", str(model), "--method", "pinv", "--out", str(tmp_path / "r.json")],
+             "is an inverse model"),
             (["reach", "--model", str(forward_file), "--method", "inverse-xcsf", "--out", str(tmp_path / "r.json")],
              "is a forward model"),
             (["train", "--inverse-context", "posture", "--iterations", "10", "--out", str(tmp_path / "x.npz")],

@@ -12,9 +12,7 @@ import numpy as np
 import pytest
 
 from tasks.learned.forward import ArmForwardModel
-
 from tasks.learned.record import ModelLoadError, sidecar_path
-
 from tasks.training import train_arm_model
 from xcsf import XCSF, ModelFileError
 from xcsf.io import read_model_file

@@ -4,10 +4,10 @@ misses, the records and summary, and the errors of a missing model."""
 import numpy as np
 import pytest
 
-from tasks.methods import get_method
 from tasks import paper_arm
-from tasks.physics import hand_positions
 from tasks.closed_loop import run_suite
+from tasks.methods import get_method
+from tasks.physics import hand_positions
 from tasks.planning import learned_graph
 from tasks.reach_tests import suite_tests
 

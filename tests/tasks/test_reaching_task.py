@@ -6,13 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from tasks import reaching
-
-from tasks import paper_arm
-
+from tasks import paper_arm, reaching
 from tasks.postures import shrink_ranges
 from tasks.reaching import ReachTest
-
 
 # --------------------------------------------------------------------------------------------------
 # the 78 tests

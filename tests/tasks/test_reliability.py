@@ -9,10 +9,10 @@ import subprocess
 import sys
 
 import numpy as np
-from tests._feeds import FakeFeed
 import pytest
 
 from tests import _ckpt_child as child
+from tests._feeds import FakeFeed
 from tests._helpers import ENV, ROOT, SIGKILLED, assert_same_model, kill, run_child, wait_for
 from xcsf import XCSF
 from xcsf.checkpoint import CheckpointMismatch, load_checkpoint
@@ -142,9 +142,8 @@ class _WrongShoulderModel(FakeFeed):
 
 def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges():
     from tasks import paper_arm
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_test
-    from tasks.reaching import OUTCOMES
+    from tasks.reaching import OUTCOMES, suite_tests
 
     lo, hi = paper_arm.JOINT_RANGES_DEG.T
     outcomes = []
@@ -159,9 +158,9 @@ def test_reaching_ends_with_an_outcome_when_steps_would_leave_the_joint_ranges()
 
 
 def test_reaching_with_a_real_model_without_classifiers_is_no_model(tmp_path):
-    from tasks.training import train_arm_model
-    from tasks.reaching import suite_tests
     from tasks.closed_loop import run_test
+    from tasks.reaching import suite_tests
+    from tasks.training import train_arm_model
 
     model = train_arm_model(1, seed=0, n_max=10)
     model.xcsf.population_.meta[:2] = 0            # an empty population
@@ -170,10 +169,10 @@ def test_reaching_with_a_real_model_without_classifiers_is_no_model(tmp_path):
 
 
 def test_arm_model_refuses_postures_outside_its_ranges():
-    from tasks.learned.base import MODEL_RANGE_SLACK_DEG
-    from tasks.training import train_arm_model
-    from tasks.reaching import ReachTest
     from tasks.closed_loop import run_test
+    from tasks.learned.base import MODEL_RANGE_SLACK_DEG
+    from tasks.reaching import ReachTest
+    from tasks.training import train_arm_model
 
     model = train_arm_model(300, seed=0, n_max=30)
     for posture, words in [([151.0, 10, 10], "shoulder angle 151"), ([0, -0.5, 10], "elbow"),

@@ -197,7 +197,7 @@ def test_gif_writes(rendered):
 
 def test_joint_positions_match_mujoco_bodies():
     from tasks import paper_arm
-    from tasks.physics import hand_positions, load_physics
+    from tasks.physics import load_physics
 
     physics = load_physics()
     posture = [35.0, 70.0, -5.0]
@@ -346,9 +346,7 @@ def _png_ok(path):
 
 
 def test_figure7_writes_a_png(tmp_path):
-    from tasks import reaching
-    from tasks import paper_arm
-    from tasks.physics import hand_positions, load_physics
+    from tasks import paper_arm, reaching
     from tasks.plots.arm import figure7
 
     tests = reaching.suite_tests(0.3)
@@ -409,8 +407,8 @@ def test_projected_ellipse_is_the_shadow_of_the_ellipsoid():
 
 def test_plot_jacobian_field_writes_a_png(tmp_path):
     from tasks import paper_arm
-    from tasks.physics import hand_positions, load_physics
     from tasks.experiments.jacobian_field import jacobian_field
+    from tasks.physics import hand_positions
     from tasks.plots.arm import plot_jacobian_field
 
     class Model:  # the ArmForwardModel.jacobians shape: (J (M,2,3), numerosity, fitness)

@@ -178,7 +178,8 @@ def test_inputs_that_do_not_fit_the_arm_are_refused_by_name(rendered_3d, case, w
 
 
 _NO_CAMERA_ARM = """<mujoco><compiler angle="degree"/><worldbody>
-  <body><joint name="a" type="hinge" axis="0 0 1" range="-90 90"/><geom type="capsule" fromto="0 0 0 1 0 0" size="0.05"/>
+  <body><joint name="a" type="hinge" axis="0 0 1" range="-90 90"/><geom type="capsule" fromto="0 0 0 1 0 0"
+  size="0.05"/>
     <site name="hand" pos="1 0 0" size="0.05"/></body>
   <body name="target" mocap="true"><site name="target" size="0.05"/></body></worldbody>
   <actuator><position joint="a"/></actuator></mujoco>"""
