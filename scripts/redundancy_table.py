@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from tasks import closed_loop, reaching  # noqa: E402
-from tasks.arm_spec import model_path
+from tasks.arms import model_path
 from tasks.learned.forward import ArmForwardModel  # noqa: E402
 from tasks.physics import load_physics
 

@@ -71,8 +71,8 @@ def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radi
     (default the arm's) and its true kinematics (on a private physics of the arm, so that a method
     asking them never moves the episode's)."""
     spec = physics.spec
-    kinematics = (true_kinematics(spec.path) if spec.path.is_file()  # one per arm file, cached
-                  else TrueKinematics(physics.copy(share_model=True)))
+    kinematics = (true_kinematics(spec) if spec.digest  # one per arm (file and choices), cached
+                  else TrueKinematics(physics.copy(share_model=True)))  # a model built in memory
     return ArmContext(spec.joint_names, control_ranges(physics), spec.hand_dims, spec.reach,
                       reaching.success_radius_or_default(success_radius, physics), spec.controller_damping,
                       reaching.locked_joint_indices(locked_joints, spec), kinematics)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasks.arm_spec import model_path
+from tasks.arms import model_path
 
 __all__ = ["LIMB_LENGTHS", "REACH", "JOINT_NAMES", "JOINT_RANGES_DEG", "MODEL_PATH", "forward_kinematics",
            "analytic_jacobian", "joint_positions", "is_paper_arm"]
@@ -64,5 +64,7 @@ def joint_positions(posture_deg) -> np.ndarray:
 
 
 def is_paper_arm(spec) -> bool:
-    """Whether an arm (its ``ArmSpec``) is the paper's, read from ``MODEL_PATH``."""
-    return spec.path.resolve() == MODEL_PATH.resolve()
+    """Whether an arm (its ``ArmSpec``) is the paper's: ``MODEL_PATH`` read with its defaults (its
+    joints, its ``hand`` site, its ranges)."""
+    return (spec.path.resolve() == MODEL_PATH.resolve() and tuple(spec.joint_names) == JOINT_NAMES
+            and (spec.hand.kind, spec.hand.name) == ("site", "hand") and not spec.joint_ranges)

@@ -25,9 +25,12 @@ from typing import Sequence, Union
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
 
 from tasks import paper_arm
-from tasks.arm_spec import HAND_SITE, ArmSpec
+from tasks.arm_spec import ArmSpec
+from tasks.drive import Drive, DriveError, ServoDrive
+from tasks.loaded_arm import GOAL_MARKER, LoadedArm, load_arm
 from tasks.plant_modes import PLANT_MODES
 from tasks.postures import finite_vector, validate_posture
 
@@ -36,6 +39,7 @@ __all__ = [
     "ArmLike",
     "JointRefs",
     "load_physics",
+    "arm_spec",
     "utility_physics",
     "arm_physics",
     "hand_positions",
@@ -44,9 +48,6 @@ __all__ = [
     "true_kinematics",
     "Plant",
 ]
-
-TARGET_SITE = "target"
-TARGET_BODY = "target"
 
 #: Dynamic mode: the servos have settled within this many degrees of the command (and move less than
 #: that per check interval), checked every SETTLE_CHECK_EVERY physics steps (2 ms each), for at most
@@ -57,48 +58,82 @@ MAX_SETTLE_STEPS = 2000
 
 
 class ArmPhysics(dm_mujoco.Physics):
-    """dm_control Physics of the arm, with accessors in the paper's units (degrees, arm units).
+    """dm_control Physics of an arm (``tasks.arm_spec.ArmSpec``), with accessors in the testbed's
+    units (degrees, the arm's hand space).
 
     ``move`` is the one definition of a control step in both plant modes (``PLANT_MODES``):
 
     - ``'kinematic'``: the wanted posture (current + change, clipped to the joint ranges) is set
       directly, as in the paper's simulation, and only kinematics is computed;
-    - ``'dynamic'``: the wanted posture goes to the position servos and the arm is simulated until it
-      has settled (within ``SETTLE_TOL_DEG`` of the command and moving less than that per check
-      interval of ``SETTLE_CHECK_EVERY`` physics steps) or for at most ``MAX_SETTLE_STEPS`` steps.
+    - ``'dynamic'``: the wanted posture goes to the arm's actuators (``tasks.drive``: its position
+      servos, or its motors through a PD law with gravity compensation) and the arm is simulated
+      until it has settled (within ``SETTLE_TOL_DEG`` of the command and moving less than that per
+      check interval of ``SETTLE_CHECK_EVERY`` physics steps) or for at most ``MAX_SETTLE_STEPS`` steps.
+
+    The file's other degrees of freedom (fingers, objects) are put at their reference positions
+    (``qpos0``) whenever the arm is set to a posture; the kinematic plant keeps them there, the
+    dynamic one leaves them to the physics.
 
     ``moved_by_task``: when True (the reaching task sets it: its ``before_step`` calls ``move``),
     ``step`` does not simulate; it only advances the clock and updates positions. When False
-    (default), ``step`` simulates the position servos as usual.
+    (default), ``step`` simulates as usual.
     """
 
     moved_by_task = False
     _views = None  # (MjData, qpos view, hand view, low, high) for the kinematic step
+    #: the arm (and what was added to its file); None: read from the model with the defaults
+    spec: ArmSpec | None = None
+    loaded: LoadedArm | None = None
+
+    @classmethod
+    def of_arm(cls, loaded: LoadedArm) -> "ArmPhysics":
+        """The physics of an arm as loaded (``tasks.arm_spec.load_arm``)."""
+        physics = cls.__new__(cls)
+        physics.spec, physics.loaded = loaded.spec, loaded
+        dm_mujoco.Physics.__init__(physics, wrapper.MjData(wrapper.MjModel(loaded.model)))
+        return physics
+
+    def copy(self, share_model: bool = False) -> "ArmPhysics":
+        """A copy (its own MjData; the model shared with ``share_model``) of the same arm."""
+        new = type(self).__new__(type(self))
+        new.spec, new.loaded = self.spec, self.loaded
+        new._warnings_cause_exception = True
+        new._reload_from_data(self.data._make_copy(share_model=share_model))
+        return new
 
     def _reload_from_data(self, data):
         super()._reload_from_data(data)
         m = self.model.ptr
-        #: what the file says the arm is (joints, ranges, hand space), the convention checked
-        previous = getattr(self, "spec", None)
-        self.spec = ArmSpec.from_model(m, previous.path if previous is not None else "<model>")
-        self._joint_ids = np.arange(m.njnt)
-        self._qadr = m.jnt_qposadr.copy()
-        self._dofadr = m.jnt_dofadr.copy()
-        self._dims = self.spec.hand_dims
-        # the position servo driving each joint, in joint order
-        by_joint = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)
-                    if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
-        missing = [n for n, j in zip(self.spec.joint_names, self._joint_ids) if j not in by_joint]
-        if missing:
-            raise ValueError(f"no actuator drives joint(s) {missing}")
-        self._actuator_ids = np.array([by_joint[j] for j in self._joint_ids])
-        self._hand_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, HAND_SITE)
-        self._target_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, TARGET_SITE)
-        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TARGET_BODY)
+        if self.spec is None:  # a bare dm_control construction (from_xml_path): the file's defaults
+            self.spec = ArmSpec.from_model(m)
+        spec = self.spec
+        goal = self.loaded.goal if self.loaded is not None else (GOAL_MARKER, GOAL_MARKER)
+        self._joint_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.joint_names])
+        self._qadr = m.jnt_qposadr[self._joint_ids].copy()
+        self._dofadr = m.jnt_dofadr[self._joint_ids].copy()
+        self._dims = spec.hand_dims
+        self._held_qpos = np.setdiff1d(np.arange(m.nq), self._qadr)
+        kind = mujoco.mjtObj.mjOBJ_SITE if spec.hand.kind == "site" else mujoco.mjtObj.mjOBJ_BODY
+        self._hand_id = mujoco.mj_name2id(m, kind, spec.hand.name)
+        self._target_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, goal[1])
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, goal[0])
         self._mocap_id = int(m.body_mocapid[body]) if body >= 0 else -1
         if self._target_id < 0 or self._mocap_id < 0:
-            raise ValueError(f"the model needs a mocap body {TARGET_BODY!r} with a site {TARGET_SITE!r} (the goal "
-                             f"marker the tasks move)")
+            raise ValueError(f"the model needs a mocap body {goal[0]!r} with a site {goal[1]!r} (the goal marker "
+                             "the tasks move; tasks.arm_spec.load_arm adds one)")
+        try:
+            self.drive = Drive.of(m, spec, self._qadr, self._dofadr)
+        except DriveError as e:
+            self.drive, self.drive_error = None, str(e)
+        self._servo_ids = self.drive.ids if isinstance(self.drive, ServoDrive) else None
+
+    def check_plant(self, plant_mode: str) -> None:
+        """ValueError, before any work, where ``plant_mode`` cannot drive this arm (a simulated plant
+        needs the arm's own servos or motors, ``tasks.drive``)."""
+        if plant_mode not in PLANT_MODES:
+            raise ValueError(f"plant mode must be one of {PLANT_MODES}, got {plant_mode!r}")
+        if plant_mode != "kinematic" and self.drive is None:
+            raise DriveError(f"--plant {plant_mode}: {self.drive_error}")
 
     # -- state
     def posture(self) -> np.ndarray:
@@ -106,30 +141,52 @@ class ArmPhysics(dm_mujoco.Physics):
         return np.degrees(self.data.qpos[self._qadr])
 
     def set_posture(self, posture_deg) -> None:
-        """Puts the arm at rest at a posture (degrees), the servos holding it, and updates positions."""
+        """Puts the arm at rest at a posture (degrees), its actuators holding it, the file's other
+        degrees of freedom at their reference positions, and updates positions."""
         q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg(), joint_names=self.spec.joint_names))
-        self.data.qpos[self._qadr] = q
-        self.data.qvel[self._dofadr] = 0.0
-        self.data.ctrl[self._actuator_ids] = q
+        d = self.data
+        if self._held_qpos.size:
+            d.qpos[self._held_qpos] = self.model.qpos0[self._held_qpos]
+            d.qvel[:] = 0.0
+        d.qpos[self._qadr] = q
+        d.qvel[self._dofadr] = 0.0
+        if self.drive is not None:
+            self.drive.hold(d, q)
+            self.drive.rest(d)
         self.forward()
 
     def command_posture(self, posture_deg) -> None:
-        """Sets the position servos' set points (degrees); the arm moves there when simulated."""
+        """Gives the arm's actuators the posture to reach (degrees); the arm moves there when simulated."""
         q = np.radians(validate_posture(posture_deg, self.joint_ranges_deg(), joint_names=self.spec.joint_names))
-        self.data.ctrl[self._actuator_ids] = q
+        self.check_plant("dynamic")
+        self.drive.hold(self.data, q)
+
+    def _hand_xyz(self, d=None) -> np.ndarray:
+        """The hand point's world position, a view into ``d`` (default this physics' MjData)."""
+        d = self.data.ptr if d is None else d
+        return d.site_xpos[self._hand_id] if self.spec.hand.kind == "site" else d.xpos[self._hand_id]
 
     def hand_position(self) -> np.ndarray:
-        """The ``hand`` site in the hand space, shape (d,): xy for a planar arm, xyz otherwise."""
-        return self.data.site_xpos[self._hand_id, :self._dims].copy()
+        """The hand point in the hand space, shape (d,): the plane's coordinates, or xyz."""
+        return self.spec.project(self._hand_xyz())
 
     def target_position(self) -> np.ndarray:
-        """The ``target`` site in the hand space, shape (d,)."""
-        return self.data.site_xpos[self._target_id, :self._dims].copy()
+        """The goal marker's site in the hand space, shape (d,)."""
+        return self.spec.project(self.data.ptr.site_xpos[self._target_id])
 
     def set_target(self, goal) -> None:
-        """Moves the goal marker to ``goal`` (d,) and updates positions."""
+        """Moves the goal marker to ``goal`` (d,) in the hand space (out of the plane it stays where it
+        is) and updates positions."""
         goal = finite_vector(goal, self._dims, "target")
-        self.data.mocap_pos[self._mocap_id, :self._dims] = goal
+        pos = self.data.mocap_pos[self._mocap_id]
+        spec = self.spec
+        if spec.plane_axes is not None:
+            pos[list(spec.plane_axes)] = goal
+        elif spec.plane_basis is not None:
+            pos += spec.plane_basis.T @ (goal - spec.plane_basis @ pos)
+        else:
+            pos[:] = goal
+        self.data.mocap_pos[self._mocap_id] = pos
         mujoco.mj_kinematics(self.model.ptr, self.data.ptr)
 
     def hand_to_target(self) -> np.ndarray:
@@ -137,27 +194,41 @@ class ArmPhysics(dm_mujoco.Physics):
         return self.target_position() - self.hand_position()
 
     def hand_jacobian(self) -> np.ndarray:
-        """(d, n) d hand / d joint angles, per RADIAN, at the current posture (mj_jacSite)."""
+        """(d, n) d hand / d joint angles, per RADIAN, at the current posture (``mj_jacSite`` of a
+        site hand, ``mj_jacBody`` of a body's origin), in the hand space."""
         m, d = self.model.ptr, self.data.ptr
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         jacp = np.zeros((3, m.nv))
-        mujoco.mj_jacSite(m, d, jacp, None, self._hand_id)
-        return jacp[:self._dims, self._dofadr]
+        (mujoco.mj_jacSite if self.spec.hand.kind == "site" else mujoco.mj_jacBody)(m, d, jacp, None, self._hand_id)
+        jac = jacp[:, self._dofadr]
+        spec = self.spec
+        if spec.plane_axes is not None:
+            return jac[list(spec.plane_axes)]
+        return jac if spec.plane_basis is None else spec.plane_basis @ jac
 
     def joint_ranges_deg(self) -> np.ndarray:
-        """(n, 2) joint ranges in degrees, read from the model."""
-        return np.degrees(self.model.jnt_range[self._joint_ids])
+        """(n, 2) joint ranges in degrees, the arm's (``ArmSpec.ranges_deg``)."""
+        return np.array(self.spec.ranges_deg)
 
     def _fast_views(self):
-        """Views into MjData for tight loops: (the n joint angles in qpos, the hand site in the hand space).
+        """Views into MjData for tight loops: (the n joint angles in qpos, the hand in the hand space).
 
-        Writing to / reading from them skips the per-call indexing cost (about 2x faster loops).
+        Writing to / reading from them skips the per-call indexing cost (about 2x faster loops);
+        where the joints are not consecutive in qpos, or the hand space is an oblique plane, the
+        views index and project on the fly (``_Indexed``, ``_Projected``).
         """
+        d = self.data.ptr
         q0, n = int(self._qadr[0]), len(self._qadr)
-        if not np.array_equal(self._qadr, np.arange(q0, q0 + n)):
-            raise ValueError("the arm's joints must be consecutive in qpos")
-        return self.data.ptr.qpos[q0:q0 + n], self.data.ptr.site_xpos[self._hand_id, :self._dims]
+        qpos = (d.qpos[q0:q0 + n] if np.array_equal(self._qadr, np.arange(q0, q0 + n))
+                else _Indexed(d.qpos, self._qadr))
+        xyz = self._hand_xyz(d)
+        axes = self.spec.plane_axes
+        if axes is None:
+            hand = xyz if self.spec.plane_basis is None else _Projected(xyz, self.spec.plane_basis)
+        else:
+            hand = xyz[slice(axes[0], axes[1] + 1, axes[1] - axes[0])]
+        return qpos, hand
 
     def step(self, nstep: int = 1) -> None:
         if not self.moved_by_task:
@@ -190,10 +261,11 @@ class ArmPhysics(dm_mujoco.Physics):
             qpos, hand = self._fast_views()
             self._views = (d, qpos, hand, ranges[:, 0].copy(), ranges[:, 1].copy())
         _, qpos, hand, lo, hi = self._views
-        q = np.radians(np.minimum(np.maximum(np.degrees(qpos) + change_deg, lo), hi))
+        q = np.radians(np.minimum(np.maximum(np.degrees(qpos[:]) + change_deg, lo), hi))
         qpos[:] = q
         d.qvel[self._dofadr] = 0.0
-        d.ctrl[self._actuator_ids] = q
+        if self._servo_ids is not None:
+            d.ctrl[self._servo_ids] = q
         mujoco.mj_kinematics(self.model.ptr, d)
 
     def place_many(self, postures_deg, joint_changes_deg):
@@ -212,61 +284,122 @@ class ArmPhysics(dm_mujoco.Physics):
             hands[a] = hand
         if len(Q):
             d.qvel[self._dofadr] = 0.0
-            d.ctrl[self._actuator_ids] = Q[-1]
+            if self._servo_ids is not None:
+                d.ctrl[self._servo_ids] = Q[-1]
         return np.degrees(Q), hands
 
     def _settle(self) -> int:
         m, d = self.model.ptr, self.data.ptr
-        qadr, dofadr, act = self._qadr, self._dofadr, self._actuator_ids
+        qadr, dofadr, drive = self._qadr, self._dofadr, self.drive
         tol = np.radians(SETTLE_TOL_DEG)
         max_speed = tol / (SETTLE_CHECK_EVERY * m.opt.timestep)
         steps = 0
         while steps < MAX_SETTLE_STEPS:
             n = min(SETTLE_CHECK_EVERY, MAX_SETTLE_STEPS - steps)
-            mujoco.mj_step(m, d, n)
+            if drive.every_step:
+                for _ in range(n):
+                    mujoco.mj_step1(m, d)
+                    drive.apply(m, d)
+                    mujoco.mj_step2(m, d)
+            else:
+                mujoco.mj_step(m, d, n)
             steps += n
-            if (np.max(np.abs(d.qpos[qadr] - d.ctrl[act])) < tol
+            if (np.max(np.abs(d.qpos[qadr] - drive.reference)) < tol
                     and np.max(np.abs(d.qvel[dofadr])) < max_speed):
                 break
         mujoco.mj_forward(m, d)  # site positions for the qpos mj_step ended on
         return steps
 
 
-def load_physics(path=paper_arm.MODEL_PATH) -> ArmPhysics:
-    """Loads the arm's MJCF. A missing file -> FileNotFoundError; one that is not a usable arm -> ValueError."""
-    path = Path(path)
+class _Indexed:
+    """A writable, readable stand-in for a view of non-consecutive entries (``base[index]``)."""
+
+    def __init__(self, base: np.ndarray, index: np.ndarray):
+        self.base, self.index = base, index
+
+    def __getitem__(self, key):
+        return self.base[self.index][key]
+
+    def __setitem__(self, key, value):
+        if key != slice(None):
+            raise IndexError("only [:] is supported")
+        self.base[self.index] = value
+
+
+class _Projected:
+    """A read-only stand-in for a view of a world point in an oblique plane's coordinates."""
+
+    def __init__(self, xyz: np.ndarray, basis: np.ndarray):
+        self.xyz, self.basis = xyz, basis
+
+    def __array__(self, dtype=None, copy=None):
+        out = self.basis @ self.xyz
+        return out if dtype is None else out.astype(dtype)
+
+
+def load_physics(arm=paper_arm.MODEL_PATH) -> ArmPhysics:
+    """The physics of an arm: an ``ArmSpec`` (the file with the user's choices), or an MJCF path
+    (its defaults). A missing file -> FileNotFoundError; one whose arm cannot be read -> ArmFileError."""
+    if not isinstance(arm, ArmSpec):
+        path = Path(arm)
+        if not path.is_file():
+            raise FileNotFoundError(f"arm model not found: {path}")
+        arm = ArmSpec.from_mjcf(path)  # every problem named, with the file
+    return ArmPhysics.of_arm(load_arm(arm))
+
+
+def arm_spec(arm: "ArmLike" = None) -> ArmSpec:
+    """The ``ArmSpec`` an ``arm`` argument names: an ``ArmSpec`` or an ``ArmPhysics``'s own; an MJCF
+    path, or None for the paper's arm, that file's defaults (read once per file, cached)."""
+    if isinstance(arm, ArmSpec):
+        return arm
+    if isinstance(arm, ArmPhysics):
+        return arm.spec
+    if arm is not None and not isinstance(arm, (str, os.PathLike)):
+        raise TypeError(f"arm must be None (the paper's arm), an MJCF path, an ArmSpec or an ArmPhysics, got "
+                        f"{type(arm).__name__}")
+    path = Path(paper_arm.MODEL_PATH if arm is None else arm)
     if not path.is_file():
         raise FileNotFoundError(f"arm model not found: {path}")
-    spec = ArmSpec.from_mjcf(path)  # the convention checked, the file named in the message
-    try:
-        physics = ArmPhysics.from_xml_path(str(path))
-    except Exception as e:  # noqa: BLE001 - MuJoCo's parse/compile errors and missing names alike
-        msg = str(e).strip() or type(e).__name__
-        raise ValueError(f"cannot load the arm model {path}: {msg}") from None
-    physics.spec = spec
-    return physics
+    return _default_spec(str(path.resolve()))
 
 
-def utility_physics(path=None) -> ArmPhysics:
-    """A private physics of the arm at ``path`` (default: the paper's), one per file, cached: for
+@functools.lru_cache(maxsize=16)
+def _default_spec(resolved: str) -> ArmSpec:
+    return ArmSpec.from_mjcf(resolved)
+
+
+class _ByArm:
+    """A small cache keyed by an arm (``ArmSpec.key``): the last ``size`` arms' values."""
+
+    def __init__(self, make, size: int = 8):
+        self.make, self.size, self.items = make, size, {}
+
+    def __call__(self, spec: ArmSpec):
+        key = spec.key
+        if key not in self.items:
+            if len(self.items) >= self.size:
+                self.items.pop(next(iter(self.items)))
+            self.items[key] = self.make(spec)
+        return self.items[key]
+
+
+_UTILITY = _ByArm(load_physics)
+
+
+def utility_physics(arm: "ArmLike" = None) -> ArmPhysics:
+    """A private physics of an arm (``arm_spec``; default the paper's), one per arm, cached: for
     batch computations (hand positions, training samples) that must not disturb a caller's state."""
-    return _utility_physics(str(Path(paper_arm.MODEL_PATH if path is None else path).resolve()))
+    return _UTILITY(arm_spec(arm))
 
 
-@functools.lru_cache(maxsize=8)
-def _utility_physics(resolved: str) -> ArmPhysics:
-    return load_physics(resolved)
+_KINEMATICS = _ByArm(lambda spec: TrueKinematics(_UTILITY(spec)))
 
 
-def true_kinematics(path=None) -> "TrueKinematics":
-    """The true kinematics of the arm at ``path`` (default: the paper's) on its private physics
-    (``utility_physics``), one per file, cached (a planner keeps its graph of them)."""
-    return _true_kinematics(str(Path(paper_arm.MODEL_PATH if path is None else path).resolve()))
-
-
-@functools.lru_cache(maxsize=8)
-def _true_kinematics(resolved: str) -> "TrueKinematics":
-    return TrueKinematics(_utility_physics(resolved))
+def true_kinematics(arm: "ArmLike" = None) -> "TrueKinematics":
+    """The true kinematics of an arm (``arm_spec``; default the paper's) on its private physics
+    (``utility_physics``), one per arm, cached (a planner keeps its graph of them)."""
+    return _KINEMATICS(arm_spec(arm))
 
 
 def control_ranges(physics: ArmPhysics) -> np.ndarray:
@@ -276,20 +409,18 @@ def control_ranges(physics: ArmPhysics) -> np.ndarray:
     return paper_arm.JOINT_RANGES_DEG if paper_arm.is_paper_arm(physics.spec) else physics.joint_ranges_deg()
 
 
-#: What an ``arm`` argument may be: None (the paper's arm), an MJCF path, or a loaded ArmPhysics.
-ArmLike = Union[str, os.PathLike, "ArmPhysics", None]
+#: What an ``arm`` argument may be: None (the paper's arm), an MJCF path (its defaults), an
+#: ``ArmSpec`` (a file with the user's choices) or a loaded ArmPhysics.
+ArmLike = Union[str, os.PathLike, ArmSpec, "ArmPhysics", None]
 #: Joints named by name or index (e.g. ``locked_joints``).
 JointRefs = Sequence[Union[int, str]]
 
 
 def arm_physics(arm: ArmLike = None) -> ArmPhysics:
-    """The physics an ``arm`` argument names: an ``ArmPhysics`` as it is; an MJCF path, or None for
-    the paper's arm, its cached private physics (``utility_physics``)."""
+    """The physics an ``arm`` argument names: an ``ArmPhysics`` as it is; otherwise the arm's cached
+    private physics (``utility_physics``)."""
     if isinstance(arm, ArmPhysics):
         return arm
-    if arm is not None and not isinstance(arm, (str, os.PathLike)):
-        raise TypeError(f"arm must be None (the paper's arm), an MJCF path or an ArmPhysics, got "
-                        f"{type(arm).__name__}")
     return utility_physics(arm)
 
 

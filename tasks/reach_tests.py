@@ -124,12 +124,14 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -
 
     Any other arm: ``random_tests(SUITE_SIZE, test_border, default_rng(SUITE_SEED), arm=...)``, read
     from the committed ``<arm>.tests.json`` beside the arm's file where it exists (written for test
-    border 0.3: ``write_suite``).
+    border 0.3 and the file's default choices: ``write_suite``).
     """
     physics = arm_physics(arm)
-    if not paper_arm.is_paper_arm(physics.spec):
-        committed = suite_file(physics.spec.path)
-        if test_border == DEFAULT_TEST_BORDER and committed.is_file():
+    spec = physics.spec
+    if not paper_arm.is_paper_arm(spec):
+        committed = suite_file(spec.path)
+        defaults = spec.chosen_hand is None and spec.chosen_joints is None and not spec.joint_ranges
+        if test_border == DEFAULT_TEST_BORDER and committed.is_file() and defaults:
             return load_tests(committed, arm=physics)
         return random_tests(SUITE_SIZE, test_border, np.random.default_rng(SUITE_SEED), arm=physics)
     return level_tests(test_border, physics)

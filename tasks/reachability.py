@@ -19,14 +19,13 @@ site's position and ``mj_jacSite``).
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tasks import paper_arm
-from tasks.physics import ArmLike, ArmPhysics, utility_physics
+from tasks.physics import ArmLike, ArmPhysics, arm_spec, utility_physics
 from tasks.postures import finite_vector
 
 __all__ = ["POOL_SIZE", "closest_postures", "closest_posture"]
@@ -54,36 +53,33 @@ class _PaperKinematics:
 
 class _MujocoKinematics:
     """Any arm by MuJoCo: hand positions and hand Jacobians (per radian) of postures, row by row,
-    on a private MjData of the arm's model."""
+    on a physics of its own (the arm's physics' accessors, so every hand point and plane is read as
+    the tasks read it)."""
 
     def __init__(self, physics: ArmPhysics):
-        self.model = physics.model.ptr
-        self.data = mujoco.MjData(self.model)
+        self.physics = physics.copy(share_model=True)
         self.ranges_deg = physics.joint_ranges_deg()
         self.dims = physics.spec.hand_dims
-        self._qadr = physics._qadr.copy()
-        self._dofadr = physics._dofadr.copy()
-        self._hand = physics._hand_id
+        self._n = physics.spec.n_joints
 
     def hands(self, q_deg):
-        q = np.radians(np.asarray(q_deg, dtype=float).reshape(-1, len(self._qadr)))
+        q = np.radians(np.asarray(q_deg, dtype=float).reshape(-1, self._n))
+        m, d = self.physics.model.ptr, self.physics.data.ptr
+        qpos, hand = self.physics._fast_views()
         out = np.empty((len(q), self.dims))
         for i, row in enumerate(q):
-            self.data.qpos[self._qadr] = row
-            mujoco.mj_kinematics(self.model, self.data)
-            out[i] = self.data.site_xpos[self._hand, :self.dims]
+            qpos[:] = row
+            mujoco.mj_kinematics(m, d)
+            out[i] = hand
         return out
 
     def jacobians(self, q_deg):
-        q = np.radians(np.asarray(q_deg, dtype=float).reshape(-1, len(self._qadr)))
-        out = np.empty((len(q), self.dims, len(self._qadr)))
-        jacp = np.zeros((3, self.model.nv))
+        q = np.radians(np.asarray(q_deg, dtype=float).reshape(-1, self._n))
+        qpos, _ = self.physics._fast_views()
+        out = np.empty((len(q), self.dims, self._n))
         for i, row in enumerate(q):
-            self.data.qpos[self._qadr] = row
-            mujoco.mj_kinematics(self.model, self.data)
-            mujoco.mj_comPos(self.model, self.data)
-            mujoco.mj_jacSite(self.model, self.data, jacp, None, self._hand)
-            out[i] = jacp[:self.dims, self._dofadr]
+            qpos[:] = row
+            out[i] = self.physics.hand_jacobian()
         return out
 
 
@@ -91,16 +87,22 @@ class _MujocoKinematics:
 def _kinematics(arm_key):
     if arm_key is None:
         return _PaperKinematics()
-    return _MujocoKinematics(utility_physics(arm_key))
+    return _MujocoKinematics(utility_physics(_SPECS[arm_key]))
+
+
+#: The arms seen, by key (what ``_kinematics`` builds from).
+_SPECS: dict = {}
 
 
 def _arm_key(arm):
-    """None for the paper's arm (its formula), else the path of the arm's file."""
+    """None for the paper's arm (its formula), else the arm's key (``ArmSpec.key``)."""
     if arm is None:
         return None
-    path = arm.spec.path if isinstance(arm, ArmPhysics) else arm
-    resolved = Path(path).resolve()
-    return None if resolved == paper_arm.MODEL_PATH.resolve() else str(resolved)
+    spec = arm_spec(arm)
+    if paper_arm.is_paper_arm(spec):
+        return None
+    _SPECS[spec.key] = spec
+    return spec.key
 
 
 @functools.lru_cache(maxsize=16)

@@ -50,7 +50,8 @@ from dm_env import specs
 from numpy.typing import ArrayLike
 
 from tasks import paper_arm, reachability
-from tasks.arm_spec import SHIPPED_ARMS, ArmSpec, model_path
+from tasks.arm_spec import ArmSpec
+from tasks.arms import SHIPPED_ARMS, model_path
 from tasks.physics import ArmPhysics, JointRefs, load_physics
 from tasks.plant_modes import PLANT_MODES
 from tasks.postures import finite_vector

@@ -63,17 +63,20 @@ def _check_border(name, b):
 
 
 def _plant(plant_mode, model: ArmModel | None = None):
-    """The plant that training samples come from, for the model's arm (None: the paper's)."""
+    """The plant that training samples come from, for the model's arm (None: the paper's); a plant
+    mode that cannot drive the arm is refused by name (``ArmPhysics.check_plant``)."""
     if plant_mode not in PLANT_MODES:
         raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
-    path = None if model is None or model.arm_record == PAPER_ARM else model.arm_path()
-    if model is not None and model.arm_record != PAPER_ARM and path is None:
+    spec = None if model is None or model.arm_record == PAPER_ARM else model.arm()
+    if model is not None and model.arm_record != PAPER_ARM and spec is None:
         raise FileNotFoundError(f"the arm file {model.arm_record['file']} of this model is not there: "
                                 "cannot draw training samples from its arm")
     if plant_mode == "kinematic":
         # the paper's arm: sample_training_data's cached kinematic plant (fast path)
-        return None if path is None else Plant("kinematic", physics=utility_physics(path))
-    return Plant("dynamic", physics=None if path is None else load_physics(path))
+        return None if spec is None else Plant("kinematic", physics=utility_physics(spec))
+    physics = load_physics() if spec is None else load_physics(spec)
+    physics.check_plant(plant_mode)
+    return Plant("dynamic", physics=physics)
 
 
 def _model_context(model: ArmModel, ctx: np.ndarray, plant) -> np.ndarray:

@@ -2,8 +2,9 @@
 which the package's metadata takes), the citation file and the changelog name it, and the typed
 packages carry their PEP 561 marker."""
 import re
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 import xcsf
 

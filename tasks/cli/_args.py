@@ -11,7 +11,7 @@ import os
 import sys
 from typing import Callable
 
-__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Parser", "integer", "border", "compaction_iteration",
+__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Problems", "Parser", "integer", "border", "compaction_iteration",
            "add_compaction_options", "renamed_option", "arm_file", "degrees", "add_arm_option", "run_command"]
 
 EXIT_ERROR = 2
@@ -103,23 +103,47 @@ def renamed_option(parser, old: str, new: str) -> None:
 
 
 def arm_file(text):
-    """An argparse type: an arm's MJCF file, a path or the name of a shipped arm (``arm_7dof.xml``,
-    ``arm_7dof`` or ``7dof``: ``tasks.arm_spec.find_arm``), checked against the arm convention."""
-    from tasks.arm_spec import ArmFileError, ArmSpec, find_arm
+    """An argparse type: an arm's MJCF file, a path or a named arm (``tasks.arm_spec.named_arm``:
+    a shipped arm, ``dm_control:reacher``, ...); the arm itself is read once the hand and joints
+    are known (``tasks.cli._inputs.arm_for``)."""
+    from tasks.arm_spec import ArmFileError
+    from tasks.arms import named_arm
 
     try:
-        path = find_arm(text)
-        ArmSpec.from_mjcf(path)
+        return named_arm(text)
     except ArmFileError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
-    return path
+
+
+def _joint_list(text):
+    names = [t.strip() for t in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"--joints takes comma-separated joint names, got {text!r}")
+    return names
+
+
+def _joint_range(text):
+    from tasks.arm_spec import parse_joint_range
+
+    try:
+        return parse_joint_range(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def add_arm_option(parser, default_text: str = "the paper's planar arm, models/planar_arm.xml") -> None:
-    """The ``--arm FILE.xml`` option every arm command shares."""
+    """The options every arm command shares: ``--arm`` (the MJCF file), and what of it is the arm:
+    ``--hand``, ``--joints``, ``--joint-range`` (``tasks.arm_spec``)."""
     parser.add_argument("--arm", type=arm_file, default=None, metavar="FILE.xml",
-                        help=f"the arm: an MJCF file of the testbed's convention (README, 'Bring your own "
-                             f"arm') or a shipped arm (arm_4dof, arm_7dof); default {default_text}")
+                        help=f"the arm: any MJCF file (docs/arms.md), a shipped arm (arm_4dof, arm_7dof) or "
+                             f"dm_control:reacher / dm_control:manipulator; default {default_text}")
+    parser.add_argument("--hand", default=None, metavar="NAME",
+                        help="the hand point: a site or a body of the arm's file (default: a site named 'hand', "
+                             "else the end of the arm's chain)")
+    parser.add_argument("--joints", type=_joint_list, default=None, metavar="NAME,...",
+                        help="the arm's joints (default: the hinges from the world down to the hand)")
+    parser.add_argument("--joint-range", type=_joint_range, action="append", default=None, metavar="NAME=LO:HI",
+                        help="a joint's range in degrees (repeatable; an unlimited hinge's default is -180:180)")
 
 
 def degrees(text):
@@ -131,6 +155,28 @@ def degrees(text):
     if not all(v == v and abs(v) != float("inf") for v in values):
         raise argparse.ArgumentTypeError(f"angles must be finite numbers, got {text!r}")
     return values
+
+
+class Problems:
+    """A command's refusals gathered, so that one message names them all (``check`` runs one check
+    and keeps its message; ``refuse`` raises them as one ``UsageError``)."""
+
+    def __init__(self):
+        self.messages: list[str] = []
+
+    def check(self, check: Callable, *args, **kwargs):
+        """``check(*args, **kwargs)``'s value, or None with its refusal kept."""
+        try:
+            return check(*args, **kwargs)
+        except (UsageError, ValueError, OSError) as e:
+            message = _one_line(e)
+            if message not in self.messages:
+                self.messages.append(message)
+            return None
+
+    def refuse(self) -> None:
+        if self.messages:
+            raise UsageError("; ".join(self.messages))
 
 
 def _one_line(msg) -> str:

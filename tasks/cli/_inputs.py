@@ -4,7 +4,6 @@ its table. Each refusal is a ``UsageError``, one line."""
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from tasks.cli._args import UsageError
 
@@ -30,22 +29,45 @@ def load_model_for(path, method: str | None = None):
         raise UsageError(f"cannot load model: {e}") from None
 
 
-def arm_for(arm, model=None, meta: dict | None = None):
-    """The arm a command runs on: ``--arm`` (``arm``), else the arm the model was trained on, else
-    the arm a results file's ``meta`` names, else the paper's (None)."""
-    if arm is not None:
-        return arm
-    if model is not None:
-        path = model.arm_path()
-        if path is None:
-            raise UsageError(f"the model's arm file {model.arm_record['file']} is not there: give the arm with --arm")
-        return path
-    name = (meta or {}).get("arm")
-    if name and name != "planar_arm.xml":
-        from tasks.cli._args import arm_file
+def arm_for(args, model=None, meta: dict | None = None):
+    """The arm a command runs on, an ``ArmSpec`` (None: the paper's arm): ``--arm`` read with
+    ``--hand``, ``--joints`` and ``--joint-range``, and checked against the model where one is given
+    (a model is refused on an arm it was not trained on); else the arm the model was trained on; else
+    the arm a results file's ``meta`` names; else the paper's."""
+    from tasks.arm_spec import ArmSpec
 
-        return arm_file(name)
-    return None
+    arm, hand, joints = getattr(args, "arm", None), getattr(args, "hand", None), getattr(args, "joints", None)
+    ranges = dict(getattr(args, "joint_range", None) or ())
+    if arm is None:
+        if hand is not None or joints is not None or ranges:
+            raise UsageError("--hand, --joints and --joint-range choose the arm of --arm (a model's arm is the one "
+                             "it was trained on)")
+        if model is not None:
+            spec = model.arm()
+            if spec is None:
+                raise UsageError(f"the model's arm file {model.arm_record['file']} is not there: give the arm with "
+                                 "--arm")
+            return spec
+        name = (meta or {}).get("arm")
+        if name and name != "planar_arm.xml":
+            from tasks.cli._args import arm_file
+
+            path, defaults = arm_file(name)
+            choices = (meta or {}).get("arm_choices") or defaults
+            return ArmSpec.from_mjcf(path, choices.get("hand"), choices.get("joints"))
+        return None
+    path, defaults = arm
+    spec = ArmSpec.from_mjcf(path, hand if hand is not None else defaults.get("hand"),
+                             joints if joints is not None else defaults.get("joints"), ranges)
+    for name in spec.unlimited:
+        if name not in ranges:
+            import logging
+
+            logging.getLogger("tasks.cli").warning("joint %r of %s is unlimited: it gets the range [-180, 180] degrees "
+                                                   "(--joint-range %s=LO:HI for another)", name, spec.path.name, name)
+    if model is not None:
+        model.check_arm(spec)
+    return spec
 
 
 def records_from_results(path, indices=None) -> tuple[list, str | None, dict]:
@@ -93,5 +115,18 @@ def run_tests(method: str, tests, model, plant: str, max_steps: int, arm=None, s
 
 
 def arm_name(arm) -> str:
-    """How records and tables name an arm: its file name (the paper's for None)."""
-    return Path(arm).name if arm is not None else "planar_arm.xml"
+    """How records and tables name an arm: its file's name as a record names it (the paper's for None)."""
+    from tasks.arms import arm_name_of
+
+    return "planar_arm.xml" if arm is None else arm_name_of(arm.path)
+
+
+def arm_meta(arm) -> dict:
+    """What a results file records of the arm: its name, the hand point, the success radius, the
+    choices it was read with (so that a render of the results finds the same arm)."""
+    from tasks.physics import arm_spec
+    from tasks.reach_tests import success_radius
+
+    spec = arm_spec(arm)
+    return {"arm": arm_name(arm), "hand": str(spec.hand), "success_radius": success_radius(spec),
+            "arm_choices": {"hand": spec.chosen_hand, "joints": spec.chosen_joints and list(spec.chosen_joints)}}

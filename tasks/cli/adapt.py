@@ -9,6 +9,7 @@ import sys
 
 from control.methods import METHODS
 from tasks.cli._args import add_arm_option, border, integer
+from tasks.cli._inputs import arm_for
 from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 
 __all__ = ["add_adapt_parser", "cmd_adapt"]
@@ -74,7 +75,7 @@ def cmd_adapt(a) -> int:
     if a.model is not None and a.seeds != 1:
         raise ValueError("--model is one model of the original arm: use it with --seeds 1")
     out = check_output_folder(a.out)
-    result = adapt_experiment(a.change, out, seeds=range(a.seeds), arm=a.arm, base_model=a.model,
+    result = adapt_experiment(a.change, out, seeds=range(a.seeds), arm=arm_for(a), base_model=a.model,
                               base_iterations=a.base_iterations, steps=a.steps, eval_every=a.eval_every,
                               method=a.method, noise_deg=a.noise, learn_every=a.learn_every, ga=a.ga,
                               test_border=a.test_border, conditions=a.conditions, act_on=a.act_on,

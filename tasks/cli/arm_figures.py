@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tasks.cli._args import UsageError, add_arm_option, add_compaction_options, border, integer
-from tasks.cli._inputs import load_model_for, postures_of, records_from_results, run_tests
+from tasks.cli._inputs import arm_for, load_model_for, postures_of, records_from_results, run_tests
 from tasks.cli.render import add_reach_options, picture_path
 from tasks.methods import METHODS, get_method
 
@@ -90,7 +90,7 @@ def cmd_figure4(a) -> int:
         configs = tuple(zip(iterations, compaction))
     agg, stats = ex.figure4(a.out, runs=a.runs, configs=configs, train_borders=a.train_borders,
                             seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max, record_every=a.record_every,
-                            progress=not a.no_progress, arm=a.arm, xcsf_kwargs=_compaction_kwargs(a))
+                            progress=not a.no_progress, arm=arm_for(a), xcsf_kwargs=_compaction_kwargs(a))
     print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
     print(f"{'iterations':>10} {'compaction':>10} {'border':>6} {'runs':>4} {'error before':>12} "
           f"{'error end':>10} {'macro before':>12} {'macro end':>9}")
@@ -112,7 +112,7 @@ def cmd_figure56(a) -> int:
     agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction_iteration,
                              eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
                              methods=a.methods, seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max,
-                             max_steps=a.max_steps, progress=not a.no_progress, arm=a.arm,
+                             max_steps=a.max_steps, progress=not a.no_progress, arm=arm_for(a),
                              xcsf_kwargs=_compaction_kwargs(a))
     print(f"runs: {len(stats['computed'])} computed, {len(stats['skipped'])} already done")
     its = agg["iterations"]

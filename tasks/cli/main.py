@@ -39,6 +39,7 @@ from tasks.cli import adapt as adapt_cli
 from tasks.cli import render as render_cli
 from tasks.cli._args import (
     Parser,
+    Problems,
     UsageError,
     add_arm_option,
     add_compaction_options,
@@ -48,7 +49,7 @@ from tasks.cli._args import (
     integer,
     run_command,
 )
-from tasks.cli._inputs import arm_for, arm_name, load_model_for
+from tasks.cli._inputs import arm_for, arm_meta, arm_name, load_model_for
 from tasks.methods import METHODS
 from tasks.plant_modes import PLANT_MODES
 
@@ -193,9 +194,13 @@ def cmd_train(a) -> int:
         print(f"resuming from iteration {iteration} (checkpoint {ckpt})", flush=True)
     if a.compaction_iteration is not None and a.compaction_iteration >= a.iterations:
         log.warning("compaction at %d never starts in %d iterations", a.compaction_iteration, a.iterations)
+    from tasks.physics import arm_physics
+
+    arm = arm_for(a)
+    arm_physics(arm).check_plant(a.plant)  # before any work
     t0 = time.perf_counter()
     model = train_arm_model(a.iterations, a.seed, train_border=a.train_border, n_max=a.n_max, eps0=a.eps0,
-                            compaction_iteration=a.compaction_iteration, plant_mode=a.plant, arm=a.arm,
+                            compaction_iteration=a.compaction_iteration, plant_mode=a.plant, arm=arm,
                             progress=not a.no_progress,
                             checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
                             on_resume=on_resume, inverse=a.inverse, inverse_context=a.inverse_context or "posture",
@@ -220,14 +225,19 @@ def cmd_train(a) -> int:
 def cmd_reach(a) -> int:
     from tasks import reaching
     from tasks.closed_loop import run_suite
+    from tasks.physics import arm_physics
     from tasks.results import save_results
 
     method = METHODS[a.method]
-    out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout
+    problems = Problems()  # every refusal before any work, named at once
+    out = problems.check(_out_file, a.out, stdout=True)  # None: the JSON goes to stdout
+    model = problems.check(load_model_for, a.model, a.method)
+    arm_path = problems.check(arm_for, a, model) if not problems.messages else None
+    if not problems.messages:
+        problems.check(lambda: arm_physics(arm_path).check_plant(a.plant))
+    controller_kwargs = problems.check(_redundancy_options, a, method)
+    problems.refuse()
     table = sys.stdout if out is not None else sys.stderr
-    model = load_model_for(a.model, a.method)
-    arm_path = arm_for(a.arm, model)
-    controller_kwargs = _redundancy_options(a, method)
     if a.tests:
         tests = reaching.load_tests(a.tests, arm=arm_path)
         source = f"{len(tests)} tests from {a.tests}"
@@ -240,7 +250,7 @@ def cmd_reach(a) -> int:
                                  title=f"{a.method} on {source} of {arm_name(arm_path)} ({a.plant} plant)",
                                  arm=arm_path, locked_joints=a.lock_joint, controller_kwargs=controller_kwargs)
     meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
-            "arm": arm_name(arm_path), "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
+            **arm_meta(arm_path), "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
             "trajectories": not a.no_trajectories,
             "model_info": model.info if model is not None else None,
@@ -283,7 +293,7 @@ def cmd_compare(a) -> int:
         model = load_model(a.model) if a.model else None
     except (ValueError, OSError) as e:
         raise UsageError(f"cannot load model: {e}") from None
-    arm_path = arm_for(a.arm, model)
+    arm_path = arm_for(a, model)
     tests = reaching.suite_tests(a.test_border, arm_path)
     spec = arm_physics(arm_path).spec
     kind = model.MODEL_KIND if model is not None else None
@@ -328,23 +338,24 @@ def cmd_demo(a) -> int:
 
     out_dir = _out_folder(a.out_dir, "--out-dir")
     print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
-    model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress, arm=a.arm)
-    if a.arm is not None:
+    arm = arm_for(a)
+    model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress, arm=arm)
+    if arm is not None:
         print(f"arm: {model.describe_arm()}")
     model_path = out_dir / "model.npz"
     model.save(model_path)
     err = prediction_error(model, 5000, _test_rng(a.seed), 0.1)
     print(f"prediction error {err:.3e}; population {model.n_macro} macro / {model.n_micro} micro; "
           f"model written to {model_path}")
-    tests = reaching.suite_tests(a.test_border, a.arm)
+    tests = reaching.suite_tests(a.test_border, arm)
     summaries, paths = [], {}
     for method in ("transpose", "pinv", "oracle"):
-        summary, records = run_suite(model if METHODS[method].needs_model else None, method, tests, arm=a.arm)
+        summary, records = run_suite(model if METHODS[method].needs_model else None, method, tests, arm=arm)
         summaries.append(summary)
         paths[method] = out_dir / f"reach-{method}.json"
         save_results(paths[method], summary, records,
                      {"command": "demo", "method": method, "test_border": a.test_border,
-                      "arm": Path(a.arm).name if a.arm is not None else "planar_arm.xml",
+                      **arm_meta(arm),
                       "model": str(model_path), "model_iterations": model.n_iter, "seed": a.seed})
     print()
     print(format_table(summaries, title=f"the {len(tests)} tests at test border {a.test_border:g} "

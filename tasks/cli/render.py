@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from tasks.cli._args import UsageError, add_arm_option
-from tasks.cli._inputs import arm_for, arm_name, load_model_for, postures_of, records_from_results, run_tests
+from tasks.cli._inputs import arm_for, arm_meta, load_model_for, postures_of, records_from_results, run_tests
 from tasks.methods import METHODS, get_method
 from tasks.plant_modes import PLANT_MODES
 
@@ -151,11 +151,11 @@ def _cmd_render(args) -> int:
     if args.results:
         records, method, meta = records_from_results(args.results, args.test)
         method = method or args.method
-        arm = arm_for(args.arm, meta=meta)
+        arm = arm_for(args, meta=meta)
         out.mkdir(parents=True, exist_ok=True)
     else:
         model = load_model_for(args.model, args.method)
-        arm = arm_for(args.arm, model)
+        arm = arm_for(args, model)
         tests = _select_tests(args, arm)
         summary, records = run_tests(args.method, tests, model, args.plant, args.max_steps, arm=arm)
         method = args.method
@@ -164,7 +164,7 @@ def _cmd_render(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         results.save_results(out / "results.json", summary, records,
                              meta={"method": args.method, "model": args.model, "test_border": args.test_border,
-                                   "plant": args.plant, "arm": arm_name(arm)})
+                                   "plant": args.plant, **arm_meta(arm)})
     args.arm = arm
     progress = not args.no_progress
     print(f"rendering {len(records)} test(s) at {args.width}x{args.height} with {renderer_name}", file=sys.stderr)

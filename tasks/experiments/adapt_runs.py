@@ -36,7 +36,7 @@ from tasks import adapt, paper_arm, reaching, training
 from tasks.body_change import parse_change, write_changed_arm
 from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 from tasks.learned.forward import ArmForwardModel
-from tasks.physics import ArmLike, arm_physics, load_physics
+from tasks.physics import ArmLike, arm_physics, arm_spec, load_physics
 from xcsf._files import write_json
 from xcsf.retune import set_learning_params
 
@@ -193,9 +193,14 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
         raise ValueError(f"act_on must be one of {ACT_ON}, got {act_on!r}")
     if base_model is not None and len(seeds) != 1:
         raise ValueError("a given base model is one model: run it with one seed")
+    spec = arm_spec(arm)
+    if spec.held_joints or spec.hand.kind != "site" or spec.chosen_hand or spec.chosen_joints or spec.joint_ranges:
+        raise ValueError(f"the adapt experiment rewrites the arm's file with a changed body, for an arm that is its "
+                         f"file's whole chain read with the defaults, its hand a site; {spec.describe()} is not "
+                         "(train and reach on it work with --hand and --joints)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    base_path = paper_arm.MODEL_PATH if arm is None else Path(arm)
+    base_path = spec.path
     changed = write_changed_arm(base_path, parsed, out / "changed_arm.xml")
     tests = changed_suite(arm, changed, test_border)
     radius = reaching.success_radius(arm)  # the original arm's: the task does not change with the body

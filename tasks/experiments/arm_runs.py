@@ -123,7 +123,7 @@ def _arm_of(config: dict):
     """The arm of a run's configuration: a path, or None for the paper's."""
     if "arm" not in config:
         return None
-    from tasks.arm_spec import model_path
+    from tasks.arms import model_path
 
     path = Path(config["arm"])
     return path if path.is_absolute() else model_path(path.name)

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tasks.arm_spec import ArmSpec, model_path
+from tasks.arm_spec import ArmFileError, ArmSpec
+from tasks.arms import find_arm
 from tasks.babbling import MAX_TRAINING_CHANGE_DEG
 from tasks.learned.record import (
     CONTEXT_RANGES_KEY,
@@ -24,6 +25,7 @@ from tasks.learned.record import (
     PAPER_ARM,
     SIDECAR_SUFFIX,
     ModelLoadError,
+    arm_of_record,
     check_arm_entry,
     check_arm_record,
     kind_of_entry,
@@ -89,25 +91,45 @@ class ArmModel:
         return self._n
 
     def arm_path(self) -> Path | None:
-        """The arm's MJCF file as recorded: a shipped arm through the package, another by its path;
-        None if that file is gone (give the arm explicitly then)."""
-        file = Path(self.arm_record["file"])
-        path = model_path(file.name) if not file.is_absolute() else file
-        return path if path.is_file() else None
+        """The arm's MJCF file as recorded: a shipped arm through the package, another project's
+        through its package, another by its path; None if that file is gone (give the arm then)."""
+        try:
+            return find_arm(self.arm_record["file"])
+        except ArmFileError:
+            return None
+
+    def arm(self) -> ArmSpec | None:
+        """The arm this model was trained on, read again from its file with the recorded choices
+        (hand, joints, ranges) and checked against the record; None where the file is gone."""
+        spec = arm_of_record(self.arm_record)
+        if spec is not None:
+            self.check_arm(spec)
+        return spec
 
     def describe_arm(self) -> str:
-        return (f"{Path(self.arm_record['file']).name} ({self._n} joints: {', '.join(self.joint_names)}; "
-                f"{'planar' if self.hand_dims == 2 else '3-D'} hand)")
+        hand = self.arm_record.get("hand")
+        point = "" if not hand or (hand["kind"], hand["name"]) == ("site", "hand") else \
+            f"; hand: {hand['kind']} {hand['name']!r}"
+        space = f"planar hand {self.arm_record.get('goals', '')}".rstrip() if self.hand_dims == 2 else "3-D hand"
+        return f"{Path(self.arm_record['file']).name} ({self._n} joints: {', '.join(self.joint_names)}; {space}{point})"
 
     def check_arm(self, spec: ArmSpec) -> None:
-        """ValueError unless ``spec`` has the joints (names, ranges within 1e-6 degrees) and the hand
-        space this model was trained on."""
+        """ValueError unless ``spec`` is the arm this model was trained on: its joints (names, ranges
+        within 1e-6 degrees), hand space and, where the record has them, hand point and file contents."""
         same = (tuple(spec.joint_names) == self.joint_names and spec.hand_dims == self.hand_dims
                 and np.allclose(spec.ranges_deg, self._ranges, rtol=0, atol=1e-6))
         if not same:
             raise ValueError(f"the model was trained on {self.describe_arm()} with ranges "
                              f"{np.round(self._ranges, 6).tolist()}, but the arm is {spec.describe()} with "
                              f"ranges {np.round(spec.ranges_deg, 6).tolist()}: train a model on this arm")
+        hand = self.arm_record.get("hand")
+        if hand and (hand["kind"], hand["name"]) != (spec.hand.kind, spec.hand.name):
+            raise ValueError(f"the model was trained with the hand at {hand['kind']} {hand['name']!r}, but the arm "
+                             f"{spec.path.name} has its hand at {spec.hand}: give the same --hand, or train again")
+        digest = self.arm_record.get("digest")
+        if digest and spec.digest and digest != spec.digest and Path(spec.path).name == Path(self.arm_record["file"]).name:
+            raise ValueError(f"the arm file {spec.path} has changed since the model was trained on it (its contents "
+                             f"differ from the recorded ones): train again, or give the file it was trained on")
 
     # -- learned model
     def _postures(self, posture_deg, name: str = "posture_deg") -> np.ndarray:

@@ -32,8 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from tasks import paper_arm
-from tasks.arm_spec import model_path
+from tasks.arm_spec import ArmFileError, ArmSpec
+from tasks.arms import arm_name_of, named_arm
 from tasks.physics import ArmPhysics, control_ranges
+from tasks.reach_tests import SUCCESS_RADIUS
 from xcsf import XCSF, ModelFileError
 from xcsf._files import unique_keys_hook
 from xcsf.io import record_problem
@@ -49,6 +51,7 @@ __all__ = [
     "PAPER_ARM",
     "ModelLoadError",
     "record_arm",
+    "arm_of_record",
     "check_arm_record",
     "check_arm_entry",
     "read_arm_file",
@@ -117,13 +120,29 @@ def check_arm_entry(meta, where: str, fmt: str = FORWARD_FORMAT,
 def record_arm(physics: ArmPhysics) -> dict:
     """What a model file records of the arm it was trained on: the MJCF file (its name for a shipped
     arm, found again through the package; else its absolute path), joint names, ranges (degrees, as
-    the controllers and the posture normalisation use them: ``control_ranges``), hand dims."""
+    the controllers and the posture normalisation use them: ``control_ranges``), hand dims, and the
+    arm's set-up (optional entries, read by ``arm_of_record`` and checked by a model's
+    ``check_arm``): the hand point, the file's digest, the goals' coordinates, the success radius and
+    the choices the arm was read with (hand, joints, ranges as given)."""
     spec = physics.spec
-    path = Path(spec.path).resolve()
-    shipped = model_path(path.name)
-    file = path.name if shipped.is_file() and shipped.resolve() == path else str(path)
-    return {"file": file, "joint_names": list(spec.joint_names),
-            "ranges_deg": control_ranges(physics).tolist(), "hand_dims": spec.hand_dims}
+    return {"file": arm_name_of(spec.path), "joint_names": list(spec.joint_names),
+            "ranges_deg": control_ranges(physics).tolist(), "hand_dims": spec.hand_dims,
+            "hand": {"kind": spec.hand.kind, "name": spec.hand.name}, "digest": spec.digest,
+            "goals": spec.goal_names(), "success_radius": spec.scaled(SUCCESS_RADIUS),
+            "choices": {"hand": spec.chosen_hand, "joints": None if spec.chosen_joints is None else list(spec.chosen_joints),
+                        "joint_ranges": {k: list(v) for k, v in spec.joint_ranges}}}
+
+
+def arm_of_record(record: dict) -> ArmSpec | None:
+    """The arm a record names, read again from its file with the recorded choices; None where the
+    file is not there (a shipped arm is found through the package, another by its path)."""
+    try:
+        path = named_arm(record["file"])[0]
+    except ArmFileError:
+        return None
+    choices = record.get("choices") or {}
+    ranges = {k: tuple(v) for k, v in (choices.get("joint_ranges") or {}).items()}
+    return ArmSpec.from_mjcf(path, hand=choices.get("hand"), joints=choices.get("joints"), joint_ranges=ranges)
 
 
 #: The arm record of the paper's arm (models written before arms were files hold none).

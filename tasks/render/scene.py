@@ -25,16 +25,17 @@ PAPER_SUCCESS_RADIUS = 0.05
 
 def arm_physics(arm=None):
     """A physics of ``arm`` to render with: an ``ArmPhysics`` as it is, else a fresh one of the MJCF
-    path (None: the paper's arm) by ``tasks.arm.load_physics`` (a renderer moves its arm, so it gets
-    its own, never the cached one of ``tasks.arm.arm_physics``)."""
+    path (None: the paper's arm) by ``tasks.physics.load_physics`` (a renderer moves its arm, so it gets
+    its own, never the cached one of ``tasks.physics.arm_physics``)."""
     from tasks import paper_arm
+    from tasks.arm_spec import ArmSpec
     from tasks.physics import ArmPhysics, load_physics
 
     if isinstance(arm, ArmPhysics):
         return arm
-    if arm is not None and not isinstance(arm, (str, os.PathLike)):
-        raise TypeError(f"arm must be an ArmPhysics (tasks.arm.load_physics), a path to an MJCF file or None, "
-                        f"got {type(arm).__name__}")
+    if arm is not None and not isinstance(arm, (str, os.PathLike, ArmSpec)):
+        raise TypeError(f"arm must be an ArmPhysics (tasks.physics.load_physics), an ArmSpec, a path to an MJCF "
+                        f"file or None, got {type(arm).__name__}")
     return load_physics(paper_arm.MODEL_PATH if arm is None else arm)
 
 

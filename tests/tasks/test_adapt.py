@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from tasks import adapt, paper_arm, reaching, training
-from tasks.arm_spec import ArmSpec, model_path
+from tasks.arm_spec import ArmSpec
+from tasks.arms import model_path
 from tasks.babbling import sample_training_data
 from tasks.body_change import parse_change, write_changed_arm
 from tasks.cli.main import main

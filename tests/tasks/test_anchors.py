@@ -11,7 +11,8 @@ import pytest
 from control.inverse import OracleInverse
 from tasks import paper_arm, reaching
 from tasks.anchors import POSTURE_SLACK_DEG, MinkInverse
-from tasks.arm_spec import ArmSpec, model_path
+from tasks.arm_spec import ArmSpec
+from tasks.arms import model_path
 from tasks.closed_loop import run_episode, run_suite
 from tasks.feeds import TrueFeed
 from tasks.physics import hand_positions, load_physics

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from tasks import closed_loop, paper_arm, reachability, reaching
-from tasks.arm_spec import ArmSpec, model_path
+from tasks.arm_spec import ArmSpec
+from tasks.arms import model_path
 from tasks.learned.forward import ArmForwardModel
 from tasks.physics import hand_positions, load_physics
 from tasks.postures import shrink_ranges
@@ -314,7 +315,7 @@ def test_commands_take_an_arm_and_find_a_models_arm(tmp_path, capsys):
     capsys.readouterr()
     for argv, words in (
             (["reach", "--arm", "nosuch", "--method", "oracle", "--out", str(tmp_path / "x.json")],
-             "not a shipped arm"),
+             "not a shipped or known arm"),
             (["reach", "--arm", "arm_4dof", "--method", "oracle", "--lock-joint", "knee", "--out",
               str(tmp_path / "x.json")], "cannot lock joint 'knee'"),
             (["reach", "--model", str(model), "--arm", "arm_7dof", "--method", "pinv", "--out",

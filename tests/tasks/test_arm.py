@@ -129,10 +129,13 @@ def test_load_physics_errors(tmp_path):
     bad.write_text("<mujoco><worldbody><body>")
     with pytest.raises(ValueError, match="bad.xml"):
         load_physics(bad)
-    no_hand = tmp_path / "no_hand.xml"
-    no_hand.write_text(paper_arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
-    with pytest.raises(ValueError, match="no site named 'hand'"):
-        load_physics(no_hand)
+    tip = tmp_path / "tip.xml"
+    tip.write_text(paper_arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
+    assert str(load_physics(tip).spec.hand) == "site 'tip'"  # the one site at the chain's end
+    two = tmp_path / "two.xml"
+    two.write_text(paper_arm.MODEL_PATH.read_text().replace('<site name="hand" class', '<site name="tip"/><site name="hand2" class'))
+    with pytest.raises(ValueError, match="no site named 'hand'.*several sites"):
+        load_physics(two)
 
 
 # --------------------------------------------------------------------------------------------------

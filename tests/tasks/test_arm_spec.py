@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from tasks import paper_arm
-from tasks.arm_spec import ArmFileError, ArmSpec, model_path
+from tasks.arm_spec import ArmFileError, ArmSpec
+from tasks.arms import model_path
 from tasks.babbling import sample_training_data
 from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
 from tasks.postures import denormalise_posture
@@ -73,23 +74,68 @@ def test_a_tilted_axis_makes_the_hand_space_3d(tmp_path):
 
 
 @pytest.mark.parametrize("body, problem", [
-    (CHAIN.format(tip=""), "no site named 'hand'"),
+    (CHAIN.format(tip=""), "no site named 'hand', and the end of the arm's chain (body 'l2') has no site and no one "
+                           "jointless body"),
+    (CHAIN.format(tip='<site name="a" pos="0.5 0 0"/><site name="b" pos="0.2 0 0"/>'), "several sites: give the hand "
+                                                                                       "with --hand, one of a, b"),
     (CHAIN.format(tip=HAND).replace('type="hinge" axis="0 0 1" range="0 90"', 'type="slide" axis="1 0 0" range="0 1"'),
-     "'j2' is a slide joint"),
-    ('<body name="b"><freejoint name="float"/><geom size="0.1"/>' + HAND + '</body>', "'float' is a free joint"),
-    (CHAIN.format(tip=HAND).replace(' range="0 90"', ' limited="false"'), "hinge 'j2' has no range"),
-    (CHAIN.format(tip=HAND) + '<body name="other"><joint name="j3" type="hinge" range="0 10"/>'
-                              '<geom size="0.1"/></body>',
-     "'j3' is not on the body of 'j2'"),
-    ('<site name="hand"/>' + CHAIN.format(tip=""), "not on the last joint's body"),
-    ('<geom size="0.1"/><site name="hand"/>', "no joints"),
+     "joint 'j2' on the chain to the hand is a slide joint"),
+    ('<body name="b"><freejoint name="float"/><geom size="0.1"/>' + HAND + '</body>',
+     "joint 'float' on the chain to the hand is a free joint"),
+    ('<site name="hand"/>' + CHAIN.format(tip=""), "no hinge joint moves the hand (site 'hand')"),
+    ('<geom size="0.1"/><site name="hand"/>', "no hinge joint moves the hand"),
 ])
-def test_files_that_break_the_convention_are_refused_in_one_line(tmp_path, body, problem):
+def test_files_whose_arm_cannot_be_read_are_refused_in_one_line(tmp_path, body, problem):
     p = _write(tmp_path, body)
     with pytest.raises(ArmFileError) as e:
         ArmSpec.from_mjcf(p)
     msg = str(e.value)
     assert problem in msg and str(p) in msg and "\n" not in msg
+
+
+def test_every_problem_is_named_at_once(tmp_path):
+    p = _write(tmp_path, CHAIN.format(tip=HAND))
+    with pytest.raises(ArmFileError) as e:
+        ArmSpec.from_mjcf(p, joints=["j1", "nope", "j1"], joint_ranges={"j9": (0.0, 1.0)})
+    msg = str(e.value)
+    assert "'nope', which is not a joint" in msg and "'j1' twice" in msg and "'j9', which is not a joint of the arm" in msg
+
+
+def test_the_hand_joints_and_ranges_are_chosen_not_imposed(tmp_path):
+    """Without a hand site the one site at the chain's end is the hand; a hinge on another branch is
+    not part of the arm; an unlimited hinge gets [-180, 180] unless its range is given."""
+    p = _write(tmp_path, CHAIN.format(tip='<site name="tip" pos="0.5 0 0"/>').replace(' range="-30 60"', ' limited="false"')
+               + '<body name="other"><joint name="j3" type="hinge" range="0 10"/><geom size="0.1"/></body>')
+    spec = ArmSpec.from_mjcf(p)
+    assert str(spec.hand) == "site 'tip'" and spec.joint_names == ("j1", "j2") and spec.held_joints == ("j3",)
+    assert spec.unlimited == ("j1",) and spec.ranges_deg.tolist() == [[-180.0, 180.0], [0.0, 90.0]]
+    spec = ArmSpec.from_mjcf(p, hand="l2", joint_ranges={"j1": (-90.0, 45.0)})
+    assert str(spec.hand) == "body 'l2'" and spec.joint_names == ("j1",) and spec.held_joints == ("j2", "j3")
+    assert spec.ranges_deg.tolist() == [[-90.0, 45.0]] and spec.limb_lengths.tolist() == pytest.approx([1.0])
+
+
+def test_a_hand_on_the_first_body_leaves_the_second_joint_out(tmp_path):
+    """The joints are those on the path from the world to the hand: with the hand on the first joint's
+    body the arm has that joint alone, and naming the second one is refused (it cannot move the hand)."""
+    p = _write(tmp_path, CHAIN.format(tip="").replace('size="0.05"/><body name="l2"',
+                                                      'size="0.05"/><site name="hand" pos="1 0 0"/><body name="l2"'))
+    assert ArmSpec.from_mjcf(p).joint_names == ("j1",)
+    with pytest.raises(ArmFileError, match="'j2', which is not on the chain from the world to the hand"):
+        ArmSpec.from_mjcf(p, joints=["j1", "j2"])
+
+
+def test_a_plane_about_another_axis(tmp_path):
+    """Hinges about y: the arm moves in the x-z plane, goals [x, z]; an oblique axis: a plane of its own basis."""
+    about_y = CHAIN.format(tip=HAND).replace('axis="0 0 1"', 'axis="0 1 0"').replace('fromto="0 0 0 1 0 0"',
+                                                                                   'fromto="0 0 0 1 0 0"')
+    spec = ArmSpec.from_mjcf(_write(tmp_path, about_y))
+    assert spec.hand_dims == 2 and spec.plane_axes == (0, 2) and spec.goal_names() == "[x, z]"
+    oblique = CHAIN.format(tip=HAND).replace('axis="0 0 1"', 'axis="0 0.6 0.8"')
+    spec = ArmSpec.from_mjcf(_write(tmp_path, oblique, name="o.xml"))
+    assert spec.hand_dims == 2 and spec.plane_axes is None
+    np.testing.assert_allclose(spec.plane_basis @ spec.plane_basis.T, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(spec.plane_basis @ [0.0, 0.6, 0.8], 0.0, atol=1e-12)
+    assert spec.limb_lengths.tolist() == pytest.approx([1.0, 0.5])
 
 
 def test_missing_and_malformed_files_are_refused(tmp_path):

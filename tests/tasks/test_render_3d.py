@@ -194,8 +194,10 @@ def test_default_camera_and_success_radius_follow_the_arm(tmp_path):
         assert render.default_success_radius(physics) == pytest.approx(0.0092)  # 0.05 of 3.6 for 0.66 m
     bare = tmp_path / "bare.xml"
     bare.write_text(_NO_CAMERA_ARM)
-    assert render.default_camera(bare) is None  # MuJoCo's free camera
-    bare.write_text(_NO_CAMERA_ARM.replace("<worldbody>", '<worldbody><camera name="only" pos="0 0 5"/>'))
-    assert render.default_camera(bare) == "only"
+    physics = render.arm_physics(bare)  # the testbed adds a camera that frames the reach (never in the file)
+    assert render.default_camera(physics) == "overhead" and any("camera 'overhead'" in a for a in physics.loaded.added)
+    assert "camera" not in bare.read_text()
+    bare.write_text(_NO_CAMERA_ARM.replace("<worldbody>", '<worldbody><camera name="overhead" pos="0 0 5"/>'))
+    assert not any("camera" in a for a in render.arm_physics(bare).loaded.added)  # the file's own is used
     with pytest.raises(TypeError, match="arm must be"):
         render.default_camera(3)

@@ -1,0 +1,117 @@
+"""How an arm's own actuators realise a wanted posture in the simulated plant (the one home for it,
+used by every plant mode that simulates: ``tasks.physics.ArmPhysics``).
+
+- **Position servos** (the file's ``position`` actuators: the shipped arms): the wanted posture is
+  their set point, as the file made them; MuJoCo's servo law does the rest.
+- **Motors** (torque actuators, as most arms of RL suites have: dm_control's reacher and
+  manipulator, Gymnasium's): a PD law with gravity compensation drives them, each physics step,
+  ``tau = M_jj (w^2 (q_ref - q) - 2 w qdot) + qfrc_bias`` per arm joint: ``M_jj`` the joint's own
+  diagonal of MuJoCo's joint-space inertia at the current posture (so the gains follow the arm's
+  mass wherever it is), ``w`` the loop's natural frequency (critically damped), ``qfrc_bias``
+  MuJoCo's bias forces (gravity and Coriolis: what a real arm's controller compensates), the command
+  ``tau / (gear * gain)`` clipped to the motor's own control range, so the arm is driven as its
+  authors built it: no stronger than its motors.
+
+Why motors keep their file's motors rather than get servos added: the motors, their gear and their
+limits are the arm as its authors wrote it; a servo added at load time would be another arm. ``w``
+is ``min(2 pi 4 Hz, 0.25 / timestep)``: slow enough for the file's time step to integrate it stably
+(dm_control's reacher steps 20 ms, so 12.5 rad/s there), fast enough to settle a 1.8-degree step
+within a second.
+
+An arm joint without an actuator, or with one of neither kind, cannot be driven: ``Drive.of``
+refuses it by name, before any work (the kinematic plant needs no actuator).
+"""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+__all__ = ["Drive", "ServoDrive", "MotorDrive", "DriveError", "NATURAL_HZ"]
+
+#: The motors' PD loop's natural frequency (Hz) where the time step allows it.
+NATURAL_HZ = 4.0
+
+
+class DriveError(ValueError):
+    """The arm's actuators cannot drive it in a simulated plant mode (the message names the joints)."""
+
+
+class Drive:
+    """The arm's actuators, driven toward a reference posture (radians, one per arm joint)."""
+
+    #: whether ``apply`` must run before every physics step (the motors' law) or never (servos)
+    every_step = False
+
+    def __init__(self, actuator_ids: np.ndarray, qadr: np.ndarray, dofadr: np.ndarray):
+        self.ids, self.qadr, self.dofadr = actuator_ids, qadr, dofadr
+        self.reference = np.zeros(len(actuator_ids))
+
+    @staticmethod
+    def of(model: mujoco.MjModel, spec, qadr: np.ndarray, dofadr: np.ndarray) -> "Drive":
+        """The drive of an arm (its ``ArmSpec``'s actuators): servos, or motors; DriveError otherwise."""
+        kinds = [a[0] if a else None for a in spec.actuators]
+        if kinds and all(k == "position" for k in kinds):
+            cls = ServoDrive
+        elif kinds and all(k == "motor" for k in kinds):
+            cls = MotorDrive
+        else:
+            bad = [f"{n} ({a[0]} actuator {a[1]!r})" if a else f"{n} (none)"
+                   for n, a in zip(spec.joint_names, spec.actuators) if not a or a[0] not in ("position", "motor")]
+            mixed = "" if bad else " (a mix of position servos and motors)"
+            raise DriveError(f"{spec.path.name}: the simulated plant drives an arm through its own position servos or "
+                             f"motors, one per arm joint{mixed}; "
+                             + (f"these joints have neither: {', '.join(bad)}" if bad else "give one kind")
+                             + " (the kinematic plant needs no actuator)")
+        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a[1]) for a in spec.actuators])
+        return cls(model, ids, qadr, dofadr) if cls is MotorDrive else cls(ids, qadr, dofadr)
+
+    def hold(self, data, q_rad: np.ndarray) -> None:
+        """The posture the arm is to reach (and hold), radians."""
+        self.reference[:] = q_rad
+
+    def apply(self, model, data) -> None:
+        """The actuators' commands for the current state (after ``mj_step1``)."""
+
+    def rest(self, data) -> None:
+        """The commands of an arm put at rest at its reference (a reset)."""
+
+
+class ServoDrive(Drive):
+    """The file's position servos: the reference is their set point."""
+
+    def hold(self, data, q_rad):
+        super().hold(data, q_rad)
+        data.ctrl[self.ids] = q_rad
+
+    def rest(self, data):
+        data.ctrl[self.ids] = self.reference
+
+
+class MotorDrive(Drive):
+    """The file's motors through the PD law with gravity compensation (module docstring)."""
+
+    every_step = True
+
+    def __init__(self, model, actuator_ids, qadr, dofadr):
+        super().__init__(actuator_ids, qadr, dofadr)
+        self.w = min(2.0 * math.pi * NATURAL_HZ, 0.25 / float(model.opt.timestep))
+        self.gain = model.actuator_gear[actuator_ids, 0] * model.actuator_gainprm[actuator_ids, 0]
+        if np.any(self.gain == 0):
+            raise DriveError("a motor with zero gear or gain cannot drive its joint")
+        limited = model.actuator_ctrllimited[actuator_ids].astype(bool)
+        self.low = np.where(limited, model.actuator_ctrlrange[actuator_ids, 0], -np.inf)
+        self.high = np.where(limited, model.actuator_ctrlrange[actuator_ids, 1], np.inf)
+        # where each arm dof's diagonal entry of the joint-space inertia sits in MjData.M (CSR rows:
+        # a row's last entry is its diagonal)
+        self._diagonal = model.M_rowadr[dofadr] + model.M_rownnz[dofadr] - 1
+
+    def apply(self, model, data):
+        inertia = data.M[self._diagonal]
+        q, v = data.qpos[self.qadr], data.qvel[self.dofadr]
+        tau = inertia * (self.w * self.w * (self.reference - q) - 2.0 * self.w * v) + data.qfrc_bias[self.dofadr]
+        data.ctrl[self.ids] = np.clip(tau / self.gain, self.low, self.high)
+
+    def rest(self, data):
+        data.ctrl[self.ids] = 0.0
