@@ -35,7 +35,7 @@ ROOT = os.path.dirname(HERE)
 sys.path[:0] = [HERE, ROOT]
 
 import problems  # noqa: E402
-from scaling import write_json  # noqa: E402
+from _common import write_json
 
 from xcsf import XCSF, learning  # noqa: E402
 

@@ -97,7 +97,7 @@ def main(argv=None) -> int:
         child(a.child, a.problem, a.n_max, a.iterations, a.seed)
         return 0
 
-    from scaling import machine_meta, shown, write_json
+    from _common import machine_meta, shown, write_json
 
     meta = machine_meta(sys.argv[1:] if argv is None else argv)
     meta.update(problem=a.problem, n_max=a.n_max, iterations=a.iterations, seed=a.seed,

@@ -36,76 +36,20 @@ import os
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_k] = "1"
 
-import argparse  # noqa: E402
-import datetime as _dt  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import argparse
+import sys
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-import numpy as np  # noqa: E402
+import numpy as np
+from _common import loadavg, machine_meta, render_table, shown, write_json
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "scaling.json")
 CHUNK = 1000
-
-
-# --------------------------------------------------------------------------------------------------
-# shared by the other benchmark scripts of this folder (arm_timings, memory, profile_suite)
-
-
-def loadavg() -> list[float]:
-    """The 1, 5 and 15-minute load averages, rounded."""
-    return [round(v, 2) for v in os.getloadavg()]
-
-
-def git_state() -> dict:
-    """Commit and whether the working tree differs from it (``xcsf/``, ``control/``, ``tasks/``)."""
-    def git(*args):
-        try:
-            return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
-                                  timeout=10).stdout.strip()
-        except (OSError, subprocess.SubprocessError):
-            return ""
-    return {"commit": git("rev-parse", "--short", "HEAD"),
-            "modified": git("status", "--porcelain", "--untracked-files=no", "xcsf", "control",
-                            "tasks").splitlines()}
-
-
-def machine_meta(argv) -> dict:
-    return {
-        "started": _dt.datetime.now().isoformat(timespec="seconds"),
-        "argv": list(argv),
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "git": git_state(),
-        "loadavg_start": loadavg(),
-    }
-
-
-def write_json(path, data) -> None:
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
-
-
-def shown(path) -> str:
-    path = os.path.abspath(path)
-    return os.path.relpath(path, ROOT) if path.startswith(ROOT + os.sep) else path
-
-
-# --------------------------------------------------------------------------------------------------
 
 
 def make_data(n_dims: int, iterations: int, seed: int):
@@ -208,14 +152,7 @@ def table(rows: list[dict]) -> str:
                       _fmt_rate(r["iters_per_sec"]), _fmt_rate(r["iters_per_cpu_sec"]),
                       f"{1e6 / _rate(r, True):.1f}", f"{r['macro_size']:,}", f"{r['micro_size']:,}",
                       f"{r['mean_match_set']:.1f}", f"{r['test_mae']:.4f}", f"{r['loadavg_before']:.2f}"])
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = []
-    for j, row in enumerate(lines):
-        out.append("  ".join(c.ljust(w) if i < 1 else c.rjust(w)
-                             for i, (c, w) in enumerate(zip(row, widths))).rstrip())
-        if j == 0:
-            out.append("  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    return render_table(lines, left=1)
 
 
 def verdict(g: dict) -> str:
@@ -312,8 +249,8 @@ def main(argv=None) -> int:
     print()
     print(note)
     print(f"load average (1, 5, 15 min): start {meta['loadavg_start']}, end {meta['loadavg_end']}")
-    print(f"\nrows written to {shown(a.out)}" + (f", plot to {shown(png)}" if plot(rows,
-                                                                                   png) else " (no matplotlib: no plot)"))
+    drawn = plot(rows, png)
+    print(f"\nrows written to {shown(a.out)}" + (f", plot to {shown(png)}" if drawn else " (no matplotlib: no plot)"))
     return 0
 
 

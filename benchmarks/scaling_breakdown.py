@@ -51,12 +51,10 @@ if HERE not in sys.path:
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
-from scaling import loadavg, machine_meta, make_data, shown, warm_up, write_json  # noqa: E402
+from _common import loadavg, machine_meta, render_table, shown, write_json
+from scaling import make_data, warm_up
 
-from xcsf import (
-    XCSF,  # noqa: E402
-    learning,  # noqa: E402
-)
+from xcsf import XCSF, learning
 from xcsf import population as P  # noqa: E402
 from xcsf._jit import size, static  # noqa: E402
 
@@ -220,10 +218,7 @@ def table(rows):
                       f"{r['us_identical_condition_scan']:.1f}", ratio, mratio,
                       f"{r['loadavg_before']:.2f}"])
         prev = r
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in lines]
-    out.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    return render_table(lines)
 
 
 def main(argv=None):

@@ -24,6 +24,8 @@ import subprocess
 import sys
 import time
 
+from _common import render_table, shown, write_json
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PEER_PY = os.path.join(HERE, ".peer-venv", "bin", "python")
@@ -160,26 +162,11 @@ def table(summary: list[dict]) -> str:
                       _fmt(s.get("speed_ratio"), "ratio"), _fmt(s.get("cpu_speed_ratio"), "ratio"),
                       _fmt(s.get("mae_ratio"), "ratio"),
                       _fmt(s.get("predict_ratio"), "ratio")])
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = []
-    for j, row in enumerate(lines):
-        cells = [c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))]
-        out.append("  ".join(cells).rstrip())
-        if j == 0:
-            out.append("  ".join("-" * w for w in widths))
+    out = [render_table(lines, left=3)]
     for s in summary:
         if not s["runs"]:
             out.append(f"FAILED {s['side']} {s['problem']} N={s['n_max']}: {s['error']}")
     return "\n".join(out)
-
-
-def _write(path: str, meta: dict, rows: list[dict]) -> None:
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump({"meta": meta, "rows": rows, "summary": summarize(rows)}, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
 
 
 def main(argv=None) -> int:
@@ -236,12 +223,10 @@ def main(argv=None) -> int:
                     else:
                         print(f"{row['iters_per_sec']:,.0f} it/s, MAE {row['test_mae']:.4g}",
                               file=sys.stderr, flush=True)
-                    _write(a.out, meta, rows)
+                    write_json(a.out, {"meta": meta, "rows": rows, "summary": summarize(rows)})
 
     print(table(summarize(rows)))
-    out = os.path.abspath(a.out)
-    shown = os.path.relpath(out, ROOT) if out.startswith(ROOT + os.sep) else out
-    print(f"\nrows written to {shown}")
+    print(f"\nrows written to {shown(a.out)}")
     return 1 if any("error" in r for r in rows) else 0
 
 
