@@ -12,9 +12,14 @@ radial sine; formulas and sources in ``problems.py``), each learned by three sys
 
 Run with the project venv (the peer venv comes from ``benchmarks/setup_peer.sh``)::
 
-    .venv/bin/python benchmarks/compaction_functions.py [--iterations 200000 --compaction 150000]
+    .venv/bin/python benchmarks/compaction_functions.py [--iterations 200000 --compaction-iteration 150000]
         [--n-max 6400] [--seeds 1] [--functions sine_in_sine crossed_ridge radial_sine]
-        [--kind matching] [--systems ours-classic ours-separated peer]
+        [--compaction matching] [--systems ours-classic ours-separated peer]
+
+``--compaction KIND`` and ``--compaction-iteration C`` are ``XCSF``'s ``compaction`` and
+``compaction_iteration`` (the old ``--kind`` is refused naming ``--compaction``; a number after
+``--compaction``, its old meaning, is refused naming ``--compaction-iteration``). The records keep
+the names of their first runs: ``compaction`` is C there and ``kind`` the compaction kind.
 
 Protocol (``problems.make_data``, as ``throughput.py``): the training samples u ~ U[0, 1]^2 are
 each presented once (ours: ``fit`` on the first C rows, which takes them in a random permutation,
@@ -45,9 +50,10 @@ if HERE not in sys.path:
 if ROOT not in sys.path:
     sys.path.insert(1, ROOT)
 
-import numpy as np  # noqa: E402
-import problems  # noqa: E402
-from throughput import PEER_PY, _env  # noqa: E402  (single-thread env, PYTHONPATH dropped for the peer)
+import numpy as np
+import problems
+from _common import renamed_option
+from throughput import PEER_PY, _env  # single-thread env, PYTHONPATH dropped for the peer
 
 PEER_SCRIPT = os.path.join(HERE, "peer_compaction.py")
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "compaction_functions.json")
@@ -64,40 +70,41 @@ def _ours_state(model, x_te, y_te, separated: bool) -> dict:
             "iterations": int(model.n_iter_), "compacting": bool(model.compacting_)}
 
 
-def run_ours(function: str, separated: bool, n_max: int, iterations: int, compaction: int,
-             seed: int, kind: str, return_model: bool = False):
-    """One run of our XCSF: the record (and the model when ``return_model``)."""
+def run_ours(function: str, separated: bool, n_max: int, iterations: int, compaction_iteration: int,
+             seed: int, compaction: str, return_model: bool = False):
+    """One run of our XCSF, compacting the ``compaction`` way from ``compaction_iteration``: the
+    record (and the model when ``return_model``)."""
     from xcsf import XCSF
     x_tr, y_tr, x_te, y_te = problems.make_data(function, iterations, seed)
-    model = XCSF(n_max=n_max, eps0=EPS0, compaction_iteration=compaction, compaction=kind,
+    model = XCSF(n_max=n_max, eps0=EPS0, compaction_iteration=compaction_iteration, compaction=compaction,
                  random_state=seed)
     ctx = (lambda rows: {"context": x_tr[rows]}) if separated else (lambda rows: {})
-    head, tail = slice(0, compaction), slice(compaction, iterations)
+    head, tail = slice(0, compaction_iteration), slice(compaction_iteration, iterations)
     c0 = time.process_time()
-    model.fit(x_tr[head], y_tr[head], n_iter=compaction, **ctx(head))
+    model.fit(x_tr[head], y_tr[head], n_iter=compaction_iteration, **ctx(head))
     at_switch = _ours_state(model, x_te, y_te, separated)
     model.partial_fit(x_tr[tail], y_tr[tail], **ctx(tail))
     final = _ours_state(model, x_te, y_te, separated)
     record = {"system": "ours-separated" if separated else "ours-classic", "function": function,
-              "n_max": n_max, "iterations": iterations, "compaction": compaction, "seed": seed,
-              "kind": kind, "at_switch": at_switch, "final": final,
+              "n_max": n_max, "iterations": iterations, "compaction": compaction_iteration, "seed": seed,
+              "kind": compaction, "at_switch": at_switch, "final": final,
               "cpu_seconds": round(time.process_time() - c0, 2)}
     return (record, model) if return_model else record
 
 
 def _command(system: str, function: str, a, seed: int) -> list:
     common = ["--n-max", str(a.n_max), "--iterations", str(a.iterations),
-              "--compaction", str(a.compaction), "--seed", str(seed)]
+              "--compaction-iteration", str(a.compaction_iteration), "--seed", str(seed)]
     if system == "peer":
         return [PEER_PY, PEER_SCRIPT, "--problem", function, *common]
     return [sys.executable, os.path.abspath(__file__), "--worker", system, "--functions", function,
-            "--kind", a.kind, *common]
+            "--compaction", a.compaction, *common]
 
 
 def run_one(system: str, function: str, a, seed: int) -> dict:
     """One run in a subprocess: its JSON record, or an error record."""
     base = {"system": system, "function": function, "n_max": a.n_max, "iterations": a.iterations,
-            "compaction": a.compaction, "seed": seed}
+            "compaction": a.compaction_iteration, "seed": seed}
     t0 = time.perf_counter()
     try:
         cp = subprocess.run(_command(system, function, a, seed), cwd=ROOT, env=_env(system == "peer"),
@@ -154,28 +161,42 @@ def table(summary: list) -> str:
     return format_table(summary)
 
 
-def _check_args(ap, a) -> None:
+def _compaction_kind(text: str) -> str:
+    """An argparse type: a compaction kind (``XCSF``'s ``compaction``); a number, the old meaning of
+    ``--compaction``, refused naming ``--compaction-iteration``."""
     from xcsf.estimator import COMPACTION_KINDS
+    if text.strip().lstrip("-").isdigit():
+        raise argparse.ArgumentTypeError(f"--compaction takes the compaction kind ({', '.join(COMPACTION_KINDS)}), "
+                                         f"as XCSF(compaction=...) does; the iteration at which it starts is "
+                                         f"--compaction-iteration {text}")
+    if text not in COMPACTION_KINDS:
+        raise argparse.ArgumentTypeError(f"unknown compaction kind {text!r}; choose from {', '.join(COMPACTION_KINDS)}")
+    return text
+
+
+def _check_args(ap, a) -> None:
     unknown = [f for f in a.functions if f not in problems.PROBLEMS]
     if unknown:
         ap.error(f"unknown function(s) {', '.join(unknown)}; choose from {', '.join(problems.LITERATURE)}")
-    if a.kind not in COMPACTION_KINDS:
-        ap.error(f"unknown --kind {a.kind!r}; choose from {', '.join(COMPACTION_KINDS)}")
     if a.iterations < 2 or a.n_max < 1 or a.seeds < 1:
         ap.error("--iterations must be >= 2, --n-max and --seeds >= 1")
-    if not 0 < a.compaction < a.iterations:
-        ap.error(f"--compaction {a.compaction} must lie in 1 .. --iterations - 1 = {a.iterations - 1}")
+    if not 0 < a.compaction_iteration < a.iterations:
+        ap.error(f"--compaction-iteration {a.compaction_iteration} must lie in 1 .. --iterations - 1 = "
+                 f"{a.iterations - 1}")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=200_000)
-    ap.add_argument("--compaction", type=int, default=150_000, help="iteration C of the switch")
+    ap.add_argument("--compaction-iteration", type=int, default=150_000, metavar="C",
+                    help="iteration C of the switch (XCSF's compaction_iteration)")
     ap.add_argument("--n-max", type=int, default=6400)
     ap.add_argument("--seeds", type=int, default=1, help="number of seeds (0 .. k-1)")
     ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)  # worker only
     ap.add_argument("--functions", nargs="+", default=list(problems.LITERATURE))
-    ap.add_argument("--kind", default="matching", help="our compaction kind (COMPACTION_KINDS)")
+    ap.add_argument("--compaction", type=_compaction_kind, default="matching", metavar="KIND",
+                    help="our compaction kind (XCSF's compaction: COMPACTION_KINDS)")
+    renamed_option(ap, "--kind", "--compaction")
     ap.add_argument("--systems", nargs="+", choices=SYSTEMS, default=list(SYSTEMS))
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per run")
     ap.add_argument("--out", default=DEFAULT_OUT, help="JSON file (and the table beside it as .md)")
@@ -186,7 +207,7 @@ def main(argv=None) -> int:
     _check_args(ap, a)
     if a.worker:  # one of our runs, in this process: one JSON line
         print(json.dumps(run_ours(a.functions[0], a.worker == "ours-separated", a.n_max,
-                                  a.iterations, a.compaction, a.seed, a.kind)), flush=True)
+                                  a.iterations, a.compaction_iteration, a.seed, a.compaction)), flush=True)
         return 0
     if "peer" in a.systems and not os.access(PEER_PY, os.X_OK):
         print("peer venv missing (benchmarks/.peer-venv): run benchmarks/setup_peer.sh, "
@@ -196,8 +217,8 @@ def main(argv=None) -> int:
     from xcsf._files import write_json
     meta = {"started": _dt.datetime.now().isoformat(timespec="seconds"),
             "argv": sys.argv[1:] if argv is None else list(argv),
-            "iterations": a.iterations, "compaction": a.compaction, "n_max": a.n_max,
-            "kind": a.kind, "eps0": EPS0, "n_test": problems.N_TEST,
+            "iterations": a.iterations, "compaction": a.compaction_iteration, "n_max": a.n_max,
+            "kind": a.compaction, "eps0": EPS0, "n_test": problems.N_TEST,
             "platform": platform.platform(), "cpu_count": os.cpu_count()}
     earlier = {} if a.fresh else _earlier_rows(a.out, meta)
     rows: list = []
@@ -221,8 +242,8 @@ def main(argv=None) -> int:
     text = table(summary)
     md = os.path.splitext(a.out)[0] + ".md"
     with open(md + ".tmp", "w") as fh:
-        fh.write(f"N = {a.n_max}, {a.iterations} iterations, compaction from {a.compaction}, "
-                 f"our kind {a.kind!r}, seeds 0..{a.seeds - 1}; unmatched: share of the test inputs "
+        fh.write(f"N = {a.n_max}, {a.iterations} iterations, compaction from {a.compaction_iteration}, "
+                 f"our kind {a.compaction!r}, seeds 0..{a.seeds - 1}; unmatched: share of the test inputs "
                  "that no condition contains, at the end\n\n" + text + "\n")
     os.replace(md + ".tmp", md)
     print(text)

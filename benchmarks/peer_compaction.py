@@ -2,7 +2,7 @@
 on at iteration C. Runs in the peer venv and prints one JSON line::
 
     OMP_NUM_THREADS=1 benchmarks/.peer-venv/bin/python benchmarks/peer_compaction.py \\
-        --problem crossed_ridge --n-max 6400 --iterations 200000 --compaction 150000 --seed 0
+        --problem crossed_ridge --n-max 6400 --iterations 200000 --compaction-iteration 150000 --seed 0
 
 What the peer calls compaction (``COMPACTION``, ``clset.c: clset_pset_roulette``): while the
 system error (a beta-average of the training error) is below ``e0``, each deletion spins the
@@ -23,6 +23,7 @@ import sys
 import numpy as np
 import peer_xcsf  # scrubs sys.path and imports PyPI's xcsf (exits if that fails)
 import problems
+from _common import renamed_option
 
 xcsf = peer_xcsf.xcsf
 #: the bindings keep a pointer into the last ``cover`` array passed (and zero it on later calls):
@@ -69,12 +70,14 @@ def main(argv=None) -> int:
     ap.add_argument("--problem", choices=sorted(problems.PROBLEMS), required=True)
     ap.add_argument("--n-max", type=int, default=6400)
     ap.add_argument("--iterations", type=int, required=True)
-    ap.add_argument("--compaction", type=int, required=True)
+    ap.add_argument("--compaction-iteration", type=int, required=True, metavar="C",
+                    help="the iteration at which the peer's compaction is switched on")
+    renamed_option(ap, "--compaction", "--compaction-iteration")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
-    if not 0 < a.compaction < a.iterations or a.n_max < 1:
-        ap.error("need 0 < --compaction < --iterations and --n-max >= 1")
-    print(json.dumps(run(a.problem, a.n_max, a.iterations, a.compaction, a.seed)), flush=True)
+    if not 0 < a.compaction_iteration < a.iterations or a.n_max < 1:
+        ap.error("need 0 < --compaction-iteration < --iterations and --n-max >= 1")
+    print(json.dumps(run(a.problem, a.n_max, a.iterations, a.compaction_iteration, a.seed)), flush=True)
     return 0
 
 

@@ -18,7 +18,7 @@ import problems  # noqa: E402
 
 from xcsf import XCSF  # noqa: E402
 
-TINY = dict(n_max=100, iterations=3000, compaction=2000, seed=3, kind="matching")
+TINY = dict(n_max=100, iterations=3000, compaction_iteration=2000, seed=3, compaction="matching")
 
 
 @pytest.mark.parametrize("name, u, y", [
@@ -65,9 +65,9 @@ def test_record_is_what_the_model_reports(separated):
     assert final["test_mae"] == problems.mean_abs_error(model.predict(x_te, **ctx), y_te)
     assert final["unmatched"] == float(np.mean(model.match_counts(x_te) == 0))
     # the switch: a fresh model of the same seed fitted up to C, not compacting yet
-    c = TINY["compaction"]
+    c = TINY["compaction_iteration"]
     before = XCSF(n_max=TINY["n_max"], eps0=cf.EPS0, compaction_iteration=c,
-                  compaction=TINY["kind"], random_state=TINY["seed"])
+                  compaction=TINY["compaction"], random_state=TINY["seed"])
     before.fit(x_tr[:c], y_tr[:c], n_iter=c, **({"context": x_tr[:c]} if separated else {}))
     sw = rec["at_switch"]
     assert sw["iterations"] == c and not sw["compacting"] and not before.compacting_
@@ -78,9 +78,12 @@ def test_record_is_what_the_model_reports(separated):
 
 @pytest.mark.parametrize("argv, message", [
     (["--functions", "sine"], "unknown function(s) sine"),
-    (["--iterations", "1000", "--compaction", "1000"], "--compaction 1000 must lie in 1 .. "),
-    (["--iterations", "1000", "--compaction", "0"], "--compaction 0 must lie in 1 .. "),
-    (["--kind", "tidy"], "unknown --kind 'tidy'"),
+    (["--iterations", "1000", "--compaction-iteration", "1000"], "--compaction-iteration 1000 must lie in 1 .. "),
+    (["--iterations", "1000", "--compaction-iteration", "0"], "--compaction-iteration 0 must lie in 1 .. "),
+    (["--compaction", "tidy"], "unknown compaction kind 'tidy'"),
+    # the old spellings: --kind was the kind, --compaction the iteration
+    (["--kind", "matching"], "--kind is now --compaction"),
+    (["--compaction", "150000"], "the iteration at which it starts is --compaction-iteration 150000"),
 ])
 def test_bad_command_lines_are_refused(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -92,7 +95,7 @@ def test_bad_command_lines_are_refused(argv, message, capsys):
 def test_driver_writes_json_and_table_and_a_rerun_reuses_them(tmp_path, capsys):
     out = tmp_path / "cf.json"
     systems = ["ours-classic"] + (["peer"] if os.access(cf.PEER_PY, os.X_OK) else [])
-    argv = ["--iterations", "3000", "--compaction", "2000", "--n-max", "100", "--functions",
+    argv = ["--iterations", "3000", "--compaction-iteration", "2000", "--n-max", "100", "--functions",
             "radial_sine", "--systems", *systems, "--out", str(out)]
     assert cf.main(argv) == 0
     data = json.loads(out.read_text())
@@ -111,7 +114,7 @@ def test_driver_writes_json_and_table_and_a_rerun_reuses_them(tmp_path, capsys):
 def test_peer_record_when_the_peer_venv_is_there():
     if not os.access(cf.PEER_PY, os.X_OK):
         pytest.skip("benchmarks/.peer-venv missing (bash benchmarks/setup_peer.sh)")
-    args = argparse.Namespace(n_max=100, iterations=3000, compaction=2000, kind="matching",
+    args = argparse.Namespace(n_max=100, iterations=3000, compaction_iteration=2000, compaction="matching",
                               timeout=120.0)
     rec = cf.run_one("peer", "sine_in_sine", args, 0)
     assert "error" not in rec, rec.get("error")
