@@ -2,11 +2,11 @@
 on MuJoCo's true Jacobian) and ``mink`` (mink's differential IK, ``tasks.anchors.MinkInverse``).
 
 For each test border (default 0.3 and 0.1) both run the 78 tests of ``tasks.reaching.suite_tests``
-in the sequential closed loop (``run_episode``, one physics for all tests, kinematic plant); the
-table shows tests reached, mean path efficiency (over the reached tests), mean steps (all tests),
-outcomes, and the wall and CPU time per control step (the whole loop: controller, task, plant).
-The oracle goes through ``run_suite(None, 'oracle', tests)``; mink, not in the method registry,
-through the same loop by hand (``run_episode`` per test, summarised by ``summarise_records``)::
+in the sequential closed loop (``run_episode``, one physics for all tests, kinematic plant): each is
+a method of the testbed's list (``tasks.methods``) on the true Jacobian, run by
+``run_suite(None, method, tests)``. The table shows tests reached, mean path efficiency (over the
+reached tests), mean steps (all tests), outcomes, and the wall and CPU time per control step (the
+whole loop: controller, task, plant)::
 
     MUJOCO_GL=disable .venv/bin/python benchmarks/anchors.py [--borders 0.3 0.1] [--out FILE.json]
 """
@@ -23,35 +23,19 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from tasks import (
-    paper_arm,
-    reaching,  # noqa: E402
-)
-from tasks.anchors import MinkInverse  # noqa: E402
-from tasks.closed_loop import TrueJacobian, run_episode, run_suite  # noqa: E402
-from tasks.physics import load_physics
-from tasks.results import summarise_records  # noqa: E402
+from tasks import reaching
+from tasks.closed_loop import run_suite
 
-
-def _mink_suite(tests):
-    physics = load_physics()
-    controller = MinkInverse(paper_arm.MODEL_PATH)
-    t0 = time.perf_counter()
-    records = [run_episode(reaching.load("reach", test=t, physics=physics), TrueJacobian(physics), controller)
-               for t in tests]
-    return summarise_records(records, "mink", time.perf_counter() - t0), records
-
-
-def _oracle_suite(tests):
-    return run_suite(None, "oracle", tests)
+#: the two ceilings: the project's pseudo-inverse and mink's IK, both on the plant's true kinematics
+METHODS = ("oracle", "mink")
 
 
 def measure(border: float) -> list[dict]:
     tests = reaching.suite_tests(border)
     rows = []
-    for run in (_oracle_suite, _mink_suite):
+    for method in METHODS:
         cpu = time.process_time()
-        summary, records = run(tests)
+        summary, records = run_suite(None, method, tests, engine="sequential")
         cpu = time.process_time() - cpu
         steps = sum(r["steps"] for r in records)
         rows.append({"border": border, "method": summary["method"], "reached": summary["n_success"],
@@ -79,8 +63,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", help="also write the rows as JSON to this file")
     args = parser.parse_args(argv)
     warm = reaching.suite_tests(0.3)[:1]  # warm-up: imports, numba's cache, the first QP
-    _mink_suite(warm)
-    _oracle_suite(warm)
+    for method in METHODS:
+        run_suite(None, method, warm, engine="sequential")
     rows = [row for border in args.borders for row in measure(border)]
     print(table(rows))
     print(f"load average {os.getloadavg()[0]:.2f} (per-step times are of the whole loop on this machine)")

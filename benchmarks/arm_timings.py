@@ -10,22 +10,23 @@ Run with the project venv, on a machine as quiet as you can find::
 What is timed (``perf_counter`` and ``process_time``; single thread; numba compiled beforehand by an
 untimed warm-up):
 
-1. controllers: the time of one controller call (``make_controller(name)(J, numerosity, fitness,
-   posture, hand, goal)``, input checks and rescaling included) on random arm-sized match sets of
+1. controllers: the time of one controller call (``controller(J, numerosity, fitness, posture, hand,
+   goal)``, input checks and rescaling included; the controller is ``get_method(name).build(context)``
+   on the paper's arm, ``tasks.closed_loop.arm_context``) on random arm-sized match sets of
    M = 50, 200, 500 classifiers; for the transpose method also the literal 100-step loop
    (``TransposeInverse.iterate_reference``) and the 100-step loop on 2-vectors that was the
    implementation before the closed form (commit e333886, copied here as ``_transpose_before``);
-2. training: ``tasks.forward_model`` training of the arm model (train border 0.1, N = ``--n-max``,
+2. training: ``tasks.training``'s training of the arm model (train border 0.1, N = ``--n-max``,
    seed ``--seed``; the same samples and model as ``train_arm_model(iterations, seed)``), in two
    stretches, 0 -> ``--early`` and ``--early`` -> ``--iterations`` (``continue_training``); also the
    time of drawing ``--iterations`` samples from the kinematic plant alone;
 3. suites: ``tasks.closed_loop.run_suite`` on the 78 tests at test border 0.3 and 0.1 with each method
    (zero, transpose, pinv, oracle) on the model after ``--iterations``, and with the three learned
    methods on the model after ``--early`` (models early in learning take more steps and time out
-   more, so evaluations are dearer); its default engine (lockstep for the learned methods, which
+   more, so evaluations are dearer); its default engine (batched for the learned methods, which
    the sweep uses), and for the learned methods on the final model also ``engine='sequential'``
    (the same records, test after test);
-4. the Figure 5/6 sweep (``tasks.arm_experiments.fig56_specs`` defaults: 10 runs x 120k iterations,
+4. the Figure 5/6 sweep (``tasks.experiments.arm_runs.fig56_specs`` defaults: 10 runs x 120k iterations,
    evaluation every 10k on 78 tests x 2 test borders x 3 methods): per run, training =
    1.2 x the measured training time, plus 12 evaluations each costing the measured evaluation at
    ``--iterations`` (the estimate asked for); the range uses the early evaluation's cost for the
@@ -43,9 +44,9 @@ import os
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_k] = "1"
 
-import argparse  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import argparse
+import sys
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -53,18 +54,19 @@ for _p in (ROOT, HERE):
     if _p not in sys.path:
         sys.path.insert(0, _p)
 
-import numpy as np  # noqa: E402
-from scaling import loadavg, machine_meta, shown, write_json  # noqa: E402
+import numpy as np
+from _common import loadavg, machine_meta, render_table, shown, write_json
+
+from control.methods import METHODS as REGISTRY
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "arm_timings.json")
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
-from control.methods import METHODS as REGISTRY  # noqa: E402
-
-#: the methods on a forward model or on none (inverse-xcsf needs an inverse model: its own benchmark
-#: is tasks.experiments.inverse_compare)
+#: control's methods on a forward model or on none (inverse-xcsf needs an inverse model: its own
+#: benchmark is tasks.experiments.inverse_compare; the testbed's mink and planners, tasks.methods, are
+#: not timed here)
 METHODS = tuple(m for m in REGISTRY if REGISTRY[m].model_kind in (None, "forward"))
-# the learning-curve sweep times the paper's per-step controllers; a planner (whole_model) builds a graph per model
-SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].model_kind == "forward" and not REGISTRY[m].whole_model)
+#: the learning-curve sweep's methods: the per-step controllers on the learned forward model
+SWEEP_METHODS = tuple(m for m in METHODS if REGISTRY[m].model_kind == "forward")
 BORDERS = (0.3, 0.1)
 SWEEP = {"runs": 10, "iterations": 120_000, "eval_every": 10_000}
 
@@ -125,8 +127,11 @@ def _per_call(fn, budget=0.25, repeats=5):
 
 def controller_timings(ms=(50, 200, 500), seed=0) -> list[dict]:
     from control.inverse import TransposeInverse
-    from control.methods import make_controller
+    from tasks.closed_loop import arm_context, build_controller
+    from tasks.physics import load_physics
 
+    context = arm_context(load_physics())
+    controllers = {name: build_controller(REGISTRY[name], context) for name in ("zero", "transpose", "pinv")}
     rng = np.random.default_rng(seed)
     posture, hand, goal = np.array([30.0, 60.0, 40.0]), np.array([1.0, 2.0]), np.array([1.5, 1.2])
     d = goal - hand
@@ -137,8 +142,7 @@ def controller_timings(ms=(50, 200, 500), seed=0) -> list[dict]:
         fit = rng.uniform(0.01, 1.0, m)
         ref = TransposeInverse.iterate_reference(J, d, 0.05, 100)
         check = float(np.max(np.abs(TransposeInverse.iterate(J, d, 0.05, 100) - ref)) / np.max(np.abs(ref)))
-        cases = {name: (lambda c=make_controller(name): c(J, num, fit, posture, hand, goal)) for name in
-                 ("zero", "transpose", "pinv")}
+        cases = {name: (lambda c=c: c(J, num, fit, posture, hand, goal)) for name, c in controllers.items()}
         cases["transpose literal loop (reference)"] = lambda: TransposeInverse.iterate_reference(J, d, 0.05, 100)
         cases["transpose before (e333886)"] = lambda: _transpose_before(J, num, d)
         for name, fn in cases.items():
@@ -161,7 +165,7 @@ def controller_table(rows) -> str:
     before = [by[("transpose before (e333886)", m)]["cpu_us_per_call"] / by[("transpose", m)]["cpu_us_per_call"]
               for m in ms]
     lines.append(["transpose speed-up vs before", *[f"{s:.1f}x" for s in before]])
-    return _render(lines, left=1)
+    return render_table(lines, left=1)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -192,22 +196,11 @@ def _suite(model, method, border, engine="auto"):
         s, records = run_suite(model, method, tests, engine=engine)
     steps = sum(r["steps"] for r in records)
     if engine == "auto":
-        engine = "lockstep" if REGISTRY[method].model_kind == "forward" else "sequential"
+        engine = "batched" if REGISTRY[method].model_kind == "forward" else "sequential"
     return {"method": method, "engine": engine, "test_border": border, "wall_s": c.wall, "cpu_s": c.cpu,
             "steps": steps, "us_per_step": 1e6 * c.wall / max(steps, 1),
             "cpu_us_per_step": 1e6 * c.cpu / max(steps, 1), "n_success": s["n_success"],
             "n_tests": s["n_tests"], "outcomes": s["outcomes"], "loadavg": round(c.load, 2)}
-
-
-def _render(lines, left=3):
-    widths = [max(len(row[i]) for row in lines) for i in range(len(lines[0]))]
-    out = []
-    for j, row in enumerate(lines):
-        out.append("  ".join(c.ljust(w) if i < left else c.rjust(w)
-                             for i, (c, w) in enumerate(zip(row, widths))).rstrip())
-        if j == 0:
-            out.append("  ".join("-" * w for w in widths))
-    return "\n".join(out)
 
 
 def suite_table(rows) -> str:
@@ -219,7 +212,7 @@ def suite_table(rows) -> str:
                       f"{r['steps']:,}", f"{r['us_per_step']:.0f}", f"{r['cpu_us_per_step']:.0f}",
                       f"{r['n_success']}/{r['n_tests']}", str(r["outcomes"].get("timeout", 0)),
                       f"{r['loadavg']:.2f}"])
-    return _render(lines, left=4)
+    return render_table(lines, left=4)
 
 
 def sweep_estimate(train_s, eval_late_s, eval_early_s, iterations, jobs=(1, 2)) -> dict:
@@ -297,7 +290,7 @@ def main(argv=None) -> int:
     train_s = sum(s["wall_s"] for s in stretches)
     train_cpu = sum(s["cpu_s"] for s in stretches)
     late = [r for r in suites if r["iterations"] == a.iterations and r["method"] in SWEEP_METHODS
-            and r["engine"] == "lockstep"]
+            and r["engine"] == "batched"]
     eval_late = sum(r["wall_s"] for r in late)
     est = sweep_estimate(train_s, eval_late, early_eval if a.early else eval_late, a.iterations)
     out["sweep_estimate"] = est

@@ -5,11 +5,12 @@ controllers on a trained arm model, and a low-overhead breakdown of the same run
 Run with the project venv (``arm_timings.py`` saves the model it trains; without one this trains it)::
 
     nice -n 0 .venv/bin/python benchmarks/profile_suite.py [--model benchmarks/results/arm_model_100k.npz]
-        [--methods pinv transpose] [--engines lockstep sequential] [--border 0.3] [--top 15]
+        [--methods pinv transpose] [--engines batched sequential] [--border 0.3] [--top 15]
         [--out docs/benchmarks/profile_suite.json]
 
-Engines: ``lockstep`` (the default of ``run_suite``) runs the 78 tests side by side, one call per step
-for all running tests; ``sequential`` runs ``reach`` test after test, one call per test and step.
+Engines: ``batched`` (what ``run_suite`` picks for these methods) runs the 78 tests side by side, one
+call per step for all running tests (``run_batched``); ``sequential`` runs ``run_episode`` test after
+test, one call per test and step.
 
 Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untimed warm-up:
 
@@ -20,15 +21,16 @@ Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untim
    - matching: the numba kernel (``xcsf.learning.match_sets`` / ``match_set``: N ellipsoids against
      each posture, or the closest classifiers when compacting), including numba's unboxing of the
      population's arrays (about 5 us per call);
-   - match-set arrays: the rest of ``ArmForwardModel.jacobians_batch`` / ``jacobians`` (checking and
+   - match-set arrays: the rest of ``ArmForwardModel.jacobians_batch`` / ``jacobians`` (what
+     ``tasks.feeds.ForwardFeed`` calls: checking and
      normalising the postures, gathering the match sets' weights, numerosity and fitness, scaling to
      Jacobians per radian);
    - controller: ``Controller.commands`` / ``__call__`` (input checks, the compiled inversion,
      rescaling to 1.8 degrees);
-   - plant: ``tasks.arm.Plant.step_many`` / ``ArmPhysics.move`` (clip, MuJoCo ``mj_kinematics``, reading posture
-     and hand);
-   - loop overhead: everything else in ``reach_lockstep`` / ``reach`` / ``run_suite`` (distance checks,
-     trajectories, rounding them for the record, path efficiency, summaries).
+   - plant: ``tasks.physics.Plant.step_many`` / ``ArmPhysics.move`` (clip, MuJoCo ``mj_kinematics``,
+     reading posture and hand);
+   - loop overhead: everything else in ``run_batched`` / ``run_episode`` / ``run_suite`` (the episode's
+     rules, trajectories, rounding them for the record, path efficiency, summaries).
 
 The shares of the second run are the numbers to quote; the profile shows which functions are inside.
 Per step means per test and step (the suite's total steps).
@@ -48,13 +50,13 @@ import os
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_k] = "1"
 
-import argparse  # noqa: E402
-import cProfile  # noqa: E402
-import gc  # noqa: E402
-import io  # noqa: E402
-import pstats  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import argparse
+import cProfile
+import gc
+import io
+import pstats
+import sys
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -62,11 +64,22 @@ for _p in (ROOT, HERE):
     if _p not in sys.path:
         sys.path.insert(0, _p)
 
-from scaling import loadavg, machine_meta, shown, write_json  # noqa: E402
+from _common import loadavg, machine_meta, render_table, shown, write_json
 
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "profile_suite.json")
 PARTS = ("matching", "match-set arrays", "controller", "plant", "loop overhead")
+#: the closed loop's engines (``tasks.closed_loop.ENGINES`` without 'auto')
+ENGINES = ("batched", "sequential")
+
+
+def _engine(text: str) -> str:
+    """An argparse type: one of ``ENGINES``; 'lockstep', the batched engine's old name, refused naming it."""
+    if text == "lockstep":
+        raise argparse.ArgumentTypeError("engine 'lockstep' is now 'batched'")
+    if text not in ENGINES:
+        raise argparse.ArgumentTypeError(f"unknown engine {text!r}; choose from {', '.join(ENGINES)}")
+    return text
 
 
 def load_or_train(path, iterations, seed):
@@ -123,7 +136,7 @@ def breakdown(model, method, tests, engine) -> dict:
     from xcsf import learning
 
     with _Timers() as t:
-        if engine == "lockstep":  # one call per step for all running tests
+        if engine == "batched":  # one call per step for all running tests
             t.wrap(learning, "match_sets", "matching")
             t.wrap(model, "jacobians_batch", "jacobians")  # instance attribute: this model only
             t.wrap(inverse.Controller, "commands", "controller")
@@ -152,7 +165,7 @@ def breakdown(model, method, tests, engine) -> dict:
 
 
 def mean_match_set(model, method, tests) -> float:
-    """Mean match-set size per posture over one lockstep run of the suite."""
+    """Mean match-set size per posture over one batched run of the suite."""
     from tasks.closed_loop import run_suite
     from xcsf import learning
 
@@ -166,7 +179,7 @@ def mean_match_set(model, method, tests) -> float:
 
     learning.match_sets = counted
     try:
-        run_suite(model, method, tests, engine="lockstep")
+        run_suite(model, method, tests, engine="batched")
     finally:
         learning.match_sets = original
     return sizes[0] / max(sizes[1], 1)
@@ -201,11 +214,7 @@ def limit_table(lim) -> str:
     lines = [head] + [[r["method"], r["engine"], f"{flops:,.0f}", f"{r['us_per_step']:.1f}",
                        f"{r['us_at_peak']:.2f}", f"{r['x_peak']:.1f}",
                        f"{r['matching_us']:.1f} ({r['matching_us_at_peak']:.2f})"] for r in lim["rows"]]
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths)))
-           for row in lines]
-    out.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    return render_table(lines, left=2)
 
 
 def profile(model, method, tests, top, engine) -> dict:
@@ -242,13 +251,7 @@ def share_table(rows) -> str:
         lines.append([r["method"], r["engine"], f"{r['steps']:,}", f"{r['us_per_step']:.0f}",
                       *[f"{r['us_per_step_by_part'][p]:.0f} ({100 * r['share'][p]:.0f}%)" for p in PARTS],
                       f"{r['loadavg']:.2f}"])
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = []
-    for j, row in enumerate(lines):
-        out.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))))
-        if j == 0:
-            out.append("  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    return render_table(lines, left=2)
 
 
 def main(argv=None) -> int:
@@ -257,7 +260,8 @@ def main(argv=None) -> int:
     ap.add_argument("--iterations", type=int, default=100_000, help="training, if there is no model file")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--methods", nargs="+", default=["pinv", "transpose"])
-    ap.add_argument("--engines", nargs="+", default=["lockstep", "sequential"], choices=["lockstep", "sequential"])
+    ap.add_argument("--engines", nargs="+", default=list(ENGINES), type=_engine, metavar="ENGINE",
+                    help=f"the closed loop's engines to time, of {', '.join(ENGINES)}")
     ap.add_argument("--border", type=float, default=0.3)
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--out", default=DEFAULT_OUT)
@@ -292,8 +296,8 @@ def main(argv=None) -> int:
           f"78 tests at test border {a.border:g}")
     for p in profiles:
         for key in ("cumulative", "tottime"):
-            print(f"\n=== {p['method']} ({p['engine']}): cProfile, top {a.top} by {key} (profiled run {p['wall_s']:.2f} s, "
-                  f"{p['steps']:,} steps, load {p['loadavg']:.2f}) ===")
+            print(f"\n=== {p['method']} ({p['engine']}): cProfile, top {a.top} by {key} (profiled run "
+                  f"{p['wall_s']:.2f} s, {p['steps']:,} steps, load {p['loadavg']:.2f}) ===")
             print(p["text"][key])
     print("\n=== per-step breakdown without the profiler (wall time) ===")
     print(share_table(shares))
