@@ -4,7 +4,8 @@ temporary copy of the tree (never to the tree itself), with the tests that shoul
     python scripts/mutate.py                 # every mutant (CPU heavy: numba recompiles a kernel
                                              # module after each kernel mutant, 1-3 min each)
     python scripts/mutate.py --only M07 M12  # some
-    python scripts/mutate.py --list          # the mutants, without running anything
+    python scripts/mutate.py --list          # the mutants and whether each applies to this tree,
+                                             # without running anything (exit 1 if one does not)
 
 Prints a table: mutant, file, the bug, caught by which test (the first that failed) or SURVIVED,
 seconds; and the share caught. Exit status 0 (a survivor is a finding, not an error).
@@ -58,34 +59,36 @@ MUTANTS = [
      "commands shorter than the step", ["tests/control"]),
     ("M14", "control/_kernels.py", "            w = num[i] / total\n            x0 += w",
      "            w = 1.0 / total\n            x0 += w", "zero-joint inversion ignores numerosity", ["tests/control"]),
-    ("M15", "control/inverse.py", "        return -(s ** 3)\n", "        return -(s ** 2)\n",
+    ("M15", "control/_kernels.py", "            z[j] = -(s * s * s)\n", "            z[j] = -(s * s)\n",
      "joint-limit avoidance gradient loses its sign", ["tests/control"]),
     ("M16", "tasks/reaching.py", "MAX_ACTION_DEG = 1.8\n", "MAX_ACTION_DEG = 1.6\n",
      "the task clips actions at 1.6 degrees", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
-    ("M17", "tasks/closed_loop.py", "              radius: float = SUCCESS_RADIUS, controller_kwargs",
-     "              radius: float = 0.06, controller_kwargs", "suite runner's default radius 0.06",
-     ["tests/test_issue15_misses.py", "tests/tasks/test_closed_loop.py"]),
-    ("M18", "tasks/closed_loop.py", "still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, 0)",
-     "still[idx] = np.where(moved < STILL_DEG, still[idx] + 1, still[idx])", "lockstep never resets the still count",
-     ["tests/tasks/test_closed_loop.py"]),
+    ("M17", "tasks/closed_loop.py",
+     "        reaching.check_test(t, physics.spec)\n    context = arm_context(physics, locked_joints, radius)\n",
+     "        reaching.check_test(t, physics.spec)\n"
+     "    context = arm_context(physics, locked_joints, 0.06 if radius is None else radius)\n",
+     "suite runner's default radius 0.06", ["tests/test_issue15_misses.py", "tests/tasks/test_closed_loop.py"]),
+    ("M18", "tasks/reaching.py", "self.still[rows] = np.where(moved < STILL_DEG, self.still[rows] + 1, 0)",
+     "self.still[rows] = np.where(moved < STILL_DEG, self.still[rows] + 1, self.still[rows])",
+     "the episode's still count never resets", ["tests/tasks/test_closed_loop.py"]),
     ("M19", "tasks/reaching.py", "STALL_STEPS = 3\n", "STALL_STEPS = 4\n", "stall after 4 still steps",
      ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
     ("M20", "tasks/reaching.py", 'np.where(distance <= success_radius, "reached"',
      'np.where(distance < success_radius, "reached"',
      "reached only strictly inside the radius", ["tests/tasks/test_reaching_task.py",
                                                  "tests/tasks/test_closed_loop.py"]),
-    ("M21", "tasks/reaching.py", "too_far = r > arm.REACH + 1e-9", "too_far = r > arm.REACH + 0.1",
+    ("M21", "tasks/reach_tests.py", "too_far = r > reach + 1e-9", "too_far = r > reach + 0.1",
      "goals beyond reach accepted", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_big_runs.py"]),
     ("M22", "tasks/metrics.py", "travelled = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())",
      "travelled = float(np.abs(np.diff(path, axis=0)).sum())", "path length in L1", ["tests/tasks/test_metrics.py"]),
-    ("M23", "tasks/forward_model.py", "self._per_radian = 1.0 / math.radians(self.joint_scale_deg)",
+    ("M23", "tasks/learned/base.py", "self._per_radian = 1.0 / math.radians(self.joint_scale_deg)",
      "self._per_radian = 1.0 / self.joint_scale_deg", "Jacobian per degree, not per radian",
      ["tests/tasks/test_forward_model.py"]),
-    ("M24", "tasks/forward_model.py", "if n_iter is not None and n_iter != model.n_iter_:", "if False:",
+    ("M24", "tasks/learned/record.py", "if n_iter is not None and n_iter != model.n_iter_:", "if False:",
      "a sidecar of another run accepted", ["tests/tasks/test_model_file.py"]),
-    ("M25", "tasks/forward_model.py", "n = min(chunk - t % chunk, n_iter - done)", "n = min(chunk, n_iter - done)",
+    ("M25", "tasks/training.py", "n = min(chunk - t % chunk, n_iter - done)", "n = min(chunk, n_iter - done)",
      "sample blocks depend on how training is split", ["tests/tasks/test_forward_model.py"]),
-    ("M26", "tasks/reaching.py", "            active = active[best[active] > stop]\n",
+    ("M26", "tasks/reachability.py", "            active = active[best[active] > stop]\n",
      "            active = active[best[active] > stop * 4]\n",
      "reachability stops refining at twice the radius", ["tests/tasks/test_big_runs.py",
                                                          "tests/tasks/test_reaching_task.py"]),
@@ -95,7 +98,7 @@ MUTANTS = [
      "    out = _out_file(a.out, stdout=True)  # before any work; None: the JSON goes to stdout\n",
      "    out = _out_file(a.out, stdout=True) if False else None\n", "reach writes to stdout whatever --out says",
      ["tests/tasks/test_outputs.py", "tests/tasks/test_cli.py"]),
-    ("M29", "tasks/inverse_model.py", "self._to_maps = math.radians(self.joint_scale_deg) / self.hand_scale",
+    ("M29", "tasks/learned/inverse.py", "self._to_maps = math.radians(self.joint_scale_deg) / self.hand_scale",
      "self._to_maps = self.joint_scale_deg / self.hand_scale", "inverse maps per degree, not per radian",
      ["tests/tasks/test_inverse_model.py"]),
     ("M30", "control/direct_inverse.py", "null = np.eye(n) - mean @ np.linalg.pinv(mean)",
@@ -103,13 +106,13 @@ MUTANTS = [
      "inverse's null-space projector without the pseudo-inverse", ["tests/control/test_direct_inverse.py"]),
     ("M31", "control/direct_inverse.py", "w = fit if fit.sum() > 0 else num", "w = num",
      "inverse maps averaged by numerosity", ["tests/control/test_direct_inverse.py"]),
-    ("M32", "tasks/forward_model.py",
+    ("M32", "tasks/learned/record.py",
      'return "inverse" if isinstance(entry, dict) and entry.get("format") == INVERSE_FORMAT else "forward"',
      'return "forward"', "an inverse model file read as a forward one", ["tests/tasks/test_inverse_model.py"]),
-    ("M33", "tasks/inverse_model.py", "return hand_change / self.hand_scale, joint_change_deg / self.joint_scale_deg",
+    ("M33", "tasks/learned/inverse.py", "return hand_change / self.hand_scale, joint_change_deg / self.joint_scale_deg",
      "return hand_change / self.joint_scale_deg, joint_change_deg / self.joint_scale_deg",
      "inverse model's hand input divided by the joint scale", ["tests/tasks/test_inverse_model.py"]),
-    ("M34", "tasks/closed_loop.py", "if kind is not None and kind != method.model_kind:", "if False:",
+    ("M34", "tasks/feeds.py", "    if isinstance(model, wanted):\n", "    if isinstance(model, ArmModel):\n",
      "a model of the wrong kind reaches the loop", ["tests/tasks/test_inverse_model.py"]),
     ("M35", "tasks/training.py", "eps0 = INVERSE_EPS0 if inverse else physics.spec.scaled(PAPER_EPS0)",
      "eps0 = physics.spec.scaled(PAPER_EPS0)", "the inverse model gets the forward model's eps0",
@@ -130,6 +133,22 @@ def copy_tree(dest: Path) -> None:
             shutil.copy2(src, dest / name)
 
 
+def problem(mutant, root: Path = ROOT) -> str | None:
+    """Why ``mutant`` cannot run on the tree at ``root`` (its fragment not found exactly once, or a
+    test path missing), or None."""
+    _, path, old, new, _, tests = mutant
+    target = root / path
+    if not target.is_file():
+        return f"NOT APPLIED ({path} is not there)"
+    found = target.read_text().count(old)
+    if found != 1:
+        return f"NOT APPLIED (fragment found {found} times)"
+    missing = [t for t in tests if not (root / t).exists()]
+    if missing:
+        return f"NOT APPLIED (no {', '.join(missing)})"
+    return None
+
+
 def first_failure(output: str) -> str | None:
     m = re.search(r"^(?:FAILED|ERROR) (\S+)", output, re.M)
     return m.group(1) if m else None
@@ -143,20 +162,23 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     chosen = [m for m in MUTANTS if a.only is None or m[0] in a.only]
     if a.list:
-        for mid, path, _, _, what, tests in chosen:
-            print(f"{mid}  {path:<24} {what}  [{' '.join(tests)}]")
-        return 0
+        problems = [problem(m) for m in chosen]
+        for (mid, path, _, _, what, tests), why in zip(chosen, problems):
+            print(f"{mid}  {path:<25} {what}  [{' '.join(tests)}]  {why or 'applies'}")
+        print(f"\n{sum(why is None for why in problems)} of {len(chosen)} mutants apply to this tree")
+        return 1 if any(problems) else 0
     work = Path(tempfile.mkdtemp(prefix="xcsf-mutate."))
     try:
         copy_tree(work)
         env = {**os.environ, "PYTHONPATH": str(work), "MUJOCO_GL": "disable"}
         rows, caught = [], 0
         for mid, path, old, new, what, tests in chosen:
+            why = problem((mid, path, old, new, what, tests), work)
+            if why:
+                rows.append((mid, path, what, why, 0.0))
+                continue
             target = work / path
             text = target.read_text()
-            if text.count(old) != 1:
-                rows.append((mid, path, what, f"NOT APPLIED (fragment found {text.count(old)} times)", 0.0))
-                continue
             target.write_text(text.replace(old, new))
             t0 = time.perf_counter()
             try:
@@ -172,7 +194,7 @@ def main(argv=None) -> int:
             dt = time.perf_counter() - t0
             caught += verdict != "SURVIVED" and not verdict.startswith("NOT APPLIED")
             rows.append((mid, path, what, verdict, dt))
-            print(f"{mid}  {path:<24} {what:<48} {verdict}  ({dt:.0f} s)", flush=True)
+            print(f"{mid}  {path:<25} {what:<48} {verdict}  ({dt:.0f} s)", flush=True)
         applied = sum(1 for r in rows if not r[3].startswith("NOT APPLIED"))
         print()
         print("| mutant | file | bug | caught by | s |")
