@@ -21,10 +21,10 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from tasks import reaching  # noqa: E402
-from tasks.training import train_arm_model  # noqa: E402
+from tasks import reaching
+from tasks.training import train_arm_model
 
 
 def main() -> None:

@@ -18,8 +18,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tasks.experiments.functions import sample  # noqa: E402
-from xcsf import XCSF  # noqa: E402
+from tasks.experiments.functions import sample
+from xcsf import XCSF
 
 KINDS = ("ellipsoid", "axis_ellipsoid", "interval")
 

@@ -34,10 +34,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path[:0] = [HERE, ROOT]
 
-import problems  # noqa: E402
+import problems
 from _common import write_json
 
-from xcsf import XCSF, learning  # noqa: E402
+from xcsf import XCSF, learning
 
 
 def _chains(n, x, y):

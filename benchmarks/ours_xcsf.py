@@ -28,10 +28,10 @@ if _HERE not in sys.path:
 if _ROOT not in sys.path:
     sys.path.insert(1, _ROOT)  # our package lives at <repo>/xcsf
 
-import numpy as np  # noqa: E402
-import problems  # noqa: E402
+import numpy as np
+import problems
 
-from xcsf import XCSF  # noqa: E402  (ours, not PyPI's)
+from xcsf import XCSF  # ours, not PyPI's
 
 IMPL = "ours"
 

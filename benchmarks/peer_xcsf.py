@@ -46,10 +46,10 @@ def _scrub_sys_path() -> None:
 _scrub_sys_path()
 
 
-import problems  # noqa: E402
+import problems
 
 try:
-    import xcsf  # noqa: E402  (PyPI package)
+    import xcsf  # PyPI's package
 except ImportError as exc:  # pragma: no cover - environment problem
     sys.exit(f"peer_xcsf.py: cannot import PyPI xcsf ({exc}); run benchmarks/setup_peer.sh")
 if not hasattr(xcsf, "XCS"):

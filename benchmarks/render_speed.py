@@ -35,9 +35,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from tasks import render  # noqa: E402
+from tasks import render
 
 
 def _sweep(n):

@@ -37,10 +37,10 @@ import os
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_k] = "1"
 
-import argparse  # noqa: E402
-import copy  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import argparse
+import copy
+import sys
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -49,14 +49,14 @@ if ROOT not in sys.path:
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
+import numba
+import numpy as np
 from _common import loadavg, machine_meta, render_table, shown, write_json
 from scaling import make_data, warm_up
 
 from xcsf import XCSF, learning
-from xcsf import population as P  # noqa: E402
-from xcsf._jit import size, static  # noqa: E402
+from xcsf import population as P
+from xcsf._jit import size, static
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "scaling_breakdown.json")
 CHUNK = 1000

@@ -20,10 +20,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tasks.experiments import function_runs as fr  # noqa: E402
-from tasks.experiments.functions import get_function  # noqa: E402
-from xcsf._files import write_json  # noqa: E402
-from xcsf.retune import set_learning_params  # noqa: E402
+from tasks.experiments import function_runs as fr
+from tasks.experiments.functions import get_function
+from xcsf._files import write_json
+from xcsf.retune import set_learning_params
 
 CONFIGS = {"f1 m=1 a=1": ("f1", 1, 1.0), "f1 m=3 a=2": ("f1", 3, 2.0), "f2 m=1 a=1": ("f2", 1, 1.0),
            "f3 m=2 a=1": ("f3", 2, 1.0)}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from xcsf._files import atomic_write  # noqa: E402
+from xcsf._files import atomic_write
 
 ARCHIVES = Path(__file__).resolve().parents[1] / "docs" / "compaction" / "sweep"
 #: Figure 2's configurations: 3 functions x m in 1..3 x a in 1, 2
