@@ -36,20 +36,6 @@ from xcsf import XCSF  # ours, not PyPI's
 IMPL = "ours"
 
 
-def _macro_size(model):
-    for name in ("n_macro_",):
-        if hasattr(model, name):
-            return int(getattr(model, name))
-    return None
-
-
-def _micro_size(model):
-    for name in ("n_micro_",):
-        if hasattr(model, name):
-            return int(getattr(model, name))
-    return None
-
-
 def run(problem: str, n_max: int, iterations: int, seed: int, warmup: int) -> dict:
     x_tr, y_tr, x_te, y_te = problems.make_data(problem, iterations, seed)
 
@@ -72,37 +58,22 @@ def run(problem: str, n_max: int, iterations: int, seed: int, warmup: int) -> di
     pred = np.asarray(model.predict(x_te), dtype=float)
     pred_s = time.perf_counter() - t0
 
-    row = {
-        "impl": IMPL,
-        "problem": problem,
-        "n_max": n_max,
-        "iterations": iterations,
-        "seed": seed,
-        "train_seconds": round(train_s, 4),
-        "iters_per_sec": round(iterations / train_s, 1),
-        "train_cpu_seconds": round(train_cpu, 4),
-        "iters_per_cpu_sec": round(iterations / max(train_cpu, 1e-9), 1),
-        "test_mae": float(f"{problems.mean_abs_error(pred, y_te):.6g}"),
-        "predict_per_sec": round(len(x_te) / pred_s, 1),
-        "macro_size": _macro_size(model),
-        "micro_size": _micro_size(model),
+    return {
+        **problems.run_row(IMPL, problem, n_max, iterations, seed, train_s, train_cpu, pred, y_te, pred_s),
+        "macro_size": int(model.n_macro_),
+        "micro_size": int(model.n_micro_),
         "warmup_seconds": round(warm_s, 3),
         "omp_num_threads_env": os.environ.get("OMP_NUM_THREADS"),
     }
-    return row
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problem", choices=sorted(problems.PROBLEMS), default="sin2")
-    ap.add_argument("--n-max", type=int, default=6400, help="N, max population (micro) size")
-    ap.add_argument("--iterations", type=int, default=100_000)
-    ap.add_argument("--seed", type=int, default=0)
+    problems.add_run_arguments(ap)
     ap.add_argument("--warmup", type=int, default=1000,
                     help="iterations of the untimed JIT warm-up fit (0: none)")
     a = ap.parse_args(argv)
-    if a.iterations < 1 or a.n_max < 1:
-        ap.error("--iterations and --n-max must be positive")
+    problems.check_run_arguments(ap, a)
     print(json.dumps(run(a.problem, a.n_max, a.iterations, a.seed, a.warmup)), flush=True)
     return 0
 

@@ -159,17 +159,7 @@ def run(problem: str, n_max: int, iterations: int, seed: int, spread_min: float,
     pred_s = time.perf_counter() - t0
 
     return {
-        "impl": IMPL,
-        "problem": problem,
-        "n_max": n_max,
-        "iterations": iterations,
-        "seed": seed,
-        "train_seconds": round(train_s, 4),
-        "iters_per_sec": round(iterations / train_s, 1),
-        "train_cpu_seconds": round(train_cpu, 4),
-        "iters_per_cpu_sec": round(iterations / max(train_cpu, 1e-9), 1),
-        "test_mae": float(f"{problems.mean_abs_error(pred, y_te):.6g}"),
-        "predict_per_sec": round(len(x_te) / pred_s, 1),
+        **problems.run_row(IMPL, problem, n_max, iterations, seed, train_s, train_cpu, pred, y_te, pred_s),
         "macro_size": int(model.pset_size()),
         "micro_size": int(model.pset_num()),
         "mset_size": round(mset_size, 1),
@@ -180,10 +170,7 @@ def run(problem: str, n_max: int, iterations: int, seed: int, spread_min: float,
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problem", choices=sorted(problems.PROBLEMS), default="sin2")
-    ap.add_argument("--n-max", type=int, default=6400, help="N, max population (micro) size")
-    ap.add_argument("--iterations", type=int, default=100_000)
-    ap.add_argument("--seed", type=int, default=0)
+    problems.add_run_arguments(ap)
     ap.add_argument("--spread-min", type=float, default=0.1,
                     help="smallest covering radius (radius ~ U[spread_min, 1])")
     ap.add_argument("--mutation", choices=["sam", "fixed"], default="sam",
@@ -191,8 +178,7 @@ def main(argv=None) -> int:
     ap.add_argument("--show-params", action="store_true",
                     help="print xcsf.get_params() to stderr")
     a = ap.parse_args(argv)
-    if a.iterations < 1 or a.n_max < 1:
-        ap.error("--iterations and --n-max must be positive")
+    problems.check_run_arguments(ap, a)
     row = run(a.problem, a.n_max, a.iterations, a.seed, a.spread_min, a.mutation, a.show_params)
     print(json.dumps(row), flush=True)
     return 0

@@ -32,6 +32,8 @@ exactly once, in order: one learning iteration per sample.
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 N_TEST = 10_000
@@ -118,3 +120,39 @@ def mean_abs_error(pred: np.ndarray, y: np.ndarray) -> float:
     """Mean absolute error over all samples and all outputs."""
     pred = np.asarray(pred, dtype=float).reshape(np.shape(y))
     return float(np.mean(np.abs(pred - y)))
+
+
+def add_run_arguments(ap: argparse.ArgumentParser) -> None:
+    """The command line both sides of the throughput benchmark share (``peer_xcsf.py``,
+    ``ours_xcsf.py``): the problem, N, the iterations and the seed."""
+    ap.add_argument("--problem", choices=sorted(PROBLEMS), default="sin2")
+    ap.add_argument("--n-max", type=int, default=6400, help="N, max population (micro) size")
+    ap.add_argument("--iterations", type=int, default=100_000)
+    ap.add_argument("--seed", type=int, default=0)
+
+
+def check_run_arguments(ap: argparse.ArgumentParser, a: argparse.Namespace) -> None:
+    """Argparse's error unless ``--iterations`` and ``--n-max`` are positive."""
+    if a.iterations < 1 or a.n_max < 1:
+        ap.error("--iterations and --n-max must be positive")
+
+
+def run_row(impl: str, problem: str, n_max: int, iterations: int, seed: int, train_s: float, train_cpu: float,
+            pred: np.ndarray, y_test: np.ndarray, predict_s: float) -> dict:
+    """The fields both sides of the throughput benchmark report for one run, in one order and
+    rounding (``throughput.py`` sets them side by side): the training's wall and CPU seconds and
+    rates, the test MAE (6 significant digits) and the predictions per second; each side adds its
+    own fields after them."""
+    return {
+        "impl": impl,
+        "problem": problem,
+        "n_max": n_max,
+        "iterations": iterations,
+        "seed": seed,
+        "train_seconds": round(train_s, 4),
+        "iters_per_sec": round(iterations / train_s, 1),
+        "train_cpu_seconds": round(train_cpu, 4),
+        "iters_per_cpu_sec": round(iterations / max(train_cpu, 1e-9), 1),
+        "test_mae": float(f"{mean_abs_error(pred, y_test):.6g}"),
+        "predict_per_sec": round(len(y_test) / predict_s, 1),
+    }
