@@ -9,7 +9,7 @@ item back into the comparison's output folder, never over a file that is there, 
 comparison's command resumes where the archives end:
 
     python scripts/sweep_archive.py unpack results/compaction
-    xcsf-experiments compaction --kinds ... --runs 20 --arm-runs 3 --eval-every 1000 \\
+    xcsf-experiments compaction --compaction ... --runs 20 --arm-runs 3 --eval-every 1000 \\
         --runs-out results/figure2/runs --out results/compaction
     python scripts/sweep_archive.py pack results/compaction
 """
