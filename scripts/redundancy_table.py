@@ -18,11 +18,11 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "disable")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import numpy as np
+import numpy as np  # noqa: E402
 
-from tasks import closed_loop, reaching
+from tasks import closed_loop, reaching  # noqa: E402
 from tasks.arm_spec import model_path
-from tasks.learned.forward import ArmForwardModel
+from tasks.learned.forward import ArmForwardModel  # noqa: E402
 from tasks.physics import load_physics
 
 #: A relaxed posture of the 7-DOF arm: upper arm a little forward and out, elbow bent, wrist straight.
