@@ -55,6 +55,8 @@ import problems
 from _common import renamed_option
 from throughput import PEER_PY, _env  # single-thread env, PYTHONPATH dropped for the peer
 
+from tasks.cli._args import _compaction_kind  # the commands' type: a kind; a number refused naming the iteration
+
 PEER_SCRIPT = os.path.join(HERE, "peer_compaction.py")
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "compaction_functions.json")
 SYSTEMS = ("ours-classic", "ours-separated", "peer")
@@ -159,19 +161,6 @@ def summarize(rows: list, n_max: int) -> list:
 def table(summary: list) -> str:
     from tasks.experiments.compaction_compare import format_table
     return format_table(summary)
-
-
-def _compaction_kind(text: str) -> str:
-    """An argparse type: a compaction kind (``XCSF``'s ``compaction``); a number, the old meaning of
-    ``--compaction``, refused naming ``--compaction-iteration``."""
-    from xcsf.estimator import COMPACTION_KINDS
-    if text.strip().lstrip("-").isdigit():
-        raise argparse.ArgumentTypeError(f"--compaction takes the compaction kind ({', '.join(COMPACTION_KINDS)}), "
-                                         f"as XCSF(compaction=...) does; the iteration at which it starts is "
-                                         f"--compaction-iteration {text}")
-    if text not in COMPACTION_KINDS:
-        raise argparse.ArgumentTypeError(f"unknown compaction kind {text!r}; choose from {', '.join(COMPACTION_KINDS)}")
-    return text
 
 
 def _check_args(ap, a) -> None:
