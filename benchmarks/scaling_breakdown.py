@@ -37,10 +37,10 @@ import os
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_k] = "1"
 
-import argparse  # noqa: E402
-import copy  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
+import argparse
+import copy
+import sys
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -49,16 +49,14 @@ if ROOT not in sys.path:
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-from scaling import loadavg, machine_meta, make_data, shown, warm_up, write_json  # noqa: E402
+import numba
+import numpy as np
+from _common import loadavg, machine_meta, render_table, shown, write_json
+from scaling import make_data, warm_up
 
-from xcsf import (
-    XCSF,  # noqa: E402
-    learning,  # noqa: E402
-)
-from xcsf import population as P  # noqa: E402
-from xcsf._jit import size, static  # noqa: E402
+from xcsf import XCSF, learning
+from xcsf import population as P
+from xcsf._jit import size, static
 
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "scaling_breakdown.json")
 CHUNK = 1000
@@ -220,10 +218,7 @@ def table(rows):
                       f"{r['us_identical_condition_scan']:.1f}", ratio, mratio,
                       f"{r['loadavg_before']:.2f}"])
         prev = r
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in lines]
-    out.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    return render_table(lines)
 
 
 def main(argv=None):

@@ -9,7 +9,7 @@ item back into the comparison's output folder, never over a file that is there, 
 comparison's command resumes where the archives end:
 
     python scripts/sweep_archive.py unpack results/compaction
-    xcsf-experiments compaction --kinds ... --runs 20 --arm-runs 3 --eval-every 1000 \\
+    xcsf-experiments compaction --compaction ... --runs 20 --arm-runs 3 --eval-every 1000 \\
         --runs-out results/figure2/runs --out results/compaction
     python scripts/sweep_archive.py pack results/compaction
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from xcsf._files import atomic_write  # noqa: E402
+from xcsf._files import atomic_write
 
 ARCHIVES = Path(__file__).resolve().parents[1] / "docs" / "compaction" / "sweep"
 #: Figure 2's configurations: 3 functions x m in 1..3 x a in 1, 2
