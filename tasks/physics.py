@@ -50,11 +50,15 @@ __all__ = [
 ]
 
 #: Dynamic mode: the servos have settled within this many degrees of the command (and move less than
-#: that per check interval), checked every SETTLE_CHECK_EVERY physics steps (2 ms each), for at most
-#: MAX_SETTLE_STEPS steps (4 s) per control step.
+#: that per check interval), checked every SETTLE_CHECK_EVERY physics steps (2 ms each on the shipped
+#: arms), for at most MAX_SETTLE_STEPS steps (4 s) per control step; an arm that, slow and short of
+#: the command, closes in by less than STALL_PROGRESS of the tolerance per check for STALL_CHECKS
+#: checks in a row is blocked (by a contact, a joint limit) and has settled too.
 SETTLE_TOL_DEG = 1e-3
 SETTLE_CHECK_EVERY = 10
 MAX_SETTLE_STEPS = 2000
+STALL_CHECKS = 5
+STALL_PROGRESS = 0.01
 
 
 class ArmPhysics(dm_mujoco.Physics):
@@ -293,7 +297,8 @@ class ArmPhysics(dm_mujoco.Physics):
         qadr, dofadr, drive = self._qadr, self._dofadr, self.drive
         tol = np.radians(SETTLE_TOL_DEG)
         max_speed = tol / (SETTLE_CHECK_EVERY * m.opt.timestep)
-        steps = 0
+        steps = stuck = 0
+        last_error = np.inf
         while steps < MAX_SETTLE_STEPS:
             n = min(SETTLE_CHECK_EVERY, MAX_SETTLE_STEPS - steps)
             if drive.every_step:
@@ -304,8 +309,16 @@ class ArmPhysics(dm_mujoco.Physics):
             else:
                 mujoco.mj_step(m, d, n)
             steps += n
-            if (np.max(np.abs(d.qpos[qadr] - drive.reference)) < tol
-                    and np.max(np.abs(d.qvel[dofadr])) < max_speed):
+            error = np.max(np.abs(d.qpos[qadr] - drive.reference))
+            if np.max(np.abs(d.qvel[dofadr])) >= max_speed:
+                stuck, last_error = 0, error
+                continue
+            if error < tol:
+                break
+            # slow, short of the command: blocked (a contact, a limit) once it no longer closes in
+            stuck = stuck + 1 if last_error - error < STALL_PROGRESS * tol else 0
+            last_error = error
+            if stuck >= STALL_CHECKS:
                 break
         mujoco.mj_forward(m, d)  # site positions for the qpos mj_step ended on
         return steps
@@ -441,7 +454,7 @@ def hand_positions(postures_deg, physics: ArmPhysics | None = None) -> np.ndarra
         qpos[:] = q
         mujoco.mj_kinematics(m, d)
         out[i] = hand
-    qpos[:] = saved
+    d.qpos[:] = saved
     mujoco.mj_kinematics(m, d)
     return out
 

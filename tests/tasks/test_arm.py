@@ -133,7 +133,8 @@ def test_load_physics_errors(tmp_path):
     tip.write_text(paper_arm.MODEL_PATH.read_text().replace('name="hand" class', 'name="tip" class'))
     assert str(load_physics(tip).spec.hand) == "site 'tip'"  # the one site at the chain's end
     two = tmp_path / "two.xml"
-    two.write_text(paper_arm.MODEL_PATH.read_text().replace('<site name="hand" class', '<site name="tip"/><site name="hand2" class'))
+    two.write_text(paper_arm.MODEL_PATH.read_text().replace('<site name="hand" class',
+                                                            '<site name="tip"/><site name="hand2" class'))
     with pytest.raises(ValueError, match="no site named 'hand'.*several sites"):
         load_physics(two)
 
@@ -256,6 +257,32 @@ def test_dynamic_plant_reaches_commanded_postures():
     # a command beyond a limit ends at the limit
     posture, _ = plant.step([0, -500, 0])
     assert posture[1] == pytest.approx(0.0, abs=0.01)
+
+
+#: Two links and a post in the second one's way (at about 39 degrees of the elbow; the shoulder's range
+#: of +-1 degree keeps the arm from swinging round it), position servos.
+BLOCKED = """<mujoco><compiler angle="degree"/><option timestep="0.002"/><worldbody>
+  <geom name="post" type="box" pos=".75 .2 0" size=".03 .03 .1"/>
+  <body name="upper"><joint name="shoulder" axis="0 0 1" range="-1 1" damping="1"/>
+    <geom type="capsule" fromto="0 0 0 .5 0 0" size=".02"/>
+    <body name="lower" pos=".5 0 0"><joint name="elbow" axis="0 0 1" range="-150 150" damping="1"/>
+      <geom type="capsule" fromto="0 0 0 .4 0 0" size=".02"/><site name="hand" pos=".4 0 0"/>
+    </body></body></worldbody>
+  <actuator><position joint="shoulder" kp="40"/><position joint="elbow" kp="40"/></actuator></mujoco>"""
+
+
+def test_a_dynamic_step_against_an_obstacle_ends_when_the_arm_rests_short_of_the_command(tmp_path):
+    """Blocked by a contact the arm never reaches its command; the step ends once it rests there, not
+    after MAX_SETTLE_STEPS physics steps (which made a blocked reach 20x slower)."""
+    path = tmp_path / "blocked.xml"
+    path.write_text(BLOCKED)
+    physics = load_physics(path)
+    physics.set_posture([0.0, 0.0])
+    steps = physics.move(np.array([0.0, 80.0]), "dynamic")
+    posture = physics.posture()
+    assert 20.0 < posture[1] < 45.0  # stopped at the post
+    assert steps < MAX_SETTLE_STEPS // 2
+    assert np.max(np.abs(physics.data.qvel)) < 1e-2  # at rest there
 
 
 # --------------------------------------------------------------------------------------------------
