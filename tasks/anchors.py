@@ -7,7 +7,7 @@ program at the current posture:
 
     min over dq   |J dq - e|^2 + c^2 |dq - (q_mid - q)|^2 + damping |dq|^2    subject to  the joint limits
 
-with a position-only ``FrameTask`` on the ``hand`` site (orientation cost 0; the target keeps the
+with a position-only ``FrameTask`` on the arm's hand point (its site or body; orientation cost 0; the target keeps the
 hand's current orientation, so the task error is the position error alone), a small ``PostureTask``
 toward the middle of the joint ranges (cost c), mink's ``ConfigurationLimit`` (a step may go at most
 ``limit_gain`` of the way to a limit) and the QP solver ``daqp``. The result, in degrees, is rescaled to ``step_deg``
@@ -32,7 +32,6 @@ import qpsolvers
 
 from control.inverse import Controller
 from tasks import paper_arm
-from tasks.arm_spec import HAND_SITE
 from tasks.physics import ArmPhysics
 from tasks.postures import finite_vector
 
@@ -112,17 +111,21 @@ class MinkInverse(Controller):
         self.model = physics.model.ptr  # read only; the IK has its own MjData
         self.configuration = mink.Configuration(self.model)
         self.data = self.configuration.data
-        self._qadr = self.model.jnt_qposadr.copy()
-        self._dofadr = self.model.jnt_dofadr.copy()
-        self._hand_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, HAND_SITE)
+        self._qadr, self._dofadr = physics._qadr.copy(), physics._dofadr.copy()  # the arm's joints
+        hand = self.spec.hand
+        self._site = hand.kind == "site"
+        self._hand_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE if self._site else
+                                          mujoco.mjtObj.mjOBJ_BODY, hand.name)
         self._dims = self.spec.hand_dims
         self._jacp = np.zeros((3, self.model.nv))
-        self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=0.0)
+        self.hand_task = mink.FrameTask(hand.name, hand.kind, position_cost=1.0, orientation_cost=0.0)
         self.limits = [mink.ConfigurationLimit(self.model, gain=self.limit_gain)]
         self.tasks = [self.hand_task]
         if self.posture_cost > 0:
             centre = self.data.qpos.copy()
-            centre[self._qadr] = self.model.jnt_range.mean(axis=1)
+            joints = physics._joint_ids
+            middle = self.model.jnt_range[joints].mean(axis=1)
+            centre[self._qadr] = np.where(self.model.jnt_limited[joints], middle, 0.0)  # unlimited: 0
             posture_task = mink.PostureTask(self.model, cost=self.posture_cost * self.spec.reach,
                                             gain=self.posture_gain)
             posture_task.set_target(centre)
@@ -134,6 +137,9 @@ class MinkInverse(Controller):
     def batched(self) -> bool:
         """Always False: one QP per episode and step, so ``run_suite`` runs it test after test."""
         return False
+
+    def _world(self, change: np.ndarray) -> np.ndarray:
+        return _lifted(self.spec, change)
 
     def _posture(self, posture_deg) -> np.ndarray:
         ranges = self.spec.ranges_deg
@@ -150,9 +156,7 @@ class MinkInverse(Controller):
         zeros where it would not move the hand toward the goal; ``jacobians``, ``numerosity`` and
         ``fitness`` are not used (may be None). ``hand`` and ``goal``: (d,) in the arm's hand space."""
         posture = self._posture(posture_deg)
-        want = np.zeros(3)
-        want[:self._dims] = (finite_vector(goal, self._dims, "goal")
-                             - finite_vector(hand, self._dims, "hand"))
+        want = self._world(finite_vector(goal, self._dims, "goal") - finite_vector(hand, self._dims, "hand"))
         distance = float(np.linalg.norm(want))
         n = len(posture)
         if distance == 0.0:
@@ -163,17 +167,27 @@ class MinkInverse(Controller):
         q = self.data.qpos.copy()
         q[self._qadr] = np.radians(posture)
         self.configuration.update(q)
-        here = self.configuration.get_transform_frame_to_world(HAND_SITE, "site")
-        self.hand_task.set_target(mink.SE3.from_rotation_and_translation(
-            here.rotation(), self.data.site_xpos[self._hand_id] + want))
+        here = self.configuration.get_transform_frame_to_world(self.spec.hand.name, self.spec.hand.kind)
+        xyz = self.data.site_xpos[self._hand_id] if self._site else self.data.xpos[self._hand_id]
+        self.hand_task.set_target(mink.SE3.from_rotation_and_translation(here.rotation(), xyz + want))
         velocity = mink.solve_ik(self.configuration, self.tasks, self.dt, self.solver, damping=self.damping,
                                  limits=self.limits)
         dq = velocity[self._dofadr] * self.dt
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._hand_id)
+        (mujoco.mj_jacSite if self._site else mujoco.mj_jacBody)(self.model, self.data, self._jacp, None,
+                                                                  self._hand_id)
         self.last_progress = float(want @ (self._jacp[:, self._dofadr] @ dq)) / float(want @ want)
         if not self.last_progress >= self.min_progress:
             return np.zeros(n)
         return np.degrees(dq)
+
+
+def _lifted(spec, change: np.ndarray) -> np.ndarray:
+    """A change in the hand space (d,) as a world vector (3,): in a planar arm's plane."""
+    if spec.plane_axes is not None:
+        out = np.zeros(3)
+        out[list(spec.plane_axes)] = change
+        return out
+    return change if spec.plane_basis is None else spec.plane_basis.T @ change
 
 
 def _number(name: str, value, positive: bool = False, at_most: float = math.inf, finite: bool = True) -> float:

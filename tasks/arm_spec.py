@@ -15,7 +15,8 @@ What is the arm (``ArmSpec.from_mjcf(path, hand=..., joints=..., joint_ranges=..
   or where no hinge follows. With a hand named, the chain is the path from the world to the hand's
   body.
 - **The joints**: ``joints`` (names), or every hinge on the bodies from the world down to the hand,
-  root first, but for a hinge whose axis runs through the hand (it cannot move it). A slide or ball joint on that path is refused by name unless ``joints`` leaves it
+  root first, but for a hinge whose axis runs through the hand (it cannot move it). A slide or ball joint on that path
+  is refused by name unless ``joints`` leaves it
   out (then it is held). Every other degree of freedom of the file (fingers, objects, targets) is
   not part of the arm: it stays at its reference position (``qpos0``) in the kinematic plant and is
   left to the physics in the dynamic one, and never enters a model's input.

@@ -1,14 +1,12 @@
 """The arms the testbed knows by name: the shipped ones (the MJCF files of ``models/``, installed as
 the package data ``tasks.models``) and other projects' arms straight from their installed packages
-(``dm_control:reacher``, ``dm_control:manipulator``), each with the choices it is read with where
+(dm_control's suite, Gymnasium's MuJoCo assets), each with the choices it is read with where
 ``tasks.arm_spec``'s defaults do not find its arm."""
 from __future__ import annotations
 
 import os
 from importlib import resources
 from pathlib import Path
-
-from tasks.arm_spec import ArmFileError
 
 __all__ = ["SHIPPED_ARMS", "FOREIGN_ARMS", "model_path", "named_arm", "find_arm", "arm_name_of"]
 
@@ -28,14 +26,18 @@ def model_path(name: str) -> Path:
 FOREIGN_ARMS = {
     "dm_control:reacher": ("dm_control", "suite/reacher.xml", {}),
     "dm_control:manipulator": ("dm_control", "suite/manipulator.xml", {"hand": "pinch"}),
+    "gymnasium:reacher": ("gymnasium", "envs/mujoco/assets/reacher.xml", {}),
+    "gymnasium:pusher": ("gymnasium", "envs/mujoco/assets/pusher_v5.xml", {}),
 }
 
 
 def named_arm(text: str | os.PathLike) -> tuple[Path, dict]:
     """(the MJCF file, the default choices) an ``--arm`` argument names: a path; a shipped arm by its
     file name (``arm_7dof.xml``), its stem (``arm_7dof``) or its short name (``7dof``); or an arm of
-    another project (``FOREIGN_ARMS``: ``dm_control:reacher``, ``dm_control:manipulator``).
+    another project (``FOREIGN_ARMS``: ``dm_control:reacher``, ``gymnasium:pusher``, ...).
     ``ArmFileError`` listing what there is otherwise."""
+    from tasks.arm_spec import ArmFileError  # here: the commands read FOREIGN_ARMS before MuJoCo is imported
+
     path = Path(text)
     if path.is_file():
         return path, {}
@@ -66,6 +68,8 @@ def find_arm(text: str | os.PathLike) -> Path:
 def arm_name_of(path: str | os.PathLike) -> str:
     """How a record names an arm's file: a shipped arm by its file name, another project's by its
     ``FOREIGN_ARMS`` name, any other by its absolute path."""
+    from tasks.arm_spec import ArmFileError
+
     path = Path(path).resolve()
     if model_path(path.name).is_file() and model_path(path.name).resolve() == path:
         return path.name

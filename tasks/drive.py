@@ -5,10 +5,12 @@ used by every plant mode that simulates: ``tasks.physics.ArmPhysics``).
   their set point, as the file made them; MuJoCo's servo law does the rest.
 - **Motors** (torque actuators, as most arms of RL suites have: dm_control's reacher and
   manipulator, Gymnasium's): a PD law with gravity compensation drives them, each physics step,
-  ``tau = M_jj (w^2 (q_ref - q) - 2 w qdot) + qfrc_bias`` per arm joint: ``M_jj`` the joint's own
-  diagonal of MuJoCo's joint-space inertia at the current posture (so the gains follow the arm's
-  mass wherever it is), ``w`` the loop's natural frequency (critically damped), ``qfrc_bias``
-  MuJoCo's bias forces (gravity and Coriolis: what a real arm's controller compensates), the command
+  ``tau = M_jj w^2 (q_ref - q) - (2 w M_jj - b_j) qdot + qfrc_bias`` per arm joint: ``M_jj`` the
+  joint's own diagonal of MuJoCo's joint-space inertia at the current posture (so the gains follow
+  the arm's mass wherever it is), ``w`` the loop's natural frequency, ``b_j`` the file's own damping
+  of the joint, counted in so that the loop with it is critically damped (a joint damped more
+  heavily than that gets a faster ``w``, ``b_j / (2 M_jj)``), ``qfrc_bias`` MuJoCo's bias forces
+  (gravity and Coriolis: what a real arm's controller compensates), the command
   ``tau / (gear * gain)`` clipped to the motor's own control range, so the arm is driven as its
   authors built it: no stronger than its motors.
 
@@ -18,7 +20,7 @@ is ``min(2 pi 4 Hz, 0.25 / timestep)``: slow enough for the file's time step to 
 (dm_control's reacher steps 20 ms, so 12.5 rad/s there), fast enough to settle a 1.8-degree step
 within a second.
 
-An arm joint without an actuator, or with one of neither kind, cannot be driven: ``Drive.of``
+An arm joint without an actuator, or with one of neither kind, cannot be driven: ``drive_class``
 refuses it by name, before any work (the kinematic plant needs no actuator).
 """
 from __future__ import annotations
@@ -28,7 +30,7 @@ import math
 import mujoco
 import numpy as np
 
-__all__ = ["Drive", "ServoDrive", "MotorDrive", "DriveError", "NATURAL_HZ"]
+__all__ = ["Drive", "ServoDrive", "MotorDrive", "DriveError", "NATURAL_HZ", "drive_class"]
 
 #: The motors' PD loop's natural frequency (Hz) where the time step allows it.
 NATURAL_HZ = 4.0
@@ -50,20 +52,8 @@ class Drive:
 
     @staticmethod
     def of(model: mujoco.MjModel, spec, qadr: np.ndarray, dofadr: np.ndarray) -> "Drive":
-        """The drive of an arm (its ``ArmSpec``'s actuators): servos, or motors; DriveError otherwise."""
-        kinds = [a[0] if a else None for a in spec.actuators]
-        if kinds and all(k == "position" for k in kinds):
-            cls = ServoDrive
-        elif kinds and all(k == "motor" for k in kinds):
-            cls = MotorDrive
-        else:
-            bad = [f"{n} ({a[0]} actuator {a[1]!r})" if a else f"{n} (none)"
-                   for n, a in zip(spec.joint_names, spec.actuators) if not a or a[0] not in ("position", "motor")]
-            mixed = "" if bad else " (a mix of position servos and motors)"
-            raise DriveError(f"{spec.path.name}: the simulated plant drives an arm through its own position servos or "
-                             f"motors, one per arm joint{mixed}; "
-                             + (f"these joints have neither: {', '.join(bad)}" if bad else "give one kind")
-                             + " (the kinematic plant needs no actuator)")
+        """The drive of an arm (its ``ArmSpec``'s actuators, ``drive_class``)."""
+        cls = drive_class(spec)
         ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a[1]) for a in spec.actuators])
         return cls(model, ids, qadr, dofadr) if cls is MotorDrive else cls(ids, qadr, dofadr)
 
@@ -76,6 +66,24 @@ class Drive:
 
     def rest(self, data) -> None:
         """The commands of an arm put at rest at its reference (a reset)."""
+
+
+def drive_class(spec) -> type:
+    """How the simulated plant drives an arm (its ``ArmSpec``): ``ServoDrive`` where every arm joint
+    has a position servo, ``MotorDrive`` where every one has a motor; DriveError naming the joints
+    otherwise."""
+    kinds = [a[0] if a else None for a in spec.actuators]
+    if kinds and all(k == "position" for k in kinds):
+        return ServoDrive
+    if kinds and all(k == "motor" for k in kinds):
+        return MotorDrive
+    bad = [f"{n} ({a[0]} actuator {a[1]!r})" if a else f"{n} (none)"
+           for n, a in zip(spec.joint_names, spec.actuators) if not a or a[0] not in ("position", "motor")]
+    mixed = "" if bad else " (a mix of position servos and motors)"
+    raise DriveError(f"{spec.path.name}: the simulated plant drives an arm through its own position servos or "
+                     f"motors, one kind on every arm joint{mixed}; "
+                     + (f"these joints have neither: {', '.join(bad)}" if bad else "give one kind")
+                     + " (the kinematic plant needs no actuator)")
 
 
 class ServoDrive(Drive):
@@ -106,11 +114,17 @@ class MotorDrive(Drive):
         # where each arm dof's diagonal entry of the joint-space inertia sits in MjData.M (CSR rows:
         # a row's last entry is its diagonal)
         self._diagonal = model.M_rowadr[dofadr] + model.M_rownnz[dofadr] - 1
+        self._damping = model.dof_damping[dofadr].copy()
+        self._w_max = 0.25 / float(model.opt.timestep)
 
     def apply(self, model, data):
         inertia = data.M[self._diagonal]
+        # a joint the file damps heavily: the loop's frequency raised so that its damping with the
+        # file's is critical, the file's damping counted in (never above what the time step integrates)
+        w = np.minimum(np.maximum(self.w, self._damping / (2.0 * inertia)), self._w_max)
         q, v = data.qpos[self.qadr], data.qvel[self.dofadr]
-        tau = inertia * (self.w * self.w * (self.reference - q) - 2.0 * self.w * v) + data.qfrc_bias[self.dofadr]
+        tau = (inertia * w * w * (self.reference - q) - np.maximum(2.0 * w * inertia - self._damping, 0.0) * v
+               + data.qfrc_bias[self.dofadr])
         data.ctrl[self.ids] = np.clip(tau / self.gain, self.low, self.high)
 
     def rest(self, data):

@@ -92,7 +92,8 @@ def _names(model: mujoco.MjModel) -> set[str]:
 
 
 def _free_name(stem: str, taken: set[str]) -> str:
-    name = stem if stem not in taken else next(f"xcsf_{stem}_{i}" for i in range(1000) if f"xcsf_{stem}_{i}" not in taken)
+    name = stem if stem not in taken else next(f"xcsf_{stem}_{i}" for i in range(1000)
+                                                if f"xcsf_{stem}_{i}" not in taken)
     taken.add(name)
     return name
 

@@ -28,13 +28,17 @@ _PLAN_OPTIONS = ("step_deg", "norm", "always_plan", "drift_tolerance", "waypoint
 
 
 def mink_inverse(context: ArmContext, model=None, **options) -> Controller:
-    """``tasks.anchors.MinkInverse`` on the MuJoCo model of the arm's true kinematics."""
+    """``tasks.anchors.MinkInverse`` on the MuJoCo model of the arm's true kinematics; where the arm's
+    file sets the controllers' damping (hand units per radian, as the oracle's), mink's
+    Levenberg-Marquardt term is its square (mink adds it to J^T J, the oracle its square to J J^T)."""
     from tasks.anchors import MinkInverse
     from tasks.physics import TrueKinematics
 
     if not isinstance(context.kinematics, TrueKinematics):
         raise ValueError("method 'mink' solves its IK on the plant's MuJoCo model: the arm context must carry the "
                          f"plant's kinematics (tasks.physics.TrueKinematics), got {type(context.kinematics).__name__}")
+    if context.damping is not None:
+        options.setdefault("damping", context.damping ** 2)
     return MinkInverse(context.kinematics.physics, **options)
 
 

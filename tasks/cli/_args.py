@@ -1,7 +1,8 @@
 """What the command lines share: argument types, the parser, and one error style.
 
 Every bad input or failure ends with one line ``<prog>: error: <what is wrong>`` on stderr and exit
-status 2; Ctrl-C ends with ``<prog>: interrupted`` and 130. ``XCSF_ARM_DEBUG=1`` shows the traceback
+status 2; Ctrl-C ends with ``<prog>: interrupted`` and 130; every warning is one line
+``<prog>: WARNING: <what>`` (``tasks.logs.log_as``). ``XCSF_ARM_DEBUG=1`` shows the traceback
 of an unexpected error instead.
 """
 from __future__ import annotations
@@ -11,7 +12,10 @@ import os
 import sys
 from typing import Callable
 
-__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Problems", "Parser", "integer", "border", "compaction_iteration",
+from tasks.logs import log_as
+
+__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Problems", "Parser", "integer", "border",
+           "compaction_iteration",
            "add_compaction_options", "renamed_option", "arm_file", "degrees", "add_arm_option", "run_command"]
 
 EXIT_ERROR = 2
@@ -132,11 +136,18 @@ def _joint_range(text):
 
 
 def add_arm_option(parser, default_text: str = "the paper's planar arm, models/planar_arm.xml") -> None:
-    """The options every arm command shares: ``--arm`` (the MJCF file), and what of it is the arm:
-    ``--hand``, ``--joints``, ``--joint-range`` (``tasks.arm_spec``)."""
+    """The options every arm command shares: ``--arm`` (the MJCF file), and what of it is the arm
+    (``add_arm_choices``)."""
+    from tasks.arms import FOREIGN_ARMS
+
     parser.add_argument("--arm", type=arm_file, default=None, metavar="FILE.xml",
                         help=f"the arm: any MJCF file (docs/arms.md), a shipped arm (arm_4dof, arm_7dof) or "
-                             f"dm_control:reacher / dm_control:manipulator; default {default_text}")
+                             f"another project's ({', '.join(FOREIGN_ARMS)}); default {default_text}")
+    add_arm_choices(parser)
+
+
+def add_arm_choices(parser) -> None:
+    """What of an arm's file is the arm: ``--hand``, ``--joints``, ``--joint-range`` (``tasks.arm_spec``)."""
     parser.add_argument("--hand", default=None, metavar="NAME",
                         help="the hand point: a site or a body of the arm's file (default: a site named 'hand', "
                              "else the end of the arm's chain)")
@@ -210,9 +221,10 @@ def interrupted(prog: str, note: str = "") -> int:
 
 
 def run_command(prog: str, parser: argparse.ArgumentParser, commands: dict[str, Callable], argv=None,
-                setup: Callable | None = None, interrupted_note: str = "") -> int:
-    """Parses ``argv`` and runs ``commands[args.command](args)``, with the error style above.
-    ``setup(args)`` runs after parsing (e.g. logging)."""
+                interrupted_note: str = "") -> int:
+    """Parses ``argv`` and runs ``commands[args.command](args)``, with the error style above and one
+    format for warnings (``log_as``; ``-v``/``--verbose`` where the parser has it shows progress
+    messages too)."""
     try:
         args = parser.parse_args(argv)
     except UsageError as e:
@@ -221,8 +233,7 @@ def run_command(prog: str, parser: argparse.ArgumentParser, commands: dict[str, 
         return int(e.code or 0)
     if getattr(args, "command", None) is None:
         return fail(prog, f"a command is needed: one of {', '.join(commands)} (see {prog} --help)")
-    if setup is not None:
-        setup(args)
+    log_as(prog, bool(getattr(args, "verbose", False)))
     try:
         return commands[args.command](args) or 0
     except KeyboardInterrupt:

@@ -36,6 +36,7 @@ import time
 from pathlib import Path
 
 from tasks.cli import adapt as adapt_cli
+from tasks.cli import arm as arm_cli
 from tasks.cli import render as render_cli
 from tasks.cli._args import (
     Parser,
@@ -68,6 +69,7 @@ def build_parser() -> Parser:
                                        "the hand to goals by inverting it (Butz & Herbort, GECCO 2008).")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress messages")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    arm_cli.add_arm_parser(sub)
     render_cli.add_render_parser(sub)
     adapt_cli.add_adapt_parser(sub)
 
@@ -373,14 +375,9 @@ def cmd_demo(a) -> int:
 MOVED = {"fig4": "figure4", "fig56": "figure56", "figure7": "figure7"}
 
 
-COMMANDS = {"train": cmd_train, "reach": cmd_reach, "compare": cmd_compare, "demo": cmd_demo,
-            "adapt": adapt_cli.cmd_adapt}
+COMMANDS = {"arm": arm_cli.cmd_arm, "train": cmd_train, "reach": cmd_reach, "compare": cmd_compare,
+            "demo": cmd_demo, "adapt": adapt_cli.cmd_adapt}
 COMMANDS.update({c: render_cli.run_render for c in render_cli.COMMANDS})
-
-
-def _setup(args) -> None:
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format=f"{PROG}: %(levelname)s: %(message)s")
 
 
 def main(argv=None) -> int:
@@ -390,7 +387,7 @@ def main(argv=None) -> int:
     if command in MOVED:
         return fail(PROG, f"'{PROG} {command}' is now 'xcsf-experiments {MOVED[command]}' (the paper's figures are "
                           "xcsf-experiments commands)")
-    return run_command(PROG, build_parser(), COMMANDS, argv, setup=_setup)
+    return run_command(PROG, build_parser(), COMMANDS, argv)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,13 @@ def _finished(exc: BaseException) -> cf.Future:
     return fut
 
 
+def _worker_logging() -> None:
+    """A worker prints its warnings in its command's format (``tasks.logs.log_as``)."""
+    from tasks.logs import log_as
+
+    log_as()
+
+
 def run_in_processes(fn: Callable, items: Iterable, jobs: int, on_done: Callable,
                      start_method: str = "spawn") -> None:
     """Calls ``fn(item)`` for every item in worker processes; ``on_done(item, future)`` (in this
@@ -73,7 +80,7 @@ def run_in_processes(fn: Callable, items: Iterable, jobs: int, on_done: Callable
 def _shared_pool(fn, items, jobs, on_done, ctx) -> list:
     """One pool for every item; returns the items lost to a broken pool (not reported)."""
     lost = []
-    pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(items)) or 1, mp_context=ctx)
+    pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(items)) or 1, mp_context=ctx, initializer=_worker_logging)
     try:
         futures = {pool.submit(fn, item): item for item in items}
         for fut in cf.as_completed(futures):
@@ -97,7 +104,7 @@ def _isolated(fn, items, jobs, on_done, ctx) -> None:
         while queue or running:
             while queue and len(running) < jobs:
                 item = queue.pop(0)
-                pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+                pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_logging)
                 running[pool.submit(fn, item)] = (item, pool)
             done, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)
             for fut in done:

@@ -127,7 +127,8 @@ class ArmModel:
             raise ValueError(f"the model was trained with the hand at {hand['kind']} {hand['name']!r}, but the arm "
                              f"{spec.path.name} has its hand at {spec.hand}: give the same --hand, or train again")
         digest = self.arm_record.get("digest")
-        if digest and spec.digest and digest != spec.digest and Path(spec.path).name == Path(self.arm_record["file"]).name:
+        same_file = Path(spec.path).name == Path(self.arm_record["file"]).name
+        if digest and spec.digest and digest != spec.digest and same_file:
             raise ValueError(f"the arm file {spec.path} has changed since the model was trained on it (its contents "
                              f"differ from the recorded ones): train again, or give the file it was trained on")
 

@@ -129,7 +129,8 @@ def record_arm(physics: ArmPhysics) -> dict:
             "ranges_deg": control_ranges(physics).tolist(), "hand_dims": spec.hand_dims,
             "hand": {"kind": spec.hand.kind, "name": spec.hand.name}, "digest": spec.digest,
             "goals": spec.goal_names(), "success_radius": spec.scaled(SUCCESS_RADIUS),
-            "choices": {"hand": spec.chosen_hand, "joints": None if spec.chosen_joints is None else list(spec.chosen_joints),
+            "choices": {"hand": spec.chosen_hand,
+                        "joints": None if spec.chosen_joints is None else list(spec.chosen_joints),
                         "joint_ranges": {k: list(v) for k, v in spec.joint_ranges}}}
 
 

@@ -237,7 +237,9 @@ def test_the_mink_method_passes_its_options_on():
     assert _mink().spec.path == paper_arm.MODEL_PATH
     # other arms: the damping and the lookahead scale with the arm's reach (0.66 m here)
     assert c.lookahead == pytest.approx(math.radians(0.9) * 0.66)
-    assert _mink(model_path("arm_4dof.xml")).damping == pytest.approx(1e-4 * (0.66 / 3.6) ** 2)
+    assert _mink(model_path("arm_7dof.xml")).damping == pytest.approx(1e-4 * (0.66 / 3.6) ** 2)
+    # an arm whose file sets the controllers' damping (arm_4dof: 0.1, as pinv's and the oracle's): its square
+    assert _mink(model_path("arm_4dof.xml")).damping == pytest.approx(0.1 ** 2)
     with pytest.raises(ValueError, match="takes no option 'gain'"):
         _mink(gain=2.0)
 

@@ -98,13 +98,15 @@ def test_every_problem_is_named_at_once(tmp_path):
     with pytest.raises(ArmFileError) as e:
         ArmSpec.from_mjcf(p, joints=["j1", "nope", "j1"], joint_ranges={"j9": (0.0, 1.0)})
     msg = str(e.value)
-    assert "'nope', which is not a joint" in msg and "'j1' twice" in msg and "'j9', which is not a joint of the arm" in msg
+    assert "'nope', which is not a joint" in msg and "'j1' twice" in msg
+    assert "'j9', which is not a joint of the arm" in msg
 
 
 def test_the_hand_joints_and_ranges_are_chosen_not_imposed(tmp_path):
     """Without a hand site the one site at the chain's end is the hand; a hinge on another branch is
     not part of the arm; an unlimited hinge gets [-180, 180] unless its range is given."""
-    p = _write(tmp_path, CHAIN.format(tip='<site name="tip" pos="0.5 0 0"/>').replace(' range="-30 60"', ' limited="false"')
+    p = _write(tmp_path, CHAIN.format(tip='<site name="tip" pos="0.5 0 0"/>').replace(' range="-30 60"',
+                                                                                      ' limited="false"')
                + '<body name="other"><joint name="j3" type="hinge" range="0 10"/><geom size="0.1"/></body>')
     spec = ArmSpec.from_mjcf(p)
     assert str(spec.hand) == "site 'tip'" and spec.joint_names == ("j1", "j2") and spec.held_joints == ("j3",)
