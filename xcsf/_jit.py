@@ -11,7 +11,9 @@ them as ``static(k)``, a value whose numba *type* carries the number; a kernel t
 an int with ``size(...)``, which numba types as a literal (``Literal[int](3)``). Every function
 that receives it is then compiled for that value: its loops have constant trip counts, which
 LLVM unrolls and vectorises, and ``local_array`` can put work arrays of that size on the stack.
-Only the ``k`` and ``p`` of the model at hand are compiled, and each is cached separately.
+Only the ``k`` and ``p`` of the model at hand are compiled, and each is cached separately. Wide
+inputs (a dimension above ``MAX_STATIC``) take the same code with that dimension a run-time
+integer and their work arrays on the heap: one compiled version serves every width.
 
 ``njit_inline`` is for the tiny per-classifier helpers called thousands of times per iteration;
 ``njit_vec`` for loops meant to vectorise (numpy's error model: a division by zero gives inf or
@@ -137,15 +139,25 @@ njit_vec = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 # --------------------------------------------------------------------- compile-time dimensions
+#: Largest ``k`` or ``p`` compiled as a constant (``static``): the project runs 2 to 9. Beyond it
+#: the kernels take the dimension as an ordinary run-time integer, one compiled version for every
+#: such width (numba refuses tuples of 1000 or more, the form a constant travels in, and a
+#: version per width would compile again for each).
+MAX_STATIC = 16
+
+
 def static(n: int):
     """``n`` in a form whose numba type carries the value (a tuple of ``n`` zeros), for the
-    entry points' ``k`` and ``p``; ``size`` turns it back into an int inside a kernel."""
-    return (0,) * int(n)
+    entry points' ``k`` and ``p``; ``size`` turns it back into an int inside a kernel. Above
+    ``MAX_STATIC``, ``n`` itself (a run-time value)."""
+    n = int(n)
+    return (0,) * n if n <= MAX_STATIC else n
 
 
 def size(dim):
-    """The int that ``static`` encoded; in compiled code a literal (a compile-time constant)."""
-    return len(dim)
+    """The int that ``static`` encoded; in compiled code a literal (a compile-time constant) up
+    to ``MAX_STATIC``."""
+    return dim if isinstance(dim, int) else len(dim)
 
 
 @intrinsic
@@ -159,15 +171,30 @@ def _size(typingctx, dim):
 
 @overload(size, jit_options={"cache": True, "nogil": True})
 def _size_compiled(dim):
+    if isinstance(dim, types.Integer):
+        return lambda dim: dim
     return lambda dim: _size(dim)
 
 
+#: Largest ``local_array`` (bytes) put on the stack: 8192 floats, the ``(p, p, 32)`` block of
+#: ``learning.update_members`` at p = ``MAX_STATIC``. The stack is 8 MiB for the main thread
+#: (``ulimit -s``) and may be less for others; ``(p, p, 32)`` floats pass 8 MiB at p = 182 (a fit
+#: of 200 columns died with SIGSEGV when every size went on the stack).
+STACK_ARRAY_BYTES = 64 * 1024
+
+
 def local_array(*shape):
-    """A float64 work array of a fixed ``shape`` (compile-time constants, e.g. ``p`` from
-    ``size``). Compiled, it lives on the stack: no allocation, and LLVM knows that it overlaps no
-    other array, so loops over it vectorise without run-time overlap checks. Its contents start
-    undefined; plain Python gives ``np.empty(shape)``."""
+    """A float64 work array of the ``shape`` given, its contents undefined. Compiled with
+    compile-time sizes (``p`` from ``size``) of at most ``STACK_ARRAY_BYTES``, it lives on the
+    stack: no allocation, and LLVM knows that it overlaps no other array, so loops over it
+    vectorise without run-time overlap checks. Otherwise (run-time or larger sizes), and in plain
+    Python, it is ``np.empty(shape)`` on the heap: the same numbers."""
     return np.empty(shape)
+
+
+def on_stack(dims) -> bool:
+    """Whether ``local_array`` puts an array of the compile-time sizes ``dims`` on the stack."""
+    return 8 * math.prod(max(0, n) for n in dims) <= STACK_ARRAY_BYTES
 
 
 @intrinsic
@@ -192,11 +219,17 @@ def _local_array(typingctx, shape):
     return arrty(shape), codegen
 
 
-@overload(local_array, jit_options={"cache": True, "nogil": True})
+# prefer_literal: numba tries an overload with the sizes' plain integer types first and with their
+# literal types only if that fails; the literal types must come first, or every size would take
+# the heap branch below
+@overload(local_array, prefer_literal=True, jit_options={"cache": True, "nogil": True})
 def _local_array_compiled(*shape):
-    if not all(isinstance(n, types.IntegerLiteral) for n in shape):
-        raise numba.errors.TypingError("local_array needs compile-time sizes (from size(...))")
-    return lambda *shape: _local_array(shape)
+    if not all(isinstance(n, types.Integer) for n in shape):
+        raise numba.errors.TypingError("local_array takes integer sizes")
+    if all(isinstance(n, types.IntegerLiteral) for n in shape) and on_stack(
+            [n.literal_value for n in shape]):
+        return lambda *shape: _local_array(shape)
+    return lambda *shape: np.empty(shape)
 
 
 # ---------------------------------------------------------------------------- compile progress
