@@ -238,11 +238,10 @@ class XCSF(RegressorMixin, BaseEstimator):
         try:
             self.n_iter_ = int(learning.learn(self.population_, self.params_, cond, phi, targets,
                                               order, self.n_iter_, self.rng_, work_i, work_f, errors))
-        except ZeroDivisionError:   # compiled code raises where Python floats would give NaN
+        except ZeroDivisionError:   # the deletion's, if its votes are NaN (no valid population)
             raise FloatingPointError(
-                "fitness is undefined: the accuracies of a match set sum to 0 (every "
-                f"(eps0 / error) ** nu underflows with eps0={self.eps0!r}, nu={self.nu!r}, or the errors "
-                "overflow); lower nu or rescale the targets (the model is left partially updated)") from None
+                "the deletion votes are not finite: fitness or set-size estimates out of range (the "
+                "model is left partially updated)") from None
         return errors
 
     def fit(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,

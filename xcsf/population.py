@@ -346,6 +346,17 @@ def first_above(cumulative, n, point):
     return lo
 
 
+@njit_inline
+def first_infinite(votes, n):
+    """The first row whose deletion vote is infinite: an experienced classifier whose fitness
+    underflowed to 0 (``mean_F / 0``) takes the whole wheel, so it goes first (the limit of the
+    roulette; before, the deletion raised). ZeroDivisionError if none is (votes of NaN)."""
+    for i in range(n):
+        if votes[i] == np.inf:
+            return i
+    raise ZeroDivisionError("the deletion votes are not finite")
+
+
 @njit
 def delete_excess(pop, prm, rng, votes):
     """Roulette-wheel deletion of micro-classifiers while the population exceeds ``n_max``.
@@ -363,9 +374,10 @@ def delete_excess(pop, prm, rng, votes):
         n = pop.meta[N_MACRO]
         total = block_votes(pop.fitness, pop.set_size, pop.numerosity, pop.experience, n,
                             prm.theta_del, prm.delta, total_f / pop.meta[N_MICRO], votes)
-        if not total < np.inf:   # a zero micro-fitness (python's error model raised here before)
-            raise ZeroDivisionError("deletion vote of a classifier with zero fitness")
-        victim = roulette_pick(votes, n, rng.random() * total)
+        if total < np.inf:
+            victim = roulette_pick(votes, n, rng.random() * total)
+        else:
+            victim = first_infinite(votes, n)
         if pop.numerosity[victim] > 1:
             # a micro-classifier leaves; fitness is kept per macro-classifier as in XCS
             pop.numerosity[victim] -= 1

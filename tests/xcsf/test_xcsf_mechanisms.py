@@ -300,13 +300,17 @@ def test_deleting_from_a_macro_classifier_lowers_its_numerosity_first():
     assert pop.meta[0] == 1 and pop.numerosity[0] == 2 and pop.meta[1] == 2
 
 
-def test_deletion_of_a_zero_fitness_classifier_raises_as_before():
-    """An experienced classifier with fitness 0 has an infinite vote (mean_F / 0): the deletion
-    raises ZeroDivisionError, which the estimator reports as FloatingPointError; an inexperienced
-    one keeps its plain vote."""
-    with pytest.raises(ZeroDivisionError):
-        delete_excess(population([1.0, 0.0], [1, 1], experience=[100, 100]), params(n_max=1),
-                      np.random.default_rng(0), np.zeros(64))
+def test_an_experienced_zero_fitness_classifier_is_deleted_first():
+    """An experienced classifier whose fitness underflowed to 0 has an infinite vote (mean_F / 0):
+    it takes the whole wheel and goes first, without a draw (the deletion raised ZeroDivisionError
+    before, and a model with such a classifier could not learn on); an inexperienced one keeps its
+    plain vote."""
+    for seed in range(5):
+        pop = population([1.0, 0.0, 1.0], [1, 1, 1], experience=[100, 100, 100])
+        rng = np.random.default_rng(seed)
+        delete_excess(pop, params(n_max=2), rng, np.zeros(64))
+        assert pop.meta[0] == 2 and list(pop.fitness[:2]) == [1.0, 1.0]
+        assert rng.random() == np.random.default_rng(seed).random()   # no draw taken
     pop = population([1.0, 0.0], [1, 1], experience=[100, 5])
     delete_excess(pop, params(n_max=1), np.random.default_rng(0), np.zeros(64))
     assert pop.meta[0] == 1 and pop.meta[1] == 1
