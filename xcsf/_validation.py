@@ -1,6 +1,7 @@
 """The checks ``XCSF`` runs on what it is given: its parameters (at the start of ``fit`` and
-``partial_fit``, as scikit-learn's estimators validate in ``fit``), its input arrays, and the state
-it is loaded from (a model file's entries and population, after :mod:`xcsf.io` has read the file).
+``partial_fit``, as scikit-learn's estimators validate in ``fit``), its input arrays, the size of
+the population they imply, and the entries of the state it is loaded from (a model file's header,
+after :mod:`xcsf.io` has read the file; its population: :mod:`xcsf.population_checks`).
 
 Every refusal is a ValueError (``NonNumericInputError`` is a TypeError too; ``ModelFileError`` for
 loaded state) whose message names the parameter, the argument or the entry and what is wrong.
@@ -9,23 +10,27 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import warnings
 from typing import Optional
 
 import numpy as np
 
-from .conditions import KINDS, n_angles
-from .io import ModelFileError
-from .population import COMPACTIONS
+from .conditions import KINDS
+from .population import COMPACTIONS, population_bytes
 
-__all__ = ["MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "as_2d", "check_params",
+__all__ = ["MAX_ABS_VALUE", "MAX_INT", "COMPACTION_KINDS", "NonNumericInputError", "as_2d", "check_params",
            "check_n_iter", "check_flag", "check_every", "BIT_GENERATORS", "flag", "count",
-           "float_array", "check_population"]
+           "float_array", "check_population_size", "physical_memory"]
 
 COMPACTION_KINDS = tuple(COMPACTIONS)
 #: Inputs and targets beyond this magnitude are refused: squares of differences (matching, RLS)
-#: and errors would overflow to infinity and poison the population with NaN.
+#: and errors would overflow to infinity and poison the population with NaN. Condition inputs
+#: after ``condition_range``'s mapping, the range itself, and a loaded population's centres and
+#: weights are bounded by it too, so that a prediction from inputs in range stays finite.
 MAX_ABS_VALUE = 1e150
+#: Largest value of an integer parameter: the kernels hold them in int64, with room to add.
+MAX_INT = 2 ** 62
 
 
 class NonNumericInputError(ValueError, TypeError):
@@ -63,7 +68,7 @@ def check_flag(value, name: str) -> None:
 
 #: name -> (test of the value, what a valid value is), in the constructor's order.
 _RULES = {
-    "n_max": (lambda v: _integer(v) and v >= 1, "must be an integer >= 1"),
+    "n_max": (lambda v: _integer(v) and 1 <= v <= MAX_INT, "must be an integer >= 1 (at most 2**62)"),
     "beta": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
     "alpha": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
     "nu": (lambda v: _real(v) and v > 0, "must be > 0"),
@@ -81,15 +86,15 @@ _RULES = {
     "rls_lambda": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
     "x0": (lambda v: _real(v) and abs(v) <= MAX_ABS_VALUE,
            f"must be a finite number with |x0| <= {MAX_ABS_VALUE:g}"),
-    "init_fitness": (lambda v: _real(v) and v > 0, "must be > 0"),
+    "init_fitness": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1] (a relative accuracy)"),
     "fitness_reduction": (lambda v: _real(v) and 0 < v <= 1, "must be in (0, 1]"),
     "angle_step": (lambda v: _real(v) and v >= 0, "must be >= 0"),
     "condition": (lambda v: isinstance(v, str) and v in KINDS, f"must be one of {sorted(KINDS)}"),
-    "compaction_iteration": (lambda v: v is None or (_integer(v) and v >= 0),
-                             "must be None or an integer >= 0"),
+    "compaction_iteration": (lambda v: v is None or (_integer(v) and 0 <= v <= MAX_INT),
+                             "must be None or an integer >= 0 (at most 2**62)"),
     "compaction": (lambda v: isinstance(v, str) and v in COMPACTION_KINDS,
                    f"must be one of {COMPACTION_KINDS}"),
-    "n_closest": (lambda v: _integer(v) and v >= 1, "must be an integer >= 1"),
+    "n_closest": (lambda v: _integer(v) and 1 <= v <= MAX_INT, "must be an integer >= 1 (at most 2**62)"),
     "random_state": (lambda v: v is None or isinstance(v, np.random.Generator) or (_integer(v) and v >= 0),
                      "must be None, a non-negative int or a numpy Generator"),
 }
@@ -119,6 +124,8 @@ def _check_condition_range(cr) -> None:
                          "pair") from None
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
         _refuse("condition_range", cr, "needs finite bounds with high > low")
+    if not (np.all(np.abs(low) <= MAX_ABS_VALUE) and np.all(np.abs(high) <= MAX_ABS_VALUE)):
+        _refuse("condition_range", cr, f"needs bounds with |value| <= {MAX_ABS_VALUE:g}, as inputs have")
 
 
 # ------------------------------------------------------------------------------ input arrays
@@ -185,6 +192,45 @@ def _is_sparse(a) -> bool:
     return sparse.issparse(a)
 
 
+# ------------------------------------------------------------------------------ population size
+def physical_memory() -> Optional[int]:
+    """This machine's memory in bytes (None where the system does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):   # pragma: no cover - not on Linux or macOS
+        return None
+
+
+def check_population_size(n_max: int, k: int, n_ang: int, m: int, p: int, what: str) -> None:
+    """Refuses a population larger than this machine's memory, before it is allocated.
+
+    Every row holds ``2k + k(k-1)/2 + k^2`` condition floats (rotating ellipsoids; ``2k + k^2``
+    for the other kinds), ``m p`` weights and a ``p x p`` gain matrix, so the width of the input
+    sets the limit together with ``n_max``: at the default ``n_max=6400`` about 43 GiB at 600
+    columns of classic XCSF.
+
+    Parameters
+    ----------
+    n_max, k, n_ang, m, p : int
+        The population's size and dimensions (``population.layout``).
+    what : str
+        What the message calls it.
+
+    Raises
+    ------
+    ValueError
+        Naming the size needed, the memory there is, and what to lower.
+    """
+    need, have = population_bytes(n_max, k, n_ang, m, p), physical_memory()
+    if have is not None and need > have:
+        per_row = (2 * k + n_ang + k * k, m * p, p * p)
+        raise ValueError(
+            f"{what} would need {need / 2 ** 30:.1f} GiB ({n_max + 3} rows of {per_row[0]} condition, "
+            f"{per_row[1]} weight and {per_row[2]} gain floats for k={k}, p={p}), more than this "
+            f"machine's {have / 2 ** 30:.1f} GiB of memory: lower n_max, give fewer input columns, or "
+            "use condition='axis_ellipsoid' (no rotation angles)")
+
+
 # ------------------------------------------------------------------------------ loaded state
 #: The bit generators a model file may name (``rng_class``).
 BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
@@ -212,32 +258,6 @@ def float_array(a, name, shape):
     return a.copy()
 
 
-def check_population(path, pop, model):
-    """``ModelFileError`` unless the loaded population has the shapes, dtypes, counts and finite
-    values that ``model``'s parameters and fitted dimensions imply."""
-    cap = int(model.n_max) + 3
-    k, m = model.n_context_, model.n_outputs_
-    p = 1 + (model.n_features_in_ if model.separated_ else k)
-    expected = {"center": (cap, k), "stretch": (cap, k), "angle": (cap, n_angles(k, model.params_.kind)),
-                "transform": (cap, k, k), "weights": (cap, m, p), "gain": (cap, p, p),
-                "error": (cap,), "fitness": (cap,), "set_size": (cap,), "timestamp": (cap,),
-                "experience": (cap,), "numerosity": (cap,), "meta": (3,)}
-    for field, shape in expected.items():
-        arr = getattr(pop, field)
-        dtype = np.int64 if field in ("experience", "numerosity", "meta") else np.float64
-        if arr.shape != shape or arr.dtype != dtype:
-            raise ModelFileError(f"{path}: array {field} is {arr.dtype} {arr.shape}, expected "
-                                 f"{np.dtype(dtype)} {shape}")
-    n = int(pop.meta[0])
-    if (not 0 <= n <= cap or np.any(pop.numerosity[:n] < 1)
-            or int(pop.numerosity[:n].sum()) != int(pop.meta[1]) or int(pop.meta[1]) > model.n_max):
-        raise ModelFileError(f"{path}: population counts are inconsistent")
-    for field in ("center", "stretch", "angle", "transform", "weights", "gain", "error", "fitness",
-                  "set_size"):
-        if not np.all(np.isfinite(getattr(pop, field)[:n])):
-            raise ModelFileError(f"{path}: array {field} contains NaN or infinity")
-
-
 class ConditionRangeWarning(UserWarning):
     """Condition inputs outside ``condition_range``: the conditions cover [0, 1] after the
     mapping, so such inputs are matched only by the closest classifiers, and accuracy suffers."""
@@ -251,10 +271,16 @@ RANGE_TOLERANCE = 1e-6
 def check_condition_range(cond: np.ndarray, low: np.ndarray, scale: np.ndarray, name: str) -> None:
     """``ConditionRangeWarning`` naming the first input column whose values, mapped by
     ``condition_range`` (``(x - low) / scale``: ``cond``), lie outside [0, 1] by more than
-    ``RANGE_TOLERANCE``."""
+    ``RANGE_TOLERANCE``; ValueError for one mapped beyond ``MAX_ABS_VALUE``."""
     if cond.size == 0:
         return
     lo, hi = cond.min(axis=0), cond.max(axis=0)
+    far = np.flatnonzero(~((np.abs(lo) <= MAX_ABS_VALUE) & (np.abs(hi) <= MAX_ABS_VALUE)))
+    if far.size:
+        j = int(far[0])
+        raise ValueError(f"{name} column {j} lies beyond |value| <= {MAX_ABS_VALUE:g} once mapped "
+                         f"by condition_range [{low[j]:.4g}, {low[j] + scale[j]:.4g}] (the conditions' "
+                         "arithmetic would overflow): widen condition_range or rescale the input")
     bad = np.flatnonzero((lo < -RANGE_TOLERANCE) | (hi > 1.0 + RANGE_TOLERANCE))
     if bad.size:
         j = int(bad[0])

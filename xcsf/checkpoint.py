@@ -55,7 +55,7 @@ class Checkpoint(NamedTuple):
 class HasFileState(Protocol):
     """What ``save_checkpoint`` needs of a model (``XCSF`` is one)."""
 
-    def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]: ...
+    def _to_file_state(self, where: str) -> Tuple[dict, Dict[str, np.ndarray]]: ...
 
 
 def rng_state(generator: np.random.Generator) -> dict:
@@ -92,7 +92,7 @@ def save_checkpoint(path: Union[str, os.PathLike], model: HasFileState, state: d
                     arrays: Optional[dict] = None) -> None:
     """Writes ``model`` (a fitted ``XCSF``) plus the loop's ``state`` (JSON-able) and ``arrays``
     to ``path``, atomically."""
-    header, model_arrays = model._to_file_state()
+    header, model_arrays = model._to_file_state(f"cannot write checkpoint {path}")
     entry = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **_jsonable(state)}
     write_model_file(path, header, model_arrays, checkpoint=entry, extras=arrays)
     log.debug("checkpoint written to %s at iteration %d", path, model.n_iter_)
@@ -106,7 +106,7 @@ def load_checkpoint(path: Union[str, os.PathLike], model_type: Optional[type] = 
     a model file (see ``xcsf.io``), is a plain model file without checkpoint state, or is a
     checkpoint of a newer version (and, with ``model_type``, if the model in it is invalid).
     """
-    file: ModelFile = read_model_file(path)
+    file: ModelFile = read_model_file(path, getattr(model_type, "_file_layout", None))
     state = file.header.get("checkpoint")
     problem = record_problem(state, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "a checkpoint")
     if problem:

@@ -29,14 +29,14 @@ from sklearn.metrics import r2_score
 from . import learning
 from ._concurrency import Held, ModelInUseError, acquire
 from ._files import jsonable
-from ._validation import (BIT_GENERATORS, COMPACTION_KINDS, MAX_ABS_VALUE, ConditionRangeWarning,
-                          NonNumericInputError, check_condition_range,
-                          as_2d as _as_2d, check_every, check_flag, check_n_iter, check_params,
-                          check_population, count, flag, float_array)
+from ._validation import (COMPACTION_KINDS, MAX_ABS_VALUE, ConditionRangeWarning, NonNumericInputError,
+                          as_2d as _as_2d, check_condition_range, check_every, check_flag, check_n_iter,
+                          check_params, check_population_size)
 from .checkpoint import check_checkpoint_file, check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
 from .io import ModelFile, ModelFileError, read_model_file, write_model_file
-from .population import COMPACTING, COMPACTIONS, N_MACRO, N_MICRO, Params, Population, allocate, in_layout, votes_length
+from .persistence import RUN_OPTIONS, file_layout, file_state, from_file_state
+from .population import COMPACTING, COMPACTIONS, N_MACRO, N_MICRO, Params, allocate, votes_length
 
 __all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "ModelInUseError",
            "ConditionRangeWarning"]
@@ -46,9 +46,6 @@ RandomState = Union[None, int, np.random.Generator]
 #: What ``condition_range`` accepts: ``'data'`` or a (low, high) pair of scalars or arrays.
 ConditionRange = Union[str, Tuple[ArrayLike, ArrayLike]]
 PathLike = Union[str, os.PathLike]
-#: The run options among the constructor parameters, with their defaults: how long ``fit`` learns
-#: and how it reports, not what is learned (``fit`` takes each as a keyword override too).
-RUN_OPTIONS = {"n_iter": None, "progress": False}
 
 log = logging.getLogger(__name__)
 _KIND_FIELDS = ("compaction_mode", "greedy_compaction", "compaction_subsumption", "greedy_mutual")
@@ -194,20 +191,22 @@ class XCSF(RegressorMixin, BaseEstimator):
         return cond, np.ascontiguousarray(phi), targets
 
     def _initialise(self, X, cond_raw, targets, separated, single_output):
-        self.separated_, self.n_features_in_, self.n_context_ = separated, X.shape[1], cond_raw.shape[1]
-        self.n_outputs_, self.single_output_ = targets.shape[1], single_output
-        k = self.n_context_
+        k, m = cond_raw.shape[1], targets.shape[1]
+        n_ang, p = n_angles(k, KINDS[self.condition]), 1 + (X.shape[1] if separated else k)
+        check_population_size(int(self.n_max), k, n_ang, m, p,
+                              f"a population of n_max={self.n_max} for {k} condition columns")
+        self.separated_, self.n_features_in_, self.n_context_ = separated, X.shape[1], k
+        self.n_outputs_, self.single_output_ = m, single_output
         if isinstance(self.condition_range, str):
             low, high = cond_raw.min(axis=0), cond_raw.max(axis=0)
             high = np.where(high > low, high, low + 1.0)
         else:
             low, high = (np.broadcast_to(np.asarray(v, float), (k,)).copy()
                          for v in self.condition_range)
-        self.condition_low_, self.condition_scale_ = low, high - low
-        kind = KINDS[self.condition]
-        p = 1 + (X.shape[1] if separated else k)
+        scale = high - low   # a constant column at |x| > 2**53 gets low + 1.0 == low: scale 1 then
+        self.condition_low_, self.condition_scale_ = low, np.where(scale > 0, scale, 1.0)
         self.params_ = self._params(k)
-        self.population_ = allocate(int(self.n_max), k, n_angles(k, kind), self.n_outputs_, p)
+        self.population_ = allocate(int(self.n_max), k, n_ang, m, p)
         self.n_iter_ = 0
         self.rng_ = np.random.default_rng(self.random_state)
         self._work()
@@ -353,14 +352,21 @@ class XCSF(RegressorMixin, BaseEstimator):
         if (loaded.population_.center.shape != self.population_.center.shape
                 or loaded.population_.weights.shape != self.population_.weights.shape):
             raise ModelFileError(f"checkpoint {path} holds a population of another shape")
+        errors = {name: saved.arrays.get(name, np.zeros(0)) for name in ("train_errors", "pending_errors")}
+        due = 0 if position % step == 0 or position == run["n_iter"] else position % step
+        for name, a in errors.items():
+            if not (a.ndim == 1 and np.all(np.isfinite(a))) or (
+                    name == "pending_errors" and saved.state.get("step") == step and a.size != due):
+                raise ModelFileError(f"checkpoint {path} has inconsistent extra_{name} ({a.size} values "
+                                     f"at position {position}, {due} expected)")
         self.population_ = loaded.population_
         self.rng_ = loaded.rng_
         self.n_iter_ = loaded.n_iter_
         if "train_errors" in saved.arrays:
-            self.train_errors_ = np.asarray(saved.arrays["train_errors"], dtype=float)
+            self.train_errors_ = errors["train_errors"].astype(float)
         pending = []
-        if saved.state.get("step") == step and saved.arrays.get("pending_errors", np.zeros(0)).size:
-            pending = [np.asarray(saved.arrays["pending_errors"], dtype=float)]
+        if saved.state.get("step") == step and errors["pending_errors"].size:
+            pending = [errors["pending_errors"].astype(float)]
         log.info("resuming fit from checkpoint %s at iteration %d of %d", path, position, run["n_iter"])
         return position, pending
 
@@ -506,7 +512,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         """Write the model to ``path`` (atomically; :mod:`xcsf.io`), with ``metadata`` (JSON values
         an application keeps with its model; ``load(path, with_metadata=True)`` gives it back)."""
         with self._exclusive("save"):
-            header, arrays = self._to_file_state()
+            header, arrays = self._to_file_state(f"cannot save {path}")
             write_model_file(path, header, arrays, metadata=None if metadata is None else jsonable(metadata))
 
     @classmethod
@@ -516,74 +522,18 @@ class XCSF(RegressorMixin, BaseEstimator):
         there is none, IsADirectoryError for a folder; ``ModelFileError`` (a ValueError) naming the
         file and the problem if it is truncated, corrupt, foreign, of a newer version,
         inconsistent or does not match its digest."""
-        file = read_model_file(path)
+        file = read_model_file(path, cls._file_layout)
         model = cls._from_file_state(file)
         return (model, file.header.get("metadata")) if with_metadata else model
 
-    def _to_file_state(self) -> Tuple[dict, Dict[str, np.ndarray]]:
-        """The model as a model file's header entries and arrays (:mod:`xcsf.io`): the learning
-        parameters, the fitted dimensions, the generator state, run options that differ from
-        their defaults; the population arrays and the condition normalisation."""
-        self._check_fitted()
-        header = {
-            "params": self._learning_params(),
-            "fitted": {"separated": bool(self.separated_), "n_features_in": int(self.n_features_in_),
-                       "n_context": int(self.n_context_), "n_outputs": int(self.n_outputs_),
-                       "single_output": bool(self.single_output_), "n_iter": int(self.n_iter_)},
-            "rng_state": self.rng_.bit_generator.state,
-            "rng_class": type(self.rng_.bit_generator).__name__,
-        }
-        run = {k: getattr(self, k) for k, default in RUN_OPTIONS.items() if getattr(self, k) != default}
-        if run:
-            header["run"] = jsonable(run)
-        arrays = {f"pop_{f}": getattr(self.population_, f) for f in Population._fields}
-        arrays["condition_low"] = self.condition_low_
-        arrays["condition_scale"] = self.condition_scale_
-        return header, arrays
+    def _to_file_state(self, where: str = "cannot save the model") -> Tuple[dict, Dict[str, np.ndarray]]:
+        return file_state(self, where)   # see xcsf.persistence
 
     @classmethod
     def _from_file_state(cls, file: ModelFile) -> "XCSF":
-        """The model whose state ``file`` holds (``_to_file_state`` read back), after checking
-        every entry and array; ``ModelFileError`` naming ``file.path`` and the problem."""
-        header, data, path = file.header, file.arrays, file.path
-        try:
-            params = dict(header["params"])
-            params.setdefault("compaction", "closest")   # older files knew only the literal kind
-            if isinstance(params["condition_range"], list):
-                params["condition_range"] = tuple(   # scalars stay scalars: get_params round-trips
-                    float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
-                    else np.asarray(v, dtype=float) for v in params["condition_range"])
-            run = header.get("run", {})
-            if not isinstance(run, dict) or not set(run) <= set(RUN_OPTIONS):
-                raise ValueError(f"run must be an object with entries of {sorted(RUN_OPTIONS)}")
-            model = cls(**params, **run)
-            model._validate_params()
-            fitted = header["fitted"]
-            model.separated_ = flag(fitted["separated"], "separated")
-            model.n_features_in_ = count(fitted["n_features_in"], "n_features_in", 1)
-            model.n_context_ = count(fitted["n_context"], "n_context", 1)
-            model.n_outputs_ = count(fitted["n_outputs"], "n_outputs", 1)
-            model.single_output_ = flag(fitted["single_output"], "single_output")
-            model.n_iter_ = count(fitted["n_iter"], "n_iter", 0)
-            model.condition_low_ = float_array(data["condition_low"], "condition_low",
-                                                (model.n_context_,))
-            model.condition_scale_ = float_array(data["condition_scale"], "condition_scale",
-                                                  (model.n_context_,))
-            if not np.all(model.condition_scale_ > 0):
-                raise ValueError("condition_scale must be positive")
-            if header["rng_class"] not in BIT_GENERATORS:
-                raise ValueError(f"unknown random generator {header['rng_class']!r}")
-            bitgen = getattr(np.random, header["rng_class"])()
-            bitgen.state = header["rng_state"]
-            model.rng_ = np.random.Generator(bitgen)
-            pop = Population(**{f: in_layout(f, data[f"pop_{f}"]) for f in Population._fields})
-            model.params_ = model._params(model.n_context_)
-        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
-            raise ModelFileError(f"{path} is an XCSF model file with missing or invalid content: "
-                                 f"{type(exc).__name__}: {exc}") from None
-        check_population(path, pop, model)
-        model.population_ = pop
-        return model
+        return from_file_state(cls, file)
+
+    _file_layout = staticmethod(file_layout)
 
     def __getstate__(self):
         state = dict(super().__getstate__())

@@ -1,8 +1,13 @@
 """The model file format: a versioned ``.npz`` archive of a JSON header and named arrays.
 
 This module knows the file, not the estimator: what a model's header entries and arrays mean is
-``XCSF``'s business (``XCSF._to_file_state`` / ``XCSF._from_file_state``); here they are written
-atomically and read back with every check a file needs before anyone interprets it.
+``XCSF``'s business (:mod:`xcsf.persistence`); here they are written atomically and read back with
+every check a file needs before anyone interprets it. Reading sizes every member before it reads
+any data: the header member first (at most ``MAX_HEADER_BYTES``), then each array's ``.npy``
+header against the zip directory and against the dtype and shape that the header implies (a
+:class:`Layout` the caller derives from it), so an oversized or inconsistent member is refused by
+name at the cost of its header. The digest (below) then proves the contents whole; whether they
+are sane is checked by the reader of the population (:mod:`xcsf.population_checks`).
 
 Layout (format ``xcsf-model``, version 1): the array ``header`` holds a UTF-8 JSON object that
 begins with ``format`` and ``version``, followed by the model's entries (``params``: the
@@ -30,17 +35,19 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import zipfile
 from pathlib import Path
-from typing import Dict, NamedTuple, Optional, Union
+from typing import Callable, Dict, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
 from ._files import atomic_write
 from .population import Population
 
-__all__ = ["FORMAT", "VERSION", "SUPPORTED_VERSIONS", "MODEL_ARRAYS", "ModelFileError", "ModelFile",
-           "write_model_file", "read_model_file", "content_digest", "record_problem"]
+__all__ = ["FORMAT", "VERSION", "SUPPORTED_VERSIONS", "MODEL_ARRAYS", "MAX_HEADER_BYTES", "ModelFileError",
+           "ModelFile", "Layout", "write_model_file", "read_model_file", "content_digest", "record_problem"]
 
 FORMAT = "xcsf-model"
 VERSION = 1
@@ -54,7 +61,22 @@ PathLike = Union[str, os.PathLike]
 
 
 class ModelFileError(ValueError):
-    """A model file that is missing, truncated, corrupt, foreign or from a newer version."""
+    """A model file that is missing, truncated, corrupt, foreign, from a newer version or whose
+    contents fail the reader's checks; or a model that may not be written as one (its message
+    names the file and what is wrong)."""
+
+
+#: Largest header member (bytes) a reader accepts: the JSON header, metadata included (an arm
+#: model's joint scale and training record take a few kilobytes).
+MAX_HEADER_BYTES = 64 * 2 ** 20
+
+
+class Layout(NamedTuple):
+    """The arrays a reader expects, from the header, before it reads them (``read_model_file``):
+    ``members``, name -> (dtype, shape) of each model array; ``extra_max``, the most values of an
+    ``extra_<name>`` array (1-D float64). Any other member is refused."""
+    members: Dict[str, Tuple[np.dtype, tuple]]
+    extra_max: int
 
 
 class ModelFile(NamedTuple):
@@ -126,13 +148,36 @@ def write_model_file(path: PathLike, header: dict, arrays: Dict[str, np.ndarray]
     atomic_write(path, lambda fh: np.savez(fh, **stored))
 
 
-def read_model_file(path: PathLike) -> ModelFile:
+def read_model_file(path: PathLike, layout: Optional[Callable[[dict], Layout]] = None) -> ModelFile:
     """The header and arrays of the model file at ``path``.
 
-    FileNotFoundError if there is none; ``ModelFileError`` (a ValueError) naming the file and what
-    is wrong if it is not an ``.npz`` archive, is truncated or corrupt, has no or a corrupt header,
-    is of another format or of a newer or unknown version, or lacks one of ``MODEL_ARRAYS``.
-    Arrays are read without pickle (object arrays are refused).
+    Every member is sized before it is read: the header member (at most ``MAX_HEADER_BYTES``)
+    first, then each array's ``.npy`` header against the zip directory's size and, with
+    ``layout`` (``layout(header)`` -> :class:`Layout`, e.g. ``XCSF``'s), against the dtype and
+    shape the header implies; only then is any array's data read. So a file with an oversized or
+    inconsistent member costs no more memory than the model it claims to hold.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+    layout : callable, optional
+        The arrays a header implies; it raises ``ModelFileError`` (words after the file's name)
+        for a header it cannot read.
+
+    Returns
+    -------
+    ModelFile
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no file (IsADirectoryError for a folder).
+    ModelFileError
+        A ValueError naming the file and what is wrong: not an ``.npz`` archive, truncated or
+        corrupt, no or a corrupt header, another format or a newer or unknown version, a member
+        of the wrong name, dtype, shape or size, a missing member of ``MODEL_ARRAYS``, contents
+        that do not match the digest. Arrays are read without pickle (object arrays are refused).
     """
     path = Path(path)
     if path.is_dir():
@@ -145,17 +190,108 @@ def read_model_file(path: PathLike) -> ModelFile:
         if fh.read(4) != b"PK\x03\x04":
             raise ModelFileError(f"{path} is not an XCSF model file (not an .npz archive)")
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            data = {name: archive[name] for name in archive.files}
+        with zipfile.ZipFile(path) as archive:
+            members = _members(path, archive)
+            if "header" not in members:
+                raise ModelFileError(f"{path} is not an XCSF model file (no header)")
+            if members["header"].file_size > MAX_HEADER_BYTES:
+                raise ModelFileError(f"{path} has a header of {members['header'].file_size} bytes, "
+                                     f"more than the {MAX_HEADER_BYTES} a model file's may have")
+            with archive.open(members["header"]) as fh:
+                spec = _array_header(path, "header", fh, members["header"])
+            if spec[0] != np.uint8 or len(spec[1]) != 1:
+                raise ModelFileError(f"{path} has a corrupt header (not a byte array)")
+            with archive.open(members["header"]) as fh:
+                header = _parse_header(path, np.lib.format.read_array(fh, allow_pickle=False))
+            expected = None
+            if layout is not None:
+                try:
+                    expected = layout(header)
+                except ModelFileError as exc:
+                    raise ModelFileError(f"{path} {exc}") from None
+            specs = {}
+            for name, info in members.items():
+                if name != "header":
+                    with archive.open(info) as fh:
+                        specs[name] = _array_header(path, name, fh, info)
+                    if expected is not None:
+                        _check_member(path, name, specs[name], expected)
+            missing = [name for name in MODEL_ARRAYS if name not in specs]
+            if missing:
+                raise ModelFileError(f"{path} is an XCSF model file with missing arrays: "
+                                     f"{', '.join(missing)}")
+            data = {}
+            for name in specs:
+                with archive.open(members[name]) as fh:
+                    data[name] = np.lib.format.read_array(fh, allow_pickle=False)
+    except ModelFileError:
+        raise
     except MemoryError:
         raise ModelFileError(f"{path} is not a readable XCSF model file (corrupt sizes)") from None
     except Exception as exc:  # noqa: BLE001 - zipfile and numpy raise many kinds on a damaged file
         raise ModelFileError(f"{path} is not a readable XCSF model file (truncated or corrupt?): "
                              f"{type(exc).__name__}: {exc}") from None
-    if "header" not in data:
-        raise ModelFileError(f"{path} is not an XCSF model file (no header)")
+    if "digest" in header:
+        if header["digest"] != content_digest(header, data):
+            raise ModelFileError(f"{path} does not match its digest: the file was edited or damaged "
+                                 "after it was written")
+    extras = {name[len(EXTRA_PREFIX):]: data.pop(name) for name in list(data)
+              if name.startswith(EXTRA_PREFIX)}
+    return ModelFile(header, data, extras, path)
+
+
+def _members(path: Path, archive: zipfile.ZipFile) -> Dict[str, zipfile.ZipInfo]:
+    """The archive's members by array name (``name.npy``); a name twice or not ``.npy`` is refused."""
+    members = {}
+    for info in archive.infolist():
+        name = info.filename[:-4] if info.filename.endswith(".npy") else None
+        if name is None or name in members:
+            raise ModelFileError(f"{path} is not an XCSF model file (member {info.filename!r} "
+                                 f"{'twice' if name else 'is not an array'})")
+        members[name] = info
+    return members
+
+
+def _array_header(path: Path, name: str, fh, info: zipfile.ZipInfo) -> Tuple[np.dtype, tuple]:
+    """dtype and shape from the ``.npy`` header of member ``name`` (open at ``fh``), after checking
+    that they account for the member's size in the zip directory."""
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+    else:
+        raise ModelFileError(f"{path}: array {name} has an unknown .npy version {version}")
+    if dtype.hasobject:
+        raise ModelFileError(f"{path}: array {name} holds Python objects (refused: no pickle)")
+    size = fh.tell() + dtype.itemsize * math.prod(shape)
+    if size != info.file_size:
+        raise ModelFileError(f"{path}: array {name} declares {dtype} {shape} ({size} bytes with its "
+                             f"header), but its member holds {info.file_size} bytes")
+    return dtype, shape
+
+
+def _check_member(path: Path, name: str, spec: Tuple[np.dtype, tuple], expected: Layout) -> None:
+    """Refuses member ``name`` of dtype and shape ``spec`` unless ``expected`` allows it."""
+    dtype, shape = spec
+    if name in expected.members:
+        want = expected.members[name]
+        if (dtype, shape) != want:
+            raise ModelFileError(f"{path}: array {name} is {dtype} {shape}, expected {want[0]} "
+                                 f"{want[1]} (from the header's n_max and fitted dimensions)")
+    elif name.startswith(EXTRA_PREFIX):
+        if dtype != np.float64 or len(shape) != 1 or shape[0] > expected.extra_max:
+            raise ModelFileError(f"{path}: array {name} is {dtype} {shape}, expected at most "
+                                 f"{expected.extra_max} float64 values (one per iteration run)")
+    else:
+        raise ModelFileError(f"{path} is not an XCSF model file of this version (unexpected array "
+                             f"{name})")
+
+
+def _parse_header(path: Path, raw: np.ndarray) -> dict:
+    """The header JSON, after checking its format, version and metadata entry."""
     try:
-        header = json.loads(np.asarray(data.pop("header")).tobytes().decode())
+        header = json.loads(raw.tobytes().decode())
     except (UnicodeDecodeError, ValueError) as exc:
         raise ModelFileError(f"{path} has a corrupt header: {exc}") from None
     if not isinstance(header, dict):
@@ -169,15 +305,6 @@ def read_model_file(path: PathLike) -> ModelFile:
     if version not in SUPPORTED_VERSIONS or isinstance(version, bool):
         raise ModelFileError(f"{path} has an unknown format version {version!r} (this library reads "
                              f"{', '.join(map(str, SUPPORTED_VERSIONS))})")
-    if "digest" in header:
-        if header["digest"] != content_digest(header, data):
-            raise ModelFileError(f"{path} does not match its digest: the file was edited or damaged "
-                                 "after it was written")
     if "metadata" in header and not isinstance(header["metadata"], dict):
         raise ModelFileError(f"{path} has a corrupt header (metadata is not a JSON object)")
-    missing = [name for name in MODEL_ARRAYS if name not in data]
-    if missing:
-        raise ModelFileError(f"{path} is an XCSF model file with missing arrays: {', '.join(missing)}")
-    extras = {name[len(EXTRA_PREFIX):]: data.pop(name) for name in list(data)
-              if name.startswith(EXTRA_PREFIX)}
-    return ModelFile(header, data, extras, path)
+    return header

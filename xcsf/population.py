@@ -4,6 +4,7 @@ Row ``i < n_macro`` of every array is one macro-classifier; rows beyond are free
 is ``n_max + 3``: room for two offspring and a covering classifier before deletion). Removing a
 classifier moves the last one into its row, so the live rows stay contiguous.
 """
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -92,18 +93,38 @@ def in_layout(field, array):
     return np.asfortranarray(array) if field in FORTRAN_FIELDS else np.ascontiguousarray(array)
 
 
+#: Fields holding integers (int64); the others hold float64.
+INT_FIELDS = ("experience", "numerosity", "meta")
+
+
+def layout(n_max, k, n_ang, m, p):
+    """``{field: (dtype, shape)}`` of a population with room for ``n_max`` classifiers in ``k``
+    condition dimensions with ``n_ang`` angles, ``m`` outputs and prediction inputs of length
+    ``p``: what ``allocate`` makes, a model file must hold and ``population_bytes`` counts."""
+    cap = n_max + 3
+    shapes = {"center": (cap, k), "stretch": (cap, k), "angle": (cap, n_ang),
+              "transform": (cap, k, k), "weights": (cap, m, p), "gain": (cap, p, p),
+              "error": (cap,), "fitness": (cap,), "set_size": (cap,), "timestamp": (cap,),
+              "experience": (cap,), "numerosity": (cap,), "meta": (3,)}
+    return {f: (np.dtype(np.int64 if f in INT_FIELDS else np.float64), shapes[f])
+            for f in Population._fields}
+
+
+def population_bytes(n_max, k, n_ang, m, p):
+    """The bytes of a population's arrays (``layout``): what ``allocate`` asks of memory."""
+    return sum(dtype.itemsize * math.prod(shape) for dtype, shape in layout(n_max, k, n_ang, m, p).values())
+
+
 def allocate(n_max, k, n_ang, m, p):
     """An empty population with room for ``n_max`` classifiers plus the GA's and covering's slack."""
-    cap = n_max + 3
     # Centres and transforms are stored classifier-fastest (Fortran order): matching reads them for
     # every classifier, and this way its loop vectorises across classifiers (``learning``). Any
     # layout gives the same numbers; ``in_layout`` gives loaded populations this one.
-    return Population(
-        center=np.zeros((cap, k), order="F"), stretch=np.ones((cap, k)),
-        angle=np.zeros((cap, n_ang)), transform=np.zeros((cap, k, k), order="F"), weights=np.zeros((cap, m, p)), gain=np.zeros((cap, p, p)),
-        error=np.zeros(cap), fitness=np.zeros(cap), set_size=np.ones(cap), timestamp=np.zeros(cap),
-        experience=np.zeros(cap, np.int64), numerosity=np.zeros(cap, np.int64),
-        meta=np.zeros(3, np.int64))
+    pop = Population(**{f: np.zeros(shape, dtype, order="F" if f in FORTRAN_FIELDS else "C")
+                        for f, (dtype, shape) in layout(n_max, k, n_ang, m, p).items()})
+    pop.stretch[:] = 1.0
+    pop.set_size[:] = 1.0
+    return pop
 
 
 @njit

@@ -182,8 +182,8 @@ def test_damaged_foreign_and_newer_files_are_refused(tmp_path):
         "no header": (A(drop("header")), "no header"),
         "wrong dtype": (A(put("pop_numerosity", lambda a: a.astype(np.float64))), "numerosity"),
         "wrong shape": (A(put("pop_weights", lambda a: a[:, :1])), "weights"),
-        "NaN weights": (A(put("pop_weights", nan_weights)), "NaN"),
-        "bad counts": (A(put("pop_meta", lambda a: a + 1)), "inconsistent"),
+        "NaN weights": (A(put("pop_weights", nan_weights)), r"pop_weights\[0\] is nan .*not finite"),
+        "bad counts": (A(put("pop_meta", lambda a: a + 1)), r"pop_numerosity\[\d+\] is 0"),
         "bad scale": (A(put("condition_scale", lambda a: -a)), "condition_scale"),
     }
     refused = 0
@@ -250,6 +250,70 @@ def test_truncated_and_bit_flipped_files_are_refused_or_identical(tmp_path):
             np.testing.assert_array_equal(loaded.predict(x[:50], context=c[:50]), expected)
             same += 1
     assert refused + same == 300 and refused > 250, (refused, same)
+
+
+def _zip_with(src: Path, dst: Path, replace: dict) -> Path:
+    """A copy of the archive ``src`` with members replaced or added (name -> .npy bytes, deflated)."""
+    with zipfile.ZipFile(src) as z, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in z.infolist():
+            if info.filename not in replace:
+                out.writestr(info.filename, z.read(info))
+        for name, data in replace.items():
+            out.writestr(name, data)
+    return dst
+
+
+def _npy(array=None, header=None, data=b""):
+    import io as _io
+    buf = _io.BytesIO()
+    if array is not None:
+        np.lib.format.write_array(buf, array)
+    else:
+        np.lib.format.write_array_header_1_0(buf, header)
+        buf.write(data)
+    return buf.getvalue()
+
+
+def test_members_are_sized_before_any_data_is_read(tmp_path, monkeypatch):
+    """An oversized or inconsistent member is refused by name from the zip directory and its
+    .npy header alone: no array data is read (a 5.6 MB file with a 3 GiB member of zeros cost
+    21 s and 6.5 GB before the digest refused it; figures: benchmarks/big_member.py)."""
+    import xcsf.io as xio
+    good = tmp_path / "good.npz"
+    small_model().save(good)
+    reads = []
+    real = np.lib.format.read_array
+    monkeypatch.setattr(xio.np.lib.format, "read_array", lambda fh, **kw: reads.append(1) or real(fh, **kw))
+    cases = {
+        "a big member": ({"pop_gain.npy": _npy(np.zeros(2_000_000))},
+                         r"array pop_gain is float64 \(2000000,\), expected float64 \(43, 2, 2\)"),
+        "a header claiming more than the member holds": (
+            {"pop_error.npy": _npy(header={"descr": "<f8", "fortran_order": False, "shape": (10 ** 9,)},
+                                   data=b"\0" * 64)}, r"array pop_error declares float64 \(1000000000,\)"),
+        "an unexpected member": ({"junk.npy": _npy(np.zeros(3))}, r"unexpected array junk"),
+        "a long extra array": ({"extra_pending_errors.npy": _npy(np.zeros(5000))},
+                               r"array extra_pending_errors is float64 \(5000,\), expected at most 700"),
+        "an object array": ({"pop_fitness.npy": _npy(np.array([None] * 43, dtype=object))}, r"pop_fitness holds Python objects"),
+        "a second header": ({"header.npy": _npy(np.zeros(3))}, r"corrupt header"),
+    }
+    for name, (members, words) in cases.items():
+        bad = _zip_with(good, tmp_path / f"{name.replace(' ', '_')}.npz", members)
+        reads.clear()
+        with pytest.raises(ModelFileError, match=words):
+            XCSF.load(bad)
+        assert len(reads) <= 1, name      # the header at most
+    with zipfile.ZipFile(good) as z:
+        header = z.read("header.npy")
+    twice = tmp_path / "twice.npz"
+    with zipfile.ZipFile(good) as z, zipfile.ZipFile(twice, "w") as out, pytest.warns(UserWarning):
+        for info in z.infolist():
+            out.writestr(info.filename, z.read(info))
+        out.writestr("header.npy", header)
+    with pytest.raises(ModelFileError, match="member 'header.npy' twice"):
+        XCSF.load(twice)
+    reads.clear()
+    XCSF.load(good)
+    assert len(reads) == 16        # the header and the 15 arrays
 
 
 def test_save_is_atomic_when_writing_fails(tmp_path, monkeypatch):

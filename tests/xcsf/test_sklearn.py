@@ -112,3 +112,24 @@ def test_run_options_are_saved_only_where_they_differ_from_their_defaults(tmp_pa
         loaded = XCSF.load(path)
         assert loaded.get_params() == model.get_params()
         _assert_same_population(loaded, model)
+
+
+def test_values_the_kernels_cannot_hold_are_refused_by_name_before_learning():
+    """An integer beyond int64 reached numba as an untyped object (a TypingError from inside
+    numba, at fit or, through set_learning_params, at predict); a fitness above 1 or a normalisation
+    that overflows reached the arithmetic."""
+    from xcsf.retune import set_learning_params
+    X, y = _data()
+    for name in ("n_closest", "n_max", "compaction_iteration"):
+        with pytest.raises(ValueError, match=rf"^{name}={10 ** 30} is invalid: .*at most 2\*\*62"):
+            XCSF(**{name: 10 ** 30}).fit(X, y)
+    model = XCSF(n_max=20, random_state=0).fit(X, y)
+    with pytest.raises(ValueError, match=r"^n_closest=10{30} is invalid"):
+        set_learning_params(model, n_closest=10 ** 30)
+    assert np.all(np.isfinite(model.predict(X)))
+    with pytest.raises(ValueError, match=r"^init_fitness=2 is invalid: must be in \(0, 1\]"):
+        XCSF(init_fitness=2).fit(X, y)
+    with pytest.raises(ValueError, match=r"^condition_range=.* needs bounds with \|value\| <= 1e\+150"):
+        XCSF(condition_range=(-1e300, 1e300)).fit(X, y)
+    with pytest.raises(ValueError, match=r"X column 0 lies beyond \|value\| <= 1e\+150 once mapped"):
+        XCSF(condition_range=(0.0, 1e-300)).fit(X, y)

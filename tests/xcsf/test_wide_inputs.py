@@ -70,3 +70,14 @@ def test_a_fit_of_200_columns_completes_and_run_time_sizes_give_the_same_model()
                           text=True, timeout=600)
     assert proc.returncode == 0, f"child ended with {proc.returncode}: {proc.stderr[-2000:]}"
     assert proc.stdout.split() == ["wide", "ok", "same"], proc.stdout
+
+
+def test_a_population_larger_than_memory_is_refused_before_anything_is_allocated(monkeypatch):
+    import xcsf._validation as validation
+    monkeypatch.setattr(validation, "physical_memory", lambda: 2 ** 30)   # a 1 GiB machine
+    X = np.random.default_rng(0).random((5, 100))    # 6403 rows of 25,458 floats: 1.2 GiB
+    model = XCSF(n_max=6400)
+    with pytest.raises(ValueError, match=r"would need 1\.2 GiB .* more than this machine's 1\.0 GiB"):
+        model.fit(X, X.sum(1))
+    assert not hasattr(model, "population_") and not hasattr(model, "n_features_in_")
+    XCSF(n_max=50, random_state=0).fit(X, X.sum(1), n_iter=5)     # a smaller one is not
