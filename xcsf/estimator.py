@@ -37,6 +37,7 @@ from .conditions import KINDS, n_angles, rotation_matrix
 from .io import ModelFile, ModelFileError, read_model_file, write_model_file
 from .persistence import RUN_OPTIONS, file_layout, file_state, from_file_state
 from .population import COMPACTING, COMPACTIONS, N_MACRO, N_MICRO, Params, allocate, votes_length
+from .retune import apply_params, remember_fitted_params
 
 __all__ = ["XCSF", "MAX_ABS_VALUE", "COMPACTION_KINDS", "NonNumericInputError", "ModelInUseError",
            "ConditionRangeWarning"]
@@ -126,8 +127,16 @@ class XCSF(RegressorMixin, BaseEstimator):
         check_params(self.get_params(deep=False))
 
     def set_params(self, **params) -> "XCSF":
-        """scikit-learn's: stores the values; ``fit``/``partial_fit`` check them (ValueError)."""
-        return super().set_params(**params)
+        """scikit-learn's: stores the values; ``fit``/``partial_fit`` check them (ValueError). On a
+        fitted model the learning knobs take effect at once, and a parameter fixed by the fit is
+        refused by name by ``partial_fit`` and ``save`` until the next ``fit`` (:mod:`xcsf.retune`)."""
+        super().set_params(**params)
+        if hasattr(self, "population_"):
+            try:
+                apply_params(self)
+            except ValueError:
+                pass   # stored as given; partial_fit and save name it
+        return self
 
     def _learning_params(self) -> dict:
         """The constructor parameters that define what is learned (not ``RUN_OPTIONS``), as JSON
@@ -209,6 +218,7 @@ class XCSF(RegressorMixin, BaseEstimator):
         self.population_ = allocate(int(self.n_max), k, n_ang, m, p)
         self.n_iter_ = 0
         self.rng_ = np.random.default_rng(self.random_state)
+        remember_fitted_params(self)
         self._work()
 
     def _work(self):
@@ -376,10 +386,14 @@ class XCSF(RegressorMixin, BaseEstimator):
         Afterwards ``train_errors_`` holds, per row, the mean absolute error of the system
         prediction before learning from that row (XCSF's online error, what learning curves plot).
         The parameters are checked first, as in ``fit``; the run options do not apply here. A
-        fitted model keeps learning with the parameters it was fitted (or loaded) with.
+        fitted model learns on with the learning knobs as they are now (``set_params``); a
+        parameter that the fit fixed (``n_max``, ``condition``, ...: :mod:`xcsf.retune`) and that
+        was changed since is refused by name.
         """
         with self._exclusive("partial_fit", wait=False):
             self._validate_params()
+            if hasattr(self, "population_"):
+                apply_params(self)   # the knobs set since; a changed fixed parameter is refused
             cond, phi, targets = self._prepare(X, y, context, fitting=True)
             self._check_range(cond)
             self.train_errors_ = self._learn(cond, phi, targets, np.arange(cond.shape[0]))

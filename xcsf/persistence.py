@@ -19,6 +19,7 @@ from .conditions import KINDS, n_angles
 from .io import Layout, ModelFile, ModelFileError
 from .population import Population, in_layout, layout
 from .population_checks import MAX_ITERATIONS, check_population
+from .retune import apply_params, remember_fitted_params
 
 __all__ = ["RUN_OPTIONS", "file_state", "from_file_state", "file_layout"]
 
@@ -34,7 +35,7 @@ def file_state(model, where: str) -> Tuple[dict, Dict[str, np.ndarray]]:
     written that would not load."""
     model._check_fitted()
     try:
-        model._validate_params()
+        apply_params(model)
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
     check_population(where, model.population_, model)
@@ -122,6 +123,7 @@ def from_file_state(cls, file: ModelFile):
                              f"{type(exc).__name__}: {exc}") from None
     check_population(str(path), pop, model)
     model.population_ = pop
+    remember_fitted_params(model)
     return model
 
 

@@ -1,26 +1,92 @@
-"""Changing how a fitted model learns from here on.
+"""Parameters of a fitted model: which take effect from here on, and which are fixed by the fit.
 
-``XCSF.partial_fit`` keeps learning with the parameters the model was fitted (or loaded) with:
-``set_params`` on a fitted model stores values that the next ``fit`` uses. A model that must track
-a target that changed (an arm whose body changed, ``tasks.adapt``) may learn on differently, e.g.
-with RLS forgetting (``rls_lambda < 1``) or without the GA (``theta_ga`` beyond any count); the
-compaction comparisons switch a model that has learned up to the switch to each kind of compaction.
+As in scikit-learn, ``set_params`` stores the values given, and ``fit`` starts over with all of
+them. On a fitted model the ``LEARNING_KNOBS`` (how it learns) take effect at once: the next
+``partial_fit``, ``predict`` and ``save`` use them, so the model in memory and the one saved learn
+alike. Every other parameter is fixed by the fit (``n_max`` sizes the population's arrays,
+``condition`` its shapes, ``condition_range`` the fitted normalisation, ``x0`` the meaning of the
+weights, ``compaction_iteration`` the compacting flag,
+``random_state`` the generator that ``partial_fit`` continues, ...): a value set after fitting is
+stored for the next ``fit``, and ``partial_fit`` and ``save`` refuse it by name until then (a saved
+file would not load, or would learn otherwise than the model in memory).
+
+``set_learning_params`` is the strict form for code that retunes a model on purpose (an arm whose
+body changed, ``tasks.adapt``; the compaction comparisons switching kinds): it accepts knobs only
+and checks their values at once, leaving the model as it was on a bad one.
 """
 from __future__ import annotations
 
-from .estimator import XCSF
+__all__ = ["LEARNING_KNOBS", "set_learning_params", "apply_params", "remember_fitted_params"]
 
-__all__ = ["LEARNING_KNOBS", "set_learning_params"]
-
-#: What ``set_learning_params`` may change: how the model learns, not what it is.
+#: What may change on a fitted model: how it learns, not what it is.
 LEARNING_KNOBS = ("beta", "alpha", "nu", "eps0", "theta_ga", "tau", "chi", "mu", "theta_del", "delta",
                   "theta_sub", "subsumption", "r0", "rls_delta", "rls_lambda", "compaction", "n_closest")
 
 
-def set_learning_params(model: XCSF, **params) -> XCSF:
-    """Sets ``params`` (only ``LEARNING_KNOBS``) on a fitted ``model`` for the learning that follows;
-    ValueError naming another parameter or a value out of range (the model is left as it was). The
-    model file records the new values."""
+def _fixed(model) -> dict:
+    """The fixed parameters' values as a model file stores them (JSON values)."""
+    return {k: v for k, v in model._learning_params().items() if k not in LEARNING_KNOBS}
+
+
+def remember_fitted_params(model) -> None:
+    """Records the parameters a model was just fitted (or loaded) with: its fixed ones, and all of
+    them as the ones ``params_`` was built from."""
+    model._fitted_params = _fixed(model)
+    model._applied_params = model._learning_params()
+
+
+def apply_params(model) -> None:
+    """Makes a fitted ``model``'s current parameters the ones it learns and predicts with.
+
+    Parameters
+    ----------
+    model : XCSF
+        A fitted model.
+
+    Raises
+    ------
+    ValueError
+        Naming the first parameter out of range, or the first fixed parameter that differs from
+        the value the model was fitted with; ``model.params_`` is then left as it was.
+    """
+    current = model._learning_params()
+    if getattr(model, "_applied_params", None) == current:
+        return   # params_ was built from these values
+    model._validate_params()
+    fitted = getattr(model, "_fitted_params", None)
+    if fitted is None:   # a model pickled before this record existed: its values are the fit's
+        remember_fitted_params(model)
+        fitted = model._fitted_params
+    for name, value in _fixed(model).items():
+        if value != fitted[name]:
+            raise ValueError(
+                f"{name}={getattr(model, name)!r} was set on a model fitted with {name}="
+                f"{fitted[name]!r}, and {name} cannot change after fitting (only "
+                f"{', '.join(LEARNING_KNOBS)} can): set it back, or call fit to start over with it")
+    model.params_ = model._params(model.n_context_)
+    model._applied_params = current
+
+
+def set_learning_params(model, **params):
+    """Sets ``params`` (only ``LEARNING_KNOBS``) on a fitted ``model`` for what follows.
+
+    Parameters
+    ----------
+    model : XCSF
+        A fitted model.
+    **params
+        New values of learning knobs.
+
+    Returns
+    -------
+    XCSF
+        ``model``, which the model file then records with the new values.
+
+    Raises
+    ------
+    ValueError
+        Naming another parameter or a value out of range (the model is left as it was).
+    """
     model._check_fitted()
     other = sorted(set(params) - set(LEARNING_KNOBS))
     if other:
@@ -28,9 +94,8 @@ def set_learning_params(model: XCSF, **params) -> XCSF:
     old = {k: getattr(model, k) for k in params}
     model.set_params(**params)
     try:
-        model._validate_params()
+        apply_params(model)
     except ValueError:
         model.set_params(**old)
         raise
-    model.params_ = model._params(model.n_context_)
     return model

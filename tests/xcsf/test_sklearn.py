@@ -114,6 +114,41 @@ def test_run_options_are_saved_only_where_they_differ_from_their_defaults(tmp_pa
         _assert_same_population(loaded, model)
 
 
+def test_set_params_on_a_fitted_model_takes_effect_or_is_refused_by_name(tmp_path):
+    """The learning knobs take effect at once, in memory as in the saved file; a parameter that the
+    fit fixed is refused by name by partial_fit and save until it is set back or the model is
+    fitted again (a saved n_max=50 over a population of 203 rows did not load; an eps0 set after
+    fitting was used by the reloaded model only)."""
+    X, y = _data()
+    model = XCSF(n_max=30, random_state=0).fit(X, y)
+    path = tmp_path / "m.npz"
+    model.set_params(eps0=0.5, n_closest=7)
+    assert model.params_.eps0 == 0.5 and model.params_.n_closest == 7
+    model.save(path)
+    reloaded = XCSF.load(path)
+    for m in (model, reloaded):
+        m.partial_fit(X[:40], y[:40])
+    _assert_same_population(model, reloaded)
+    assert reloaded.params_.eps0 == 0.5
+    for name, value in (("n_max", 50), ("condition", "interval"), ("x0", 2.0), ("random_state", 9),
+                        ("compaction_iteration", 10), ("condition_range", (0.0, 2.0))):
+        fitted = getattr(model, name)
+        model.set_params(**{name: value})
+        assert getattr(model, name) == value                 # stored, as scikit-learn wants
+        for act in (lambda: model.partial_fit(X[:5], y[:5]), lambda: model.save(tmp_path / "x.npz")):
+            with pytest.raises(ValueError, match=rf"^(cannot save \S+: )?{name}=.* cannot change after fitting"):
+                act()
+        assert not (tmp_path / "x.npz").exists()
+        model.set_params(**{name: fitted})
+    model.partial_fit(X[:5], y[:5])
+    model.save(tmp_path / "x.npz")
+    # fit starts over with the new value, as scikit-learn's fit does
+    model.set_params(n_max=50).fit(X, y)
+    assert model.population_.center.shape[0] == 53
+    model.save(path)
+    assert XCSF.load(path).n_max == 50
+
+
 def test_values_the_kernels_cannot_hold_are_refused_by_name_before_learning():
     """An integer beyond int64 reached numba as an untyped object (a TypingError from inside
     numba, at fit or, through set_learning_params, at predict); a fitness above 1 or a normalisation
