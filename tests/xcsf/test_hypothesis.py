@@ -82,12 +82,6 @@ def assert_clear_error(exc, names=("X", "y", "context")):
     assert re.search(r"\b(%s)\b" % "|".join(names), msg), msg
 
 
-def huge_targets(y):
-    """Targets so large that every accuracy may underflow (documented FloatingPointError)."""
-    y = np.asarray(y, dtype=float)
-    return y.size > 0 and float(np.max(np.abs(y))) > 1e50
-
-
 @st.composite
 def datasets(draw):
     n = draw(st.integers(0, 12))
@@ -104,10 +98,6 @@ def check_fit(model, X, y, context, method="fit"):
     ok = valid_2d(X, n) and valid_2d(y, n, one_d=True) and (context is None or valid_2d(context, n))
     try:
         getattr(model, method)(X, y, context=context)
-    except FloatingPointError as exc:
-        assert ok and huge_targets(y) and "underflows" in str(exc)
-        event("fit: FloatingPointError (accuracies underflow)")
-        return None
     except (ValueError, TypeError) as exc:
         assert not ok, f"valid input refused: {exc}"
         assert_clear_error(exc)
@@ -158,10 +148,6 @@ def test_partial_fit_refuses_a_bad_batch_and_leaves_the_model_as_it_was(separate
           and ((context is None) != separated) and (context is None or valid_2d(context, n, 2)))
     try:
         model.partial_fit(X, y, context=context)
-    except FloatingPointError:
-        assert ok and huge_targets(y)
-        event("partial_fit: FloatingPointError")
-        return
     except (ValueError, TypeError) as exc:
         event("partial_fit: refused")
         assert not ok, f"valid batch refused: {exc}"
@@ -217,10 +203,6 @@ def test_learning_refuses_out_of_range_parameters_by_name(name, value):
     X = rng.uniform(0, 1, (60, 2))
     try:
         pred = model.fit(X, X.sum(axis=1)).predict(X)
-    except FloatingPointError as exc:
-        assert name in ("nu", "eps0", "alpha") and "underflows" in str(exc)
-        event("parameter: accepted, FloatingPointError")
-        return
     except ValueError as exc:
         event("parameter: refused")
         assert str(exc).startswith(f"{name}=") or name in str(exc), str(exc)
