@@ -2,7 +2,7 @@
 
 A model file's digest proves the file whole, not sane: anyone can recompute it. So every
 population read from a file (``XCSF.load``, checkpoints) and every population about to be written
-(``XCSF.save``) goes through ``check_population``, which verifies each invariant the kernels rely
+(``XCSF.save``, every checkpoint) goes through ``check_population``, which verifies each invariant the kernels rely
 on and refuses the first violation with a ``ModelFileError`` naming the place and the array
 (``pop_<field>[row]``, the file's own member names). The kernels check none of this, and a
 violation can crash them (a numerosity sum that wraps around: SIGSEGV), poison what they learn
@@ -17,10 +17,10 @@ write before they read them):
   their sum equal to ``n_micro``; the compacting flag 0 or 1, and 1 exactly when
   ``compaction_iteration`` is set and ``n_iter`` has passed it;
 * finite values everywhere, and: ``|center|``, ``|weights| <= MAX_ABS_VALUE`` (as inputs are,
-  so that a prediction stays finite); ``stretch > 0``
-  (and ``1 / stretch`` finite); angles in ``[0, 2 pi]``; error ``>= 0``; fitness in ``[0, 1]``
-  (a relative accuracy: it can underflow to 0, and then the deletion refuses to go on);
-  set size in ``[1, n_max + 1]``; experience and time stamps integers in ``[0, n_iter]``;
+  so that a prediction stays finite); ``stretch > 0`` (and ``1 / stretch`` finite); angles in
+  ``[0, 2 pi]``; error ``>= 0``; fitness in ``[0, 1]`` (a relative accuracy; 0 is reached when
+  accuracies underflow, and the deletion then takes that classifier first); set size in
+  ``[1, n_max + 1]``; experience and time stamps integers in ``[0, n_iter]``;
   gain matrices exactly symmetric (the update reads one triangle) with a positive diagonal;
 * ``transform`` equal, within ``TRANSFORM_TOLERANCE``, to ``diag(1/s) R^T`` of the row's stretch
   and angles (it is a cache of them). A mismatch is refused rather than recomputed: the stored
