@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up a fresh machine and run the main job or the tests:
 #   bash scripts/fresh.sh main   # install, train XCSF on the arm, run the 78 reaching tests
-#   bash scripts/fresh.sh test   # install, run the test suite
+#   bash scripts/fresh.sh test   # install, lint (ruff check .), run the test suite
 # Installs: Debian's software EGL (for off-screen MuJoCo renders; skipped where apt-get is not
 # available to us), a virtual environment in .venv, and this project with its dependencies.
 set -euo pipefail
@@ -23,6 +23,7 @@ fi
 
 case "$job" in
   main) exec .venv/bin/xcsf-arm demo "$@" ;;
-  test) MUJOCO_GL=disable exec .venv/bin/python -m pytest "$@" ;;
+  test) .venv/bin/ruff check --quiet . || { echo "fresh.sh: ruff check . found the problems above" >&2; exit 1; }
+        MUJOCO_GL=disable exec .venv/bin/python -m pytest "$@" ;;
   *) echo "usage: bash scripts/fresh.sh main|test [args...]" >&2; exit 2 ;;
 esac

@@ -29,9 +29,19 @@ from sklearn.metrics import r2_score
 from . import learning
 from ._concurrency import Held, ModelInUseError, acquire
 from ._files import jsonable
-from ._validation import (COMPACTION_KINDS, MAX_ABS_VALUE, ConditionRangeWarning, NonNumericInputError,
-                          as_2d as _as_2d, check_condition_range, check_every, check_flag, check_n_iter,
-                          check_params, check_population_size)
+from ._validation import (
+    COMPACTION_KINDS,
+    MAX_ABS_VALUE,
+    ConditionRangeWarning,
+    NonNumericInputError,
+    check_condition_range,
+    check_every,
+    check_flag,
+    check_n_iter,
+    check_params,
+    check_population_size,
+)
+from ._validation import as_2d as _as_2d
 from .checkpoint import check_checkpoint_file, check_same_run, data_digest, load_checkpoint, rng_state, save_checkpoint
 from .conditions import KINDS, n_angles, rotation_matrix
 from .io import ModelFile, ModelFileError, read_model_file, write_model_file

@@ -27,12 +27,20 @@ from numba import types
 from numba.core import cgutils
 from numba.core.extending import intrinsic, overload
 
-from ._jit import local_array, njit, njit_inline, njit_vec, compiling, size, static
+from ._jit import compiling, local_array, njit, njit_inline, njit_vec, size, static
+from .compaction import closest, closest_among, compaction_kernel, uses_closest_set
 from .conditions import ELLIPSOID, distance2, ellipsoid_distance2
 from .evolution import run_ga, set_subsumption
-from .compaction import closest, closest_among, compaction_kernel, uses_closest_set
-from .population import (CLOSEST, CLOSEST_MATCHED, COMPACTING, MATCHING_ACCURATE_GA, MATCHING_NEAREST_GA, N_MACRO,
-                         cover, delete_excess)
+from .population import (
+    CLOSEST,
+    CLOSEST_MATCHED,
+    COMPACTING,
+    MATCHING_ACCURATE_GA,
+    MATCHING_NEAREST_GA,
+    N_MACRO,
+    cover,
+    delete_excess,
+)
 from .rls import gain_step, reset_gain, weights_step
 
 

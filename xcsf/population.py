@@ -154,8 +154,8 @@ def _copy_row2(a, src, dst):
 @njit_inline
 def _copy_row3(a, src, dst):
     for j in range(a.shape[1]):
-        for l in range(a.shape[2]):
-            a[dst, j, l] = a[src, j, l]
+        for i in range(a.shape[2]):
+            a[dst, j, i] = a[src, j, i]
 
 
 @njit

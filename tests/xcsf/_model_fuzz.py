@@ -15,8 +15,9 @@ normalisation, ...), which is a model training could have produced.
 
 prints ``edit <i> <description>`` to stderr before each edit, so a crash names the edit that
 caused it, and a JSON summary to stdout (or ``OUT.json``); ``--fork`` uses each edited file in a
-forked child, so that crashes are counted (to measure a library that has them). ``tests/xcsf/test_model_fuzz.py`` runs it
-in a child process, so that a segfault fails the test; ``benchmarks/model_fuzz.py`` runs more.
+forked child, so that crashes are counted (to measure a library that has them).
+``tests/xcsf/test_model_fuzz.py`` runs it in a child process, so that a segfault fails the test;
+``benchmarks/model_fuzz.py`` runs more.
 """
 from __future__ import annotations
 
@@ -198,7 +199,8 @@ class Fuzz:
         model.save(self.model_path)
         self.base = XCSF.load(self.model_path).predict(self.x[:200], context=self.c[:200])
         self.fit_with_checkpoint(self.ckpt_path)
-        self.ckpt_base = self.fit_with_checkpoint(self.folder / "full.npz", resume=True).predict(self.x[:200], context=self.c[:200])
+        resumed = self.fit_with_checkpoint(self.folder / "full.npz", resume=True)
+        self.ckpt_base = resumed.predict(self.x[:200], context=self.c[:200])
 
     def fit_with_checkpoint(self, path, resume=False):
         """The checkpointed fit (``FIT``); without ``resume`` it stops after writing ``path`` at
@@ -311,7 +313,7 @@ def run(n: int, seed: int, fork: bool = False) -> dict:
             kind, failure = (_forked if fork else Fuzz.outcome)(fuzz, path, what, checkpoint)
             outcomes[kind] += 1
             if kind == "accepted, predictions changed":
-                changed[" ".join(re.split(r"[[ ]", what, 2)[:2])] += 1
+                changed[" ".join(re.split(r"[[ ]", what, maxsplit=2)[:2])] += 1
             if failure:
                 failures.append(failure)
     refused = sum(v for k, v in outcomes.items() if k.startswith("refused"))

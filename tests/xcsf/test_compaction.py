@@ -5,8 +5,7 @@ import warnings
 import numpy as np
 import pytest
 
-from xcsf import XCSF
-from xcsf import learning
+from xcsf import XCSF, learning
 from xcsf.estimator import COMPACTION_KINDS
 from xcsf.population import COMPACTIONS
 

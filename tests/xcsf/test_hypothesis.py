@@ -21,7 +21,6 @@ from tests._strategies import SETTINGS, TEXT
 from xcsf import XCSF, ModelFileError
 from xcsf.estimator import MAX_ABS_VALUE
 
-
 EDGE = [0.0, -0.0, 1.0, -1.0, 5e-324, -1e-300, 1e100, -MAX_ABS_VALUE, MAX_ABS_VALUE, 1.0000001e150,
         -1e300, 1.7976931348623157e308, math.nan, math.inf, -math.inf]
 

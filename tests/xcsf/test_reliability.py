@@ -293,7 +293,8 @@ def test_members_are_sized_before_any_data_is_read(tmp_path, monkeypatch):
         "an unexpected member": ({"junk.npy": _npy(np.zeros(3))}, r"unexpected array junk"),
         "a long extra array": ({"extra_pending_errors.npy": _npy(np.zeros(5000))},
                                r"array extra_pending_errors is float64 \(5000,\), expected at most 700"),
-        "an object array": ({"pop_fitness.npy": _npy(np.array([None] * 43, dtype=object))}, r"pop_fitness holds Python objects"),
+        "an object array": ({"pop_fitness.npy": _npy(np.array([None] * 43, dtype=object))},
+                            r"pop_fitness holds Python objects"),
         "a second header": ({"header.npy": _npy(np.zeros(3))}, r"corrupt header"),
     }
     for name, (members, words) in cases.items():

@@ -7,11 +7,30 @@ import numba
 import numpy as np
 import pytest
 
-from xcsf.conditions import (AXIS_ELLIPSOID, ELLIPSOID, INTERVAL, contains, distance2, identity,
-                             largest_singular_value, rotation_matrix, write_transform)
+from xcsf.conditions import (
+    AXIS_ELLIPSOID,
+    ELLIPSOID,
+    INTERVAL,
+    contains,
+    distance2,
+    identity,
+    largest_singular_value,
+    rotation_matrix,
+    write_transform,
+)
 from xcsf.evolution import tournament
-from xcsf.population import (BLOCK, Params, allocate, block_votes, delete_excess, first_above, lane_sum,
-                             remove_row, roulette_pick, votes_length)
+from xcsf.population import (
+    BLOCK,
+    Params,
+    allocate,
+    block_votes,
+    delete_excess,
+    first_above,
+    lane_sum,
+    remove_row,
+    roulette_pick,
+    votes_length,
+)
 from xcsf.rls import reset_gain, rls_update
 
 
@@ -95,7 +114,7 @@ def _many_narrow_updates(weights, gain, n, seed):
     target = np.empty(2)
     scratch = np.empty(32)
     phi[0] = 1.0
-    for t in range(n):
+    for _ in range(n):
         # a narrow classifier: its inputs barely vary around a point
         phi[1] = 0.5 + 1e-4 * np.random.random()
         phi[2] = -0.3 + 1e-4 * np.random.random()
