@@ -73,9 +73,11 @@ def first_bad_input(J, num, fit, posture, hand, goal):
 
 
 @_njit
-def rescale(u, step, l1):
+def rescale(u, step, l1, gain=0.0):
     """``u`` scaled to total movement ``step`` (L1 norm if ``l1``, else L2); zeros if degenerate.
-    (Sums run from the first joint on, so for 3 joints this is |u0| + |u1| + |u2| to the bit.)"""
+    (Sums run from the first joint on, so for 3 joints this is |u0| + |u1| + |u2| to the bit.)
+    With ``gain`` > 0: ``gain * u`` where that is shorter than ``step`` (the approach near a goal,
+    ``Controller``'s ``approach``), else the same scaling."""
     size = 0.0
     for v in u:
         size += abs(v) if l1 else v * v
@@ -85,6 +87,8 @@ def rescale(u, step, l1):
     if not math.isfinite(size) or size < 1e-12:
         return out
     f = step / size
+    if gain > 0.0 and gain < f:
+        f = gain
     for j in range(u.shape[0]):
         out[j] = u[j] * f
     return out
@@ -315,7 +319,7 @@ def _any_positive(w):
 
 
 @_njit
-def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1):
+def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1, gain):
     A = D.shape[0]
     out = np.zeros((A, 3))
     status = np.zeros(A, np.int64)
@@ -323,12 +327,12 @@ def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1):
         o0, o1 = offsets[a], offsets[a + 1]
         status[a] = _segment_status(num, o0, o1)
         if status[a] == HAS_MODEL:
-            out[a] = rescale(zero_joint(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1)
+            out[a] = rescale(zero_joint(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1, gain)
     return out, status
 
 
 @_njit
-def transpose_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1):
+def transpose_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1, gain):
     A = D.shape[0]
     out = np.zeros((A, 3))
     status = np.zeros(A, np.int64)
@@ -337,12 +341,12 @@ def transpose_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1):
         status[a] = _segment_status(num, o0, o1)
         if status[a] == HAS_MODEL:
             u = transpose(J[o0:o1], num[o0:o1], scale, D[a], rate, bits)
-            out[a] = rescale(u * _DEGREES if radian else u, step, l1)
+            out[a] = rescale(u * _DEGREES if radian else u, step, l1, gain)
     return out, status
 
 
 @_njit
-def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, kind, target, step, l1):
+def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, kind, target, step, l1, gain):
     A = D.shape[0]
     out = np.zeros((A, 3))
     status = np.zeros(A, np.int64)
@@ -352,7 +356,7 @@ def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi,
         if status[a] == HAS_MODEL:
             w = fit[o0:o1] if _any_positive(fit[o0:o1]) else num[o0:o1]
             u = pseudo_inverse(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi, kind, target)
-            out[a] = rescale(u * _DEGREES, step, l1)
+            out[a] = rescale(u * _DEGREES, step, l1, gain)
     return out, status
 
 

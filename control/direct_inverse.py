@@ -34,11 +34,11 @@ class LocalInverse(Controller):
     """
 
     def __init__(self, step_deg=1.8, norm="l2", null_gain=2.0, *, joint_ranges_deg, secondary="limits",
-                 posture_goal_deg=None, locked_joints=()):
+                 posture_goal_deg=None, locked_joints=(), approach=None):
         if tuple(locked_joints):
             raise ValueError("the direct inverse model maps a hand change onto every joint; it cannot hold "
                              f"joints still (locked_joints={tuple(locked_joints)}): use pinv on a forward model")
-        super().__init__(step_deg, norm)
+        super().__init__(step_deg, norm, approach=approach)
         set_null_space_goal(self, null_gain, joint_ranges_deg, secondary, posture_goal_deg)
 
     @property

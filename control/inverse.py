@@ -159,15 +159,23 @@ class Controller:
     The arithmetic of every controller is one compiled loop over the match set (``control._kernels``);
     this class keeps the checks, the parameters and the per-episode state. ``locked_joints``: joints
     the loop never moves; the others solve the task as if the locked columns were not there.
+
+    ``approach`` (None, the paper's: always a full step): a fraction in (0, 1]; the command is then
+    ``approach`` times the raw command (the joint change the model says closes the distance to the
+    goal) where that is shorter than a full step: saturated proportional control, so that an arm in
+    continuous time comes to rest at the goal (``approach`` = control period / time constant).
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", *, locked_joints=()):
+    def __init__(self, step_deg=1.8, norm="l2", *, locked_joints=(), approach=None):
         if not (np.isfinite(step_deg) and step_deg > 0):
             raise ValueError(f"step_deg must be a positive number, got {step_deg!r}")
         if norm not in _NORMS:
             raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")
+        if approach is not None and not (isinstance(approach, (int, float, np.floating)) and 0 < approach <= 1):
+            raise ValueError(f"approach must be None or a number in (0, 1], got {approach!r}")
         self.step_deg = float(step_deg)
         self.norm = norm
+        self.approach = None if approach is None else float(approach)
         self.locked_joints = _locked_joints(locked_joints)
         self._free_by_n = {}
 
@@ -209,7 +217,13 @@ class Controller:
 
     def __call__(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         u = self.raw_command(jacobians, numerosity, fitness, posture_deg, hand, goal)
-        return _k.rescale(u, self.step_deg, self.norm == "l1")
+        return self._scaled(u)
+
+    def _scaled(self, u):
+        """The raw command ``u`` as a command: a full step, or ``approach`` of it near the goal."""
+        return _k.rescale(u, self.step_deg, self.norm == "l1", self._gain)
+
+    _gain = property(lambda self: 0.0 if self.approach is None else self.approach)  # as the kernels take it
 
     def _raw(self, J, num, fit, posture, d):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -284,7 +298,7 @@ class Controller:
             status[a] = _k.NO_MODEL if o1 == o0 else (_k.HAS_MODEL if w.sum() > 0 else _k.BAD_WEIGHTS)
             if status[a] == _k.HAS_MODEL:
                 u = self._raw_nd(J[o0:o1], w, fit[o0:o1], P[a], D[a], ctx)
-                out[a] = _k.rescale(u, self.step_deg, self.norm == "l1")
+                out[a] = self._scaled(u)
         return out, status
 
     def _begin_step(self, n_joints):
@@ -312,8 +326,8 @@ class ZeroJointInverse(Controller):
     Any other n is refused with a ValueError that names the methods that work there (transpose, pinv).
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", singular_tol=1e-9, *, locked_joints=()):
-        super().__init__(step_deg, norm, locked_joints=locked_joints)
+    def __init__(self, step_deg=1.8, norm="l2", singular_tol=1e-9, *, locked_joints=(), approach=None):
+        super().__init__(step_deg, norm, locked_joints=locked_joints, approach=approach)
         self.singular_tol = float(singular_tol)
         self.reset()
 
@@ -350,7 +364,8 @@ class ZeroJointInverse(Controller):
     def _commands(self, J, num, fit, offsets, P, D):
         zero = self.next_zero_joint
         self.turn += 1
-        return _k.zero_joint_batch(J, num, offsets, D, zero, self.singular_tol, self.step_deg, self.norm == "l1")
+        return _k.zero_joint_batch(J, num, offsets, D, zero, self.singular_tol, self.step_deg, self.norm == "l1",
+                                   self._gain)
 
 
 class TransposeInverse(Controller):
@@ -367,8 +382,9 @@ class TransposeInverse(Controller):
     steps are in effect a single transpose step u ~ J^T d, which curves the path (SPEC section 3).
     """
 
-    def __init__(self, step_deg=1.8, norm="l2", iterations=100, rate=0.05, units="radian", *, locked_joints=()):
-        super().__init__(step_deg, norm, locked_joints=locked_joints)
+    def __init__(self, step_deg=1.8, norm="l2", iterations=100, rate=0.05, units="radian", *, locked_joints=(),
+                 approach=None):
+        super().__init__(step_deg, norm, locked_joints=locked_joints, approach=approach)
         if units not in ("radian", "degree"):
             raise ValueError(f"units must be 'radian' or 'degree', got {units!r}")
         if int(iterations) < 1 or not (np.isfinite(rate) and rate > 0):
@@ -391,7 +407,7 @@ class TransposeInverse(Controller):
 
     def _commands(self, J, num, fit, offsets, P, D):
         return _k.transpose_batch(J, num, offsets, D, self._scale, self.rate, self._bits, self.units == "radian",
-                                  self.step_deg, self.norm == "l1")
+                                  self.step_deg, self.norm == "l1", self._gain)
 
     @staticmethod
     def iterate(W, d, rate, iterations):
@@ -461,8 +477,8 @@ class PseudoInverse(Controller):
     """
 
     def __init__(self, step_deg=1.8, norm="l2", damping=0.05, null_gain=2.0, *, joint_ranges_deg,
-                 secondary="limits", posture_goal_deg=None, locked_joints=()):
-        super().__init__(step_deg, norm, locked_joints=locked_joints)
+                 secondary="limits", posture_goal_deg=None, locked_joints=(), approach=None):
+        super().__init__(step_deg, norm, locked_joints=locked_joints, approach=approach)
         if not (np.isfinite(damping) and damping >= 0):
             raise ValueError(f"damping must be >= 0, got {damping!r}")
         self.damping = float(damping)
@@ -513,7 +529,7 @@ class PseudoInverse(Controller):
     def _commands(self, J, num, fit, offsets, P, D):
         lo, hi, target = self._joint_parameters(3)
         return _k.pseudo_inverse_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, lo, hi,
-                                       self._kind, target, self.step_deg, self.norm == "l1")
+                                       self._kind, target, self.step_deg, self.norm == "l1", self._gain)
 
 
 def set_null_space_goal(controller, null_gain, joint_ranges_deg, secondary, posture_goal_deg) -> None:
@@ -576,6 +592,6 @@ class OracleInverse(PseudoInverse):
     """
 
     def __init__(self, step_deg=1.8, norm="l2", damping=0.01, null_gain=2.0, *, joint_ranges_deg,
-                 secondary="limits", posture_goal_deg=None, locked_joints=()):
+                 secondary="limits", posture_goal_deg=None, locked_joints=(), approach=None):
         super().__init__(step_deg, norm, damping, null_gain, joint_ranges_deg=joint_ranges_deg, secondary=secondary,
-                         posture_goal_deg=posture_goal_deg, locked_joints=locked_joints)
+                         posture_goal_deg=posture_goal_deg, locked_joints=locked_joints, approach=approach)

@@ -127,7 +127,7 @@ def local_inverse(context: ArmContext, model=None, **options) -> LocalInverse:
     return LocalInverse(joint_ranges_deg=context.ranges_deg, locked_joints=context.locked_joints, **options)
 
 
-_STEP = ("step_deg", "norm")
+_STEP = ("step_deg", "norm", "approach")
 _NULL_SPACE = ("null_gain", "secondary", "posture_goal_deg")
 
 METHODS: Mapping[str, Method] = MappingProxyType({m.name: m for m in (

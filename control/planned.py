@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from . import _kernels as _k
 from .inverse import Controller
 from .planning import _DEG, PosturePlanner, mean_jacobian
 
@@ -44,8 +45,8 @@ class PlannedReach(Controller):
     def __init__(self, planner: PosturePlanner, greedy: Controller | None = None, step_deg=1.8, norm="l2", *,
                  always_plan: bool = False, drift_tolerance: float | None = None,
                  waypoint_tolerance_deg: float | None = None, patience: int = 20, max_plans: int = 8,
-                 locked_joints=()):
-        super().__init__(step_deg, norm, locked_joints=locked_joints)
+                 locked_joints=(), approach=None):
+        super().__init__(step_deg, norm, locked_joints=locked_joints, approach=approach)
         if not isinstance(planner, PosturePlanner):
             raise TypeError(f"planner must be a PosturePlanner, got {type(planner).__name__}")
         if self.locked_joints:
@@ -71,6 +72,7 @@ class PlannedReach(Controller):
 
     def reset(self):
         self._mode = None
+        self._following = False
         self._plan = None
         self._next = 0
         self._from = None  # (posture, predicted hand) the plan last passed
@@ -104,10 +106,12 @@ class PlannedReach(Controller):
                 self._mode = DIRECT
             else:
                 self._make_plan(posture, hand, goal)
+        self._following = False
         if self._mode == FOLLOW:
             u = self._follow(jacobians, numerosity, fitness, posture, hand, goal)
             if u is not None:
                 self._info["follow_steps"] += 1
+                self._following = True
                 return u
         u = self.greedy.raw_command(jacobians, numerosity, fitness, posture, hand, goal)
         if self._info["detour"] and self._info["plans"] < self.max_plans:
@@ -120,9 +124,14 @@ class PlannedReach(Controller):
                 self._info["replans_stall"] += 1
                 self._make_plan(posture, hand, goal)
                 u = self._follow(jacobians, numerosity, fitness, posture, hand, goal)
+                self._following = u is not None
                 if u is None:
                     u = self.greedy.raw_command(jacobians, numerosity, fitness, posture, hand, goal)
         return u
+
+    def _scaled(self, u):
+        """A waypoint is passed at full speed; ``approach`` slows only the final approach to the goal."""
+        return _k.rescale(u, self.step_deg, self.norm == "l1", 0.0 if self._following else self._gain)
 
     def _follow(self, jacobians, numerosity, fitness, posture, hand, goal):
         """The step toward the plan's next posture, or None once the plan is done (the greedy

@@ -89,8 +89,8 @@ class MinkInverse(Controller):
     def __init__(self, physics: ArmPhysics, step_deg: float = 1.8, norm: str = "l2", *,
                  lookahead: float | None = None, damping: float | None = None, posture_cost: float = 0.01,
                  posture_gain: float = 0.1, min_progress: float = 0.01, limit_gain: float = 0.95, dt: float = 1.0,
-                 solver: str = "daqp"):
-        super().__init__(step_deg, norm)
+                 solver: str = "daqp", approach: float | None = None):
+        super().__init__(step_deg, norm, approach=approach)
         if not isinstance(physics, ArmPhysics):
             raise TypeError(f"MinkInverse builds on an ArmPhysics (its MuJoCo model), got {type(physics).__name__}")
         self.spec = physics.spec

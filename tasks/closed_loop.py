@@ -36,6 +36,7 @@ from control.inverse import Controller, NoLocalModel
 from control.methods import Method
 from tasks import paper_arm, reaching
 from tasks.feeds import Feed, feed_for
+from tasks.fleet import ArmFleet
 from tasks.learned.base import ArmModel
 from tasks.methods import get_method
 from tasks.physics import (
@@ -48,12 +49,12 @@ from tasks.physics import (
     load_physics,
     true_kinematics,
 )
-from tasks.plant_modes import PLANT_MODES
-from tasks.reaching import DEFAULT_MAX_STEPS, EpisodeRules, Episodes, ReachTest, unreachable_rows
+from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
+from tasks.reaching import DEFAULT_MAX_STEPS, DEFAULT_TIME_LIMIT_S, EpisodeRules, Episodes, ReachTest, unreachable_rows
 from tasks.results import format_table, make_record, summarise_records
 
-__all__ = ["ENGINES", "arm_context", "build_controller", "check_model_arm", "run_episode", "run_test", "run_batched",
-           "run_suite", "BATCH", "TRAJECTORY_KEYS"]
+__all__ = ["ENGINES", "arm_context", "build_controller", "continuous_options", "check_model_arm", "run_episode",
+           "run_test", "run_batched", "run_suite", "BATCH", "TRAJECTORY_KEYS", "APPROACH_TIME_S"]
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +64,9 @@ ENGINES = ("auto", "batched", "sequential")
 BATCH = 2048
 #: The record entries ``trajectories=False`` leaves out.
 TRAJECTORY_KEYS = ("postures", "hand_path")
+#: The continuous plant's controllers close the distance to the goal with this time constant (s)
+#: once a full step would pass it (``continuous_options``).
+APPROACH_TIME_S = 0.1
 
 
 def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radius: float | None = None) -> ArmContext:
@@ -81,6 +85,16 @@ def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radi
 def build_controller(method: Method, context: ArmContext, model: Any = None, options: dict | None = None) -> Controller:
     """``method``'s controller for the arm of ``context`` (``Method.build``)."""
     return method.build(context, model, **(options or {}))
+
+
+def continuous_options(method: Method, control_period: float, options: dict | None = None) -> dict:
+    """The method's options for the continuous plant: ``approach`` = the control period over
+    ``APPROACH_TIME_S`` (0.2 at 50 Hz), so the arm slows down near the goal and comes to rest there
+    (``control.inverse.Controller``), unless ``options`` give one (None: full steps, the paper's)."""
+    options = dict(options or {})
+    if "approach" in method.options and "approach" not in options:
+        options["approach"] = min(1.0, control_period / APPROACH_TIME_S)
+    return options
 
 
 def check_model_arm(model: Any, physics: ArmPhysics) -> None:
@@ -114,6 +128,7 @@ def run_episode(env: Any, feed: Feed, controller: Controller,
             observe(obs, ts.observation)
     record = make_record(task.test, outcome or task.outcome, task.steps, task.distance, task.min_distance,
                          np.array(task.postures), np.array(task.hands), task.success_radius)
+    record.update(task.timing(env.physics))
     info = controller.episode_info()
     if info is not None:  # a planner's cost of the episode (planning time, plans)
         record["controller"] = info
@@ -141,17 +156,20 @@ def run_test(model: Any, test: ReachTest, method: str, plant_mode: str = "kinema
     return run_episode(env, feed, controller)
 
 
-def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, plant: Plant,
+def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, plant: Plant | ArmPhysics,
                 rules: EpisodeRules) -> list[dict]:
-    """The tests side by side, step by step, under ``rules`` (module docstring); ``plant`` must be
-    kinematic and ``controller`` have batched commands. Same records as ``run_episode``, bit for
-    bit: each test's arithmetic is the same, only the order in which tests take their steps differs."""
+    """The tests side by side, step by step, under ``rules`` (module docstring); ``plant``: a
+    kinematic ``Plant``, or for the continuous plant the ``ArmPhysics`` (at its control rate) each
+    test gets a copy of (``tasks.fleet.ArmFleet``); ``controller`` must have batched commands. Same
+    records as ``run_episode``, bit for bit: each test's arithmetic is the same, only the order in
+    which tests take their steps differs."""
     tests = list(tests)
     if not all(isinstance(t, ReachTest) for t in tests):
         raise TypeError("tests must be ReachTest objects")
     if not isinstance(rules, EpisodeRules):
         raise TypeError(f"rules must be an EpisodeRules, got {type(rules).__name__}")
-    physics = plant.physics
+    continuous = isinstance(plant, ArmPhysics)
+    physics = plant if continuous else plant.physics
     spec = physics.spec
     for t in tests:
         reaching.check_test(t, spec)
@@ -160,8 +178,12 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
     room = min(rules.max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
     P = np.zeros((n, room, spec.n_joints))
     H = np.zeros((n, room, spec.hand_dims))
-    for i, t in enumerate(tests):
-        P[i, 0], H[i, 0] = plant.reset(t.start)
+    if continuous:
+        fleet = ArmFleet(physics, n)
+        P[:, 0], H[:, 0] = fleet.reset([t.start for t in tests], goals)
+    else:
+        for i, t in enumerate(tests):
+            P[i, 0], H[i, 0] = plant.reset(t.start)
     posture, hand = P[:, 0].copy(), H[:, 0].copy()
     episodes = Episodes(rules, goals)
     episodes.begin(hand)
@@ -174,18 +196,25 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
         u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
         episodes.stop(active[~has_model], "no_model")
         idx, u = episodes.actions(active[has_model], u[has_model])
-        new_posture, new_hand = plant.step_many(posture[idx], u)
+        if continuous:
+            new_posture, new_hand, speeds = fleet.step(idx, u)
+        else:
+            (new_posture, new_hand), speeds = plant.step_many(posture[idx], u), None
         k += 1
         if k == P.shape[1]:
             P = np.concatenate([P, np.zeros_like(P)], axis=1)
             H = np.concatenate([H, np.zeros_like(H)], axis=1)
-        episodes.moved(idx, posture[idx], new_posture, new_hand)
+        episodes.moved(idx, posture[idx], new_posture, new_hand, speeds)
         posture[idx], hand[idx] = new_posture, new_hand
         P[idx, k], H[idx, k] = new_posture, new_hand
         active = idx[episodes.outcome[idx] == ""]
     steps = episodes.steps
-    return [make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
-                        P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius) for i, t in enumerate(tests)]
+    records = [make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
+                           P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius) for i, t in enumerate(tests)]
+    if continuous:
+        for i, r in enumerate(records):
+            r.update(episodes.timing(i), effort=fleet.effort(i))
+    return records
 
 
 def _without_trajectory(record: dict) -> dict:
@@ -200,7 +229,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
               stream: IO[str] | None = None, verbose: bool = False,
               title: str | None = None, engine: str = "auto", trajectories: bool = True,
               progress: bool = False, block: int | None = None, arm: ArmLike = None,
-              locked_joints: JointRefs = ()) -> tuple[dict, list[dict]]:
+              locked_joints: JointRefs = (), control_rate: float = DEFAULT_CONTROL_RATE_HZ,
+              time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> tuple[dict, list[dict]]:
     """Runs every test with one method (one controller, one MuJoCo physics); returns (summary, records).
 
     Parameters
@@ -211,9 +241,9 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     method : str
         A name of ``tasks.methods.METHODS``.
     tests : sequence of ReachTest
-    plant_mode : {'kinematic', 'dynamic'}
+    plant_mode : {'kinematic', 'dynamic', 'continuous'}
     max_steps : int
-        The step budget of each test.
+        The step budget of each test (the continuous plant: ``time_limit_s``).
     radius : float, optional
         The success radius, default the arm's (``reaching.success_radius``).
     controller_kwargs : dict, optional
@@ -236,6 +266,9 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     locked_joints : joint names or indices
         Joints neither the task nor the controller moves; goals out of reach without them end
         'unreachable'.
+    control_rate, time_limit_s : float
+        The continuous plant's control rate (Hz) and time limit (simulated seconds). Its controllers
+        slow down near the goal (``approach``, ``continuous_options``) unless the options say otherwise.
 
     Returns
     -------
@@ -253,20 +286,28 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     if plant_mode not in PLANT_MODES:
         raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
-    EpisodeRules(0.0 if radius is None else radius, max_steps)  # checks them before any work
+    continuous = plant_mode == "continuous"
+    EpisodeRules(0.0 if radius is None else radius, max_steps, control_period=1.0 if continuous else None,
+                 time_limit_s=time_limit_s)  # checks them before any work
     physics = load_physics(arm or paper_arm.MODEL_PATH)
     for t in tests:
         reaching.check_test(t, physics.spec)
+    if plant_mode != "kinematic":
+        physics.check_plant(plant_mode)
+    if continuous:
+        physics.set_control_rate(control_rate)
     context = arm_context(physics, locked_joints, radius)
-    rules = EpisodeRules(context.success_radius, max_steps, locked=context.locked_joints)
+    rules = EpisodeRules(context.success_radius, max_steps, locked=context.locked_joints,
+                         control_period=physics.control_period if continuous else None, time_limit_s=time_limit_s)
     feed = feed_for(m, model, physics, context.kinematics)  # fail before the first test, not inside it
     if m.needs_model:
         check_model_arm(model, physics)
-    controller = build_controller(m, context, model, controller_kwargs)
-    batched = plant_mode == "kinematic" and m.model_kind == "forward" and controller.batched
+    options = continuous_options(m, physics.control_period, controller_kwargs) if continuous else controller_kwargs
+    controller = build_controller(m, context, model, options)
+    batched = plant_mode in ("kinematic", "continuous") and m.model_kind == "forward" and controller.batched
     if engine == "batched" and not batched:
-        raise ValueError("engine 'batched' needs a kinematic plant, a method on a learned forward model and a "
-                         "controller with batched commands")
+        raise ValueError("engine 'batched' needs a kinematic or continuous plant, a method on a learned forward "
+                         "model and a controller with batched commands")
     block = BATCH if block is None else int(block)
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")
@@ -278,7 +319,7 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     records = []
     try:
         if batched and engine != "sequential":
-            plant = Plant("kinematic", physics)
+            plant = physics if continuous else Plant("kinematic", physics)
             for b0 in range(0, len(tests), block):
                 part = run_batched(feed, tests[b0:b0 + block], controller, plant, rules)
                 records += part if trajectories else [_without_trajectory(r) for r in part]
@@ -288,7 +329,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
             for t in tests:
                 r = run_episode(reaching.environment(t, plant_mode=plant_mode, max_steps=max_steps,
                                                      success_radius=context.success_radius, physics=physics,
-                                                     locked_joints=context.locked_joints),
+                                                     locked_joints=context.locked_joints, control_rate=control_rate,
+                                                     time_limit_s=time_limit_s),
                                 feed, controller)
                 records.append(r if trajectories else _without_trajectory(r))
                 if bar is not None:

@@ -20,10 +20,12 @@ from control.methods import METHODS as CONTROL_METHODS
 
 __all__ = ["METHODS", "get_method", "needs_model_message"]
 
-_MINK_OPTIONS = ("step_deg", "norm", "lookahead", "damping", "posture_cost", "posture_gain", "min_progress",
+_MINK_OPTIONS = ("step_deg", "norm", "approach", "lookahead", "damping", "posture_cost", "posture_gain", "min_progress",
                  "limit_gain", "dt", "solver")
-_PLAN_OPTIONS = ("step_deg", "norm", "always_plan", "drift_tolerance", "waypoint_tolerance_deg", "patience",
-                 "max_plans", "damping", "hand_weight", "goal_tolerance", "link", "max_correction_deg",
+#: tasks.planning's PLANNED_OPTIONS + PLANNER_OPTIONS, written out: importing tasks.planning here would
+#: import MuJoCo before a command line is parsed (tests/test_methods.py checks the two agree)
+_PLAN_OPTIONS = ("step_deg", "norm", "approach", "always_plan", "drift_tolerance", "waypoint_tolerance_deg",
+                 "patience", "max_plans", "damping", "hand_weight", "goal_tolerance", "link", "max_correction_deg",
                  "patience_simulated")
 
 

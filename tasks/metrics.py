@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["reached", "path_efficiency", "summarise"]
+__all__ = ["reached", "path_efficiency", "summarise", "summarise_in_time"]
 
 
 def _path_goal(hand_path, goal, radius):
@@ -81,4 +81,24 @@ def summarise(results):
         "mean_path_efficiency": float(np.mean(effs)) if effs else None,
         "mean_steps": float(np.mean([r["steps"] for r in records])),
         "mean_steps_success": float(np.mean([r["steps"] for r in good])) if good else None,
+    }
+
+
+def summarise_in_time(records):
+    """The continuous plant's measures over per-test records (``tasks.reaching``'s rules in time):
+    mean simulated time (all tests), mean time to the goal and mean overshoot (reached tests; None if
+    none), the largest peak joint speed, and the mean effort (None for arms not driven by motors)."""
+    records = list(records)
+    good = [r for r in records if r["success"]]
+
+    def mean(values):
+        values = [float(v) for v in values if v is not None]
+        return float(np.mean(values)) if values else None
+
+    return {
+        "mean_time_s": mean(r["time_s"] for r in records),
+        "mean_time_to_goal_s": mean(r["time_to_goal_s"] for r in good),
+        "mean_overshoot": mean(r["overshoot"] for r in good),
+        "max_peak_joint_speed_deg_s": max(float(r["peak_joint_speed_deg_s"]) for r in records),
+        "mean_effort": mean(r.get("effort") for r in records),
     }

@@ -29,9 +29,10 @@ from dm_control.mujoco import wrapper
 
 from tasks import paper_arm
 from tasks.arm_spec import ArmSpec
+from tasks.data_views import IndexedView, ProjectedView
 from tasks.drive import Drive, DriveError, ServoDrive
 from tasks.loaded_arm import GOAL_MARKER, LoadedArm, load_arm
-from tasks.plant_modes import PLANT_MODES
+from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.postures import finite_vector, validate_posture
 
 __all__ = [
@@ -65,14 +66,17 @@ class ArmPhysics(dm_mujoco.Physics):
     """dm_control Physics of an arm (``tasks.arm_spec.ArmSpec``), with accessors in the testbed's
     units (degrees, the arm's hand space).
 
-    ``move`` is the one definition of a control step in both plant modes (``PLANT_MODES``):
+    ``move`` is the one definition of a control step in every plant mode (``PLANT_MODES``):
 
     - ``'kinematic'``: the wanted posture (current + change, clipped to the joint ranges) is set
       directly, as in the paper's simulation, and only kinematics is computed;
     - ``'dynamic'``: the wanted posture goes to the arm's actuators (``tasks.drive``: its position
       servos, or its motors through a PD law with gravity compensation) and the arm is simulated
       until it has settled (within ``SETTLE_TOL_DEG`` of the command and moving less than that per
-      check interval of ``SETTLE_CHECK_EVERY`` physics steps) or for at most ``MAX_SETTLE_STEPS`` steps.
+      check interval of ``SETTLE_CHECK_EVERY`` physics steps) or for at most ``MAX_SETTLE_STEPS`` steps;
+    - ``'continuous'``: the change is the joint-velocity command of one control period
+      (``set_control_rate``): the actuators track a reference ramp for the period's physics steps
+      (``tasks.drive``), and the arm ends the period wherever its dynamics took it, moving.
 
     The file's other degrees of freedom (fingers, objects) are put at their reference positions
     (``qpos0``) whenever the arm is set to a posture; the kinematic plant keeps them there, the
@@ -85,6 +89,12 @@ class ArmPhysics(dm_mujoco.Physics):
 
     moved_by_task = False
     _views = None  # (MjData, qpos view, hand view, low, high) for the kinematic step
+    #: the continuous plant's control rate (Hz) and physics steps per control period
+    control_rate_hz = DEFAULT_CONTROL_RATE_HZ
+    period_steps = None
+    #: the continuous plant's effort since the last ``set_posture``: the integral of the squared
+    #: actuator forces over time (N^2 m^2 s for torques)
+    effort = 0.0
     #: the arm (and what was added to its file); None: read from the model with the defaults
     spec: ArmSpec | None = None
     loaded: LoadedArm | None = None
@@ -97,16 +107,30 @@ class ArmPhysics(dm_mujoco.Physics):
         dm_mujoco.Physics.__init__(physics, wrapper.MjData(wrapper.MjModel(loaded.model)))
         return physics
 
-    def copy(self, share_model: bool = False) -> "ArmPhysics":
-        """A copy (its own MjData; the model shared with ``share_model``) of the same arm."""
+    def copy(self, share_model: bool = False, named: bool = True) -> "ArmPhysics":
+        """A copy (its own MjData; the model shared with ``share_model``) of the same arm. ``named=False``
+        skips dm_control's named indexing (``physics.named``, built on first use then): 10 ms of a
+        copy's 11, which a fleet of episodes side by side (``tasks.fleet``) never uses."""
         new = type(self).__new__(type(self))
         new.spec, new.loaded = self.spec, self.loaded
         new._warnings_cause_exception = True
-        new._reload_from_data(self.data._make_copy(share_model=share_model))
+        new._reload_from_data(self.data._make_copy(share_model=share_model), named=named)
         return new
 
-    def _reload_from_data(self, data):
-        super()._reload_from_data(data)
+    @property
+    def named(self):
+        if getattr(self, "_named", None) is None:
+            super()._reload_from_data(self._data)  # what dm_control sets up, named indexing included
+        return self._named
+
+    def _reload_from_data(self, data, named: bool = True):
+        if named:
+            super()._reload_from_data(data)
+        else:  # dm_control's set-up without its named indexers: the warning arrays check_invalid_state reads
+            self._data, self._named = data, None
+            self._warnings = data.warning.number
+            self._warnings_before = np.empty_like(self._warnings)
+            self._new_warnings = np.empty(dtype=bool, shape=(len(self._warnings),))
         m = self.model.ptr
         if self.spec is None:  # a bare dm_control construction (from_xml_path): the file's defaults
             self.spec = ArmSpec.from_model(m)
@@ -130,6 +154,28 @@ class ArmPhysics(dm_mujoco.Physics):
         except DriveError as e:
             self.drive, self.drive_error = None, str(e)
         self._servo_ids = self.drive.ids if isinstance(self.drive, ServoDrive) else None
+
+    def set_control_rate(self, rate_hz: float) -> float:
+        """The continuous plant's control rate: each control period is the nearest whole number of
+        physics steps (at least one); returns the period it gives (s). ValueError for a rate that
+        is not a positive number."""
+        if not (isinstance(rate_hz, (int, float, np.floating)) and np.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"the control rate must be a positive number of Hz, got {rate_hz!r}")
+        dt = float(self.model.opt.timestep)
+        self.period_steps = max(1, int(round(1.0 / (float(rate_hz) * dt))))
+        self.control_rate_hz = float(rate_hz)
+        return self.period_steps * dt
+
+    @property
+    def control_period(self) -> float:
+        """Seconds per control period of the continuous plant (``set_control_rate``)."""
+        if self.period_steps is None:
+            self.set_control_rate(self.control_rate_hz)
+        return self.period_steps * float(self.model.opt.timestep)
+
+    def joint_speeds(self) -> np.ndarray:
+        """The arm's joint speeds, degrees per second, shape (n,)."""
+        return np.degrees(self.data.qvel[self._dofadr])
 
     def check_plant(self, plant_mode: str) -> None:
         """ValueError, before any work, where ``plant_mode`` cannot drive this arm (a simulated plant
@@ -157,6 +203,7 @@ class ArmPhysics(dm_mujoco.Physics):
         if self.drive is not None:
             self.drive.hold(d, q)
             self.drive.rest(d)
+        self.effort = 0.0
         self.forward()
 
     def command_posture(self, posture_deg) -> None:
@@ -220,21 +267,26 @@ class ArmPhysics(dm_mujoco.Physics):
 
         Writing to / reading from them skips the per-call indexing cost (about 2x faster loops);
         where the joints are not consecutive in qpos, or the hand space is an oblique plane, the
-        views index and project on the fly (``_Indexed``, ``_Projected``).
+        views index and project on the fly (``tasks.data_views``).
         """
         d = self.data.ptr
         q0, n = int(self._qadr[0]), len(self._qadr)
         qpos = (d.qpos[q0:q0 + n] if np.array_equal(self._qadr, np.arange(q0, q0 + n))
-                else _Indexed(d.qpos, self._qadr))
+                else IndexedView(d.qpos, self._qadr))
         xyz = self._hand_xyz(d)
         axes = self.spec.plane_axes
         if axes is None:
-            hand = xyz if self.spec.plane_basis is None else _Projected(xyz, self.spec.plane_basis)
+            hand = xyz if self.spec.plane_basis is None else ProjectedView(xyz, self.spec.plane_basis)
         else:
             hand = xyz[slice(axes[0], axes[1] + 1, axes[1] - axes[0])]
         return qpos, hand
 
     def step(self, nstep: int = 1) -> None:
+        if self.drive is not None and self.drive.tracking and not self.moved_by_task:  # the continuous plant
+            with self.check_invalid_state():
+                self.effort += self.drive.run(self.model.ptr, self.data.ptr, nstep)
+            mujoco.mj_kinematics(self.model.ptr, self.data.ptr)  # the positions of the qpos it ended on
+            return
         if not self.moved_by_task:
             super().step(nstep)
             return
@@ -248,11 +300,25 @@ class ArmPhysics(dm_mujoco.Physics):
         if plant_mode == "kinematic":
             self._place(joint_change_deg)
             return 0
+        if plant_mode == "continuous":
+            self.begin_period(joint_change_deg)
+            self.step(self.period_steps)
+            return self.period_steps
         if plant_mode != "dynamic":
             raise ValueError(f"plant mode must be one of {PLANT_MODES}, got {plant_mode!r}")
         ranges = self.joint_ranges_deg()
         self.command_posture(np.clip(self.posture() + joint_change_deg, ranges[:, 0], ranges[:, 1]))
         return self._settle()
+
+    def begin_period(self, joint_change_deg) -> None:
+        """The continuous plant's command for the next control period: the actuators' reference ramps
+        by ``joint_change_deg`` (n,) over its physics steps (``tasks.drive``); ``step`` runs them."""
+        self.check_plant("continuous")
+        if self.period_steps is None:
+            self.set_control_rate(self.control_rate_hz)
+        ranges = np.radians(self.joint_ranges_deg())
+        self.drive.track(self.data.ptr, np.radians(joint_change_deg), ranges[:, 0], ranges[:, 1], self.period_steps,
+                         float(self.model.opt.timestep))
 
     def _place(self, change_deg) -> None:
         """Kinematic step: what ``set_posture`` does for the clipped posture, minus its checks (the
@@ -322,32 +388,6 @@ class ArmPhysics(dm_mujoco.Physics):
                 break
         mujoco.mj_forward(m, d)  # site positions for the qpos mj_step ended on
         return steps
-
-
-class _Indexed:
-    """A writable, readable stand-in for a view of non-consecutive entries (``base[index]``)."""
-
-    def __init__(self, base: np.ndarray, index: np.ndarray):
-        self.base, self.index = base, index
-
-    def __getitem__(self, key):
-        return self.base[self.index][key]
-
-    def __setitem__(self, key, value):
-        if key != slice(None):
-            raise IndexError("only [:] is supported")
-        self.base[self.index] = value
-
-
-class _Projected:
-    """A read-only stand-in for a view of a world point in an oblique plane's coordinates."""
-
-    def __init__(self, xyz: np.ndarray, basis: np.ndarray):
-        self.xyz, self.basis = xyz, basis
-
-    def __array__(self, dtype=None, copy=None):
-        out = self.basis @ self.xyz
-        return out if dtype is None else out.astype(dtype)
 
 
 def load_physics(arm=paper_arm.MODEL_PATH) -> ArmPhysics:
@@ -490,17 +530,22 @@ class TrueKinematics:
 class Plant:
     """What the learner and the controllers act on: joint changes (degrees) in, posture and hand out.
 
-    A control step is ``ArmPhysics.move`` in ``mode`` ('kinematic' or 'dynamic'), so the plant and
-    the reaching task (``tasks.reaching.ReachTask``) mean the same thing by it. Hand positions are
-    always MuJoCo's ``hand`` site. The plant starts wherever ``physics`` is (a fresh model: all
-    joints at 0).
+    A control step is ``ArmPhysics.move`` in ``mode`` ('kinematic', 'dynamic' or 'continuous', at
+    ``control_rate`` Hz), so the plant and the reaching task (``tasks.reaching.ReachTask``) mean the
+    same thing by it. Hand positions are the arm's hand point's. The plant starts wherever
+    ``physics`` is (a fresh model: all joints at 0).
     """
 
-    def __init__(self, mode: str = "kinematic", physics: ArmPhysics | None = None):
+    def __init__(self, mode: str = "kinematic", physics: ArmPhysics | None = None,
+                 control_rate: float = DEFAULT_CONTROL_RATE_HZ):
         if mode not in PLANT_MODES:
             raise ValueError(f"plant mode must be one of {PLANT_MODES}, got {mode!r}")
         self.mode = mode
         self.physics = physics if physics is not None else load_physics()
+        if mode != "kinematic":
+            self.physics.check_plant(mode)
+        if mode == "continuous":
+            self.physics.set_control_rate(control_rate)
         self.last_settle_steps = 0  # physics steps the last dynamic step took
         self.ranges_deg = self.physics.joint_ranges_deg()
 

@@ -54,8 +54,8 @@ _TRUE_GRAPHS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 #: ``patience`` as ``patience_simulated``), the controller's (``control.planned.PlannedReach``) and
 #: the greedy pseudo-inverse's ``damping``.
 PLANNER_OPTIONS = ("hand_weight", "goal_tolerance", "link", "max_correction_deg", "patience_simulated")
-PLANNED_OPTIONS = ("step_deg", "norm", "always_plan", "drift_tolerance", "waypoint_tolerance_deg", "patience",
-                   "max_plans", "damping")
+PLANNED_OPTIONS = ("step_deg", "norm", "approach", "always_plan", "drift_tolerance", "waypoint_tolerance_deg",
+                   "patience", "max_plans", "damping")
 
 
 def learned_graph(model: ArmForwardModel) -> PostureGraph:

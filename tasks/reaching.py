@@ -24,6 +24,16 @@ an episode's rules.
   - ``'no_model'``: the agent had no model for the current posture (an empty population); the agent
     reports it (``tasks.closed_loop``), the task never decides it.
 
+  In the continuous plant (``control_period`` set: one step is one control period) the rules are in
+  time: ``'reached'`` once the hand has been within the radius and slower than ``hold_speed``
+  (default one radius per ``hold_s``) for ``hold_s`` (0.1 s) in a row; ``'stalled'`` once every
+  joint has been slower than ``STILL_SPEED_DEG_S`` for ``STALL_S`` in a row short of that (or at an
+  all-zero action); ``'timeout'`` at ``time_limit_s`` simulated seconds (10). Each record then also
+  says the simulated time, the time to the goal, the overshoot (the largest distance past the radius
+  after the hand first entered it), the peak joint speed and, for an arm driven through torque
+  motors, the effort (the integral of the squared torques). The time to the goal is when the hold
+  that counted began (the hand within the radius and slow); a hand that starts there takes 0.
+
 - ``ReachTask``: a ``dm_control.suite.base.Task`` in the style of the suite's ``reacher.py``, reward
   1 within the success radius; it keeps the episode's trajectory (``postures``, ``hands``).
 - ``environment(test, arm=...)``: the ``control.Environment`` of one test of any arm; ``SUITE`` /
@@ -53,7 +63,7 @@ from tasks import paper_arm, reachability
 from tasks.arm_spec import ArmSpec
 from tasks.arms import SHIPPED_ARMS, model_path
 from tasks.physics import ArmPhysics, JointRefs, load_physics
-from tasks.plant_modes import PLANT_MODES
+from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.postures import finite_vector
 from tasks.reach_tests import (
     DEFAULT_TEST_BORDER,
@@ -82,6 +92,10 @@ __all__ = [
     "STALL_STEPS",
     "STILL_DEG",
     "OUTCOMES",
+    "DEFAULT_TIME_LIMIT_S",
+    "HOLD_S",
+    "STALL_S",
+    "STILL_SPEED_DEG_S",
     "success_radius",
     "success_radius_or_default",
     "hand_distances",
@@ -117,6 +131,11 @@ STALL_STEPS = 3
 #: Joint change (degrees) below which a step counts as no movement.
 STILL_DEG = 1e-9
 OUTCOMES = ("reached", "timeout", "stalled", "no_model", "unreachable")
+#: The continuous plant's rules (module docstring): the time limit, the hold time, the stall.
+DEFAULT_TIME_LIMIT_S = 10.0
+HOLD_S = 0.1
+STALL_S = 0.25
+STILL_SPEED_DEG_S = 1.0
 
 
 # --------------------------------------------------------------------------------------------------
@@ -190,12 +209,23 @@ class EpisodeRules:
         Each joint's change per step is clipped to +- this many degrees.
     locked : tuple of int
         Joints the task never moves (their action entries are set to 0).
+    control_period : float or None
+        Seconds per step in the continuous plant, whose rules are in time (module docstring; then
+        ``max_steps`` is the time limit's number of periods); None: the step rules.
+    time_limit_s, hold_s, hold_speed, stall_s : float
+        The continuous plant's time limit, hold time, hold speed (hand units per second; None: one
+        success radius per ``hold_s``) and stall time.
     """
 
     success_radius: float
     max_steps: int = DEFAULT_MAX_STEPS
     max_action_deg: float = MAX_ACTION_DEG
     locked: tuple = ()
+    control_period: float | None = None
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    hold_s: float = HOLD_S
+    hold_speed: float | None = None
+    stall_s: float = STALL_S
 
     def __post_init__(self):
         if isinstance(self.max_steps, bool) or int(self.max_steps) != self.max_steps or self.max_steps < 0:
@@ -208,6 +238,21 @@ class EpisodeRules:
         object.__setattr__(self, "max_steps", int(self.max_steps))
         object.__setattr__(self, "success_radius", float(self.success_radius))
         object.__setattr__(self, "locked", tuple(int(j) for j in self.locked))
+        if self.control_period is None:
+            return
+        for name in ("control_period", "time_limit_s", "hold_s", "stall_s") + (("hold_speed",) if self.hold_speed
+                                                                                is not None else ()):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number of seconds (or units per second), got {v!r}")
+        if self.hold_speed is None:
+            object.__setattr__(self, "hold_speed", self.success_radius / self.hold_s)
+        object.__setattr__(self, "max_steps", self.periods(self.time_limit_s))
+
+    def periods(self, seconds: float) -> int:
+        """How many control periods make ``seconds`` (at least one; a hair under a whole number counts
+        as it, so 0.1 s at 50 Hz is 5 periods)."""
+        return max(1, math.ceil(seconds / self.control_period - 1e-9))
 
 
 class Episodes:
@@ -224,14 +269,23 @@ class Episodes:
         self.distance = np.full(n, math.inf)
         self.min_distance = np.full(n, math.inf)
         self.outcome = np.full(n, "", dtype=object)
+        if rules.control_period is not None:  # the continuous plant's rules in time
+            self.held = np.zeros(n, np.int64)  # periods in a row within the radius and slow
+            self.entered = np.full(n, -1, np.int64)  # the period the hand first came within the radius
+            self.overshoot = np.zeros(n)
+            self.peak_speed = np.zeros(n)
+            self.hands = np.zeros((n, self.goals.shape[1]))
 
     def begin(self, hands: np.ndarray) -> None:
-        """The episodes start with the hands at ``hands`` (n, d): the outcomes decided already (at
-        the goal, or a budget of 0 steps)."""
+        """The episodes start with the hands at ``hands`` (n, d), at rest: the outcomes decided already
+        (at the goal, or a budget of 0 steps)."""
         self.distance = hand_distances(np.asarray(hands, dtype=float), self.goals)
         self.min_distance = self.distance.copy()
         self.outcome = decide_outcomes(self.distance, self.still, self.steps, self.rules.success_radius,
                                        self.rules.max_steps)
+        if self.rules.control_period is not None:
+            self.hands = np.array(hands, dtype=float)
+            self.entered[self.distance <= self.rules.success_radius] = 0
 
     def running(self) -> np.ndarray:
         """Indices of the episodes still running."""
@@ -254,9 +308,14 @@ class Episodes:
         self.outcome[rows[~moving]] = "stalled"
         return rows[moving], change[moving]
 
-    def moved(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray, hands: np.ndarray) -> None:
+    def moved(self, rows: np.ndarray, before: np.ndarray, after: np.ndarray, hands: np.ndarray,
+              joint_speeds: np.ndarray | None = None) -> None:
         """Episodes ``rows`` took a step from postures ``before`` to ``after`` (k, n), their hands now
-        at ``hands`` (k, d): counts, distances and outcomes."""
+        at ``hands`` (k, d) (and, in the continuous plant, their joints at ``joint_speeds`` (k, n),
+        degrees per second): counts, distances and outcomes."""
+        if self.rules.control_period is not None:
+            self._moved_in_time(rows, hands, joint_speeds)
+            return
         self.steps[rows] += 1
         moved = np.max(np.abs(after - before), axis=1)
         self.still[rows] = np.where(moved < STILL_DEG, self.still[rows] + 1, 0)
@@ -265,6 +324,43 @@ class Episodes:
         self.min_distance[rows] = np.minimum(self.min_distance[rows], d)
         self.outcome[rows] = decide_outcomes(d, self.still[rows], self.steps[rows], self.rules.success_radius,
                                              self.rules.max_steps)
+
+
+    def _moved_in_time(self, rows, hands, joint_speeds) -> None:
+        """``moved`` by the rules in time (module docstring)."""
+        rules, period = self.rules, self.rules.control_period
+        self.steps[rows] += 1
+        steps = self.steps[rows]
+        d = hand_distances(hands, self.goals[rows])
+        speed = hand_distances(hands, self.hands[rows]) / period
+        self.hands[rows] = hands
+        self.distance[rows] = d
+        self.min_distance[rows] = np.minimum(self.min_distance[rows], d)
+        inside = d <= rules.success_radius
+        self.held[rows] = np.where(inside & (speed <= rules.hold_speed), self.held[rows] + 1, 0)
+        first = inside & (self.entered[rows] < 0)
+        self.entered[rows[first]] = steps[first]
+        after_entry = self.entered[rows] >= 0
+        self.overshoot[rows] = np.where(after_entry, np.maximum(self.overshoot[rows], d - rules.success_radius),
+                                        self.overshoot[rows])
+        fastest = np.max(np.abs(joint_speeds), axis=1)
+        self.peak_speed[rows] = np.maximum(self.peak_speed[rows], fastest)
+        self.still[rows] = np.where(fastest < STILL_SPEED_DEG_S, self.still[rows] + 1, 0)
+        self.outcome[rows] = np.where(self.held[rows] >= rules.periods(rules.hold_s), "reached",
+                                      np.where(self.still[rows] >= rules.periods(rules.stall_s), "stalled",
+                                               np.where(steps >= rules.max_steps, "timeout", ""))).astype(object)
+
+    def timing(self, i: int) -> dict:
+        """The continuous plant's record entries of episode ``i`` (module docstring); {} otherwise."""
+        period = self.rules.control_period
+        if period is None:
+            return {}
+        reached = self.outcome[i] == "reached"
+        began = self.steps[i] - self.held[i] + 1 if self.steps[i] else 0  # the hold's first period
+        return {"time_s": float(self.steps[i] * period),
+                "time_to_goal_s": float(began * period) if reached else None,
+                "overshoot": float(self.overshoot[i]) if self.entered[i] >= 0 else None,
+                "peak_joint_speed_deg_s": float(self.peak_speed[i])}
 
 
 def unreachable_rows(physics: ArmPhysics, episodes: Episodes, starts: Sequence[ArrayLike]) -> np.ndarray:
@@ -291,12 +387,14 @@ class ReachTask(base.Task):
 
     def __init__(self, test: ReachTest, plant_mode: str = "kinematic", max_steps: int = DEFAULT_MAX_STEPS,
                  success_radius: float | None = None, max_action_deg: float = MAX_ACTION_DEG,
-                 locked_joints=(), random=None):
+                 locked_joints=(), random=None, time_limit_s: float = DEFAULT_TIME_LIMIT_S):
         if plant_mode not in PLANT_MODES:
             raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
         if not isinstance(test, ReachTest):
             raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
-        EpisodeRules(0.0 if success_radius is None else success_radius, max_steps, max_action_deg)  # checks them
+        EpisodeRules(0.0 if success_radius is None else success_radius, max_steps, max_action_deg,
+                     control_period=1.0 if plant_mode == "continuous" else None, time_limit_s=time_limit_s)  # checks
+        self.time_limit_s = float(time_limit_s)
         self.test = test
         self.plant_mode = plant_mode
         self.max_steps = int(max_steps)
@@ -332,11 +430,14 @@ class ReachTask(base.Task):
         if self.success_radius is None:
             self.success_radius = success_radius(physics)
         locked = locked_joint_indices(self.locked_joints, physics.spec)
-        physics.moved_by_task = True
+        continuous = self.plant_mode == "continuous"
+        physics.moved_by_task = not continuous  # the continuous plant: dm_control's steps are MuJoCo's
         physics.set_posture(self.test.start)
         physics.set_target(self.test.goal)
-        self._episodes = Episodes(EpisodeRules(self.success_radius, self.max_steps, self.max_action_deg, locked),
-                                  self._goal)
+        rules = EpisodeRules(self.success_radius, self.max_steps, self.max_action_deg, locked,
+                             control_period=physics.control_period if continuous else None,
+                             time_limit_s=self.time_limit_s)
+        self._episodes = Episodes(rules, self._goal)
         self.postures, self.hands = [physics.posture()], [physics.hand_position()]
         self._episodes.begin(self.hands[0][None])
         self._episodes.stop(unreachable_rows(physics, self._episodes, [self.test.start]), "unreachable")
@@ -357,17 +458,30 @@ class ReachTask(base.Task):
         if not rows.size:
             return
         self._before = physics.posture()
-        physics.move(change[0], self.plant_mode)
+        if self.plant_mode == "continuous":
+            physics.begin_period(change[0])  # the environment's physics steps are the period's
+        else:
+            physics.move(change[0], self.plant_mode)
         self._moved = True
 
     def after_step(self, physics: ArmPhysics):
         if self._moved:
             self.postures.append(physics.posture())
             self.hands.append(physics.hand_position())
+            speeds = physics.joint_speeds()[None] if self.plant_mode == "continuous" else None
             self._episodes.moved(np.zeros(1, np.int64), self._before[None], self.postures[-1][None],
-                                 self.hands[-1][None])
+                                 self.hands[-1][None], speeds)
             self._moved = False
         super().after_step(physics)
+
+    def timing(self, physics: ArmPhysics) -> dict:
+        """The continuous plant's record entries of the episode (``Episodes.timing``; the effort where
+        the arm is driven through torque motors); {} in the other plant modes."""
+        if self._episodes is None or self.plant_mode != "continuous":
+            return {}
+        out = self._episodes.timing(0)
+        out["effort"] = physics.effort if physics.drive.counts_effort else None
+        return out
 
     def get_observation(self, physics: ArmPhysics):
         obs = collections.OrderedDict()
@@ -375,6 +489,8 @@ class ReachTask(base.Task):
         obs["hand"] = physics.hand_position()
         obs["target"] = physics.target_position()
         obs["to_target"] = physics.hand_to_target()
+        if self.plant_mode == "continuous":
+            obs["joint_speeds"] = physics.joint_speeds()
         return obs
 
     def get_reward(self, physics):
@@ -396,22 +512,30 @@ def environment(test: ReachTest | int | None = None, plant_mode: str = "kinemati
                 max_steps: int = DEFAULT_MAX_STEPS, success_radius: float | None = None,
                 physics: ArmPhysics | None = None, arm: str | os.PathLike | None = None,
                 locked_joints: JointRefs = (), random: int | np.random.RandomState | None = None,
-                environment_kwargs: dict | None = None) -> control.Environment:
+                environment_kwargs: dict | None = None, control_rate: float = DEFAULT_CONTROL_RATE_HZ,
+                time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> control.Environment:
     """The reaching environment of one test of an arm (``arm``: an MJCF path; None: the paper's).
 
     ``test``: a ReachTest, or an index into the arm's ``suite_tests(DEFAULT_TEST_BORDER)``, or None
     for its first. ``plant_mode``: 'kinematic' or 'dynamic' (``ArmPhysics.move``); either way one
     environment step is one control step. ``physics``: reuse one (e.g. across the tests of a suite;
     it is the arm then). ``success_radius``: default the arm's. ``locked_joints``: joint names or
-    indices the task never moves (goals they put out of reach end 'unreachable').
+    indices the task never moves (goals they put out of reach end 'unreachable'). The continuous plant
+    (``plant_mode='continuous'``): one environment step is one control period at ``control_rate`` Hz
+    (the physics' steps of it, ``ArmPhysics.set_control_rate``), and ``time_limit_s`` the time limit.
     """
     physics = physics if physics is not None else load_physics(paper_arm.MODEL_PATH if arm is None else arm)
+    kwargs = dict(environment_kwargs or {})
+    if plant_mode == "continuous":
+        physics.check_plant(plant_mode)
+        physics.set_control_rate(control_rate)
+        kwargs.setdefault("n_sub_steps", physics.period_steps)
     if test is None or isinstance(test, (int, np.integer)):
         paper = paper_arm.is_paper_arm(physics.spec)
         test = suite_tests(DEFAULT_TEST_BORDER, None if paper else physics)[int(test or 0)]
     task = ReachTask(test, plant_mode=plant_mode, max_steps=max_steps, success_radius=success_radius,
-                     locked_joints=locked_joints, random=random)
-    return control.Environment(physics, task, **(environment_kwargs or {}))
+                     locked_joints=locked_joints, random=random, time_limit_s=time_limit_s)
+    return control.Environment(physics, task, **kwargs)
 
 
 #: The shipped arms' tasks, one per arm, named as ``--arm`` names them (``planar``, ``4dof``, ``7dof``).

@@ -56,6 +56,8 @@ def summarise_records(records: Sequence[dict], method: str | None = None, wall_t
     """``tasks.metrics.summarise`` plus the count of each outcome (and method, wall time if given)."""
     s = metrics.summarise(records)
     s["outcomes"] = {o: sum(1 for r in records if r["outcome"] == o) for o in OUTCOMES}
+    if records and "time_s" in records[0]:  # the continuous plant's measures in time
+        s.update(metrics.summarise_in_time(records))
     if method is not None:
         s = {"method": method, **s}
     if wall_time_s is not None:

@@ -14,7 +14,8 @@ from typing import Callable
 
 from tasks.logs import log_as
 
-__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Problems", "Parser", "integer", "border",
+__all__ = ["EXIT_ERROR", "EXIT_INTERRUPTED", "UsageError", "Problems", "Parser", "integer", "positive", "border",
+           "add_plant_options", "plant_kwargs", "plant_meta",
            "compaction_iteration",
            "add_compaction_options", "renamed_option", "arm_file", "degrees", "add_arm_option", "run_command"]
 
@@ -45,6 +46,51 @@ def integer(name: str, minimum: int):
         return v
     parse.__name__ = name
     return parse
+
+
+def positive(name: str):
+    """An argparse type: a positive finite number; the message names ``name``."""
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (v > 0 and v < float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive number, got {text}")
+        return v
+    parse.__name__ = name
+    return parse
+
+
+def add_plant_options(parser, max_steps: bool = True) -> None:
+    """The plant options every command that moves the arm shares: ``--plant``, the continuous plant's
+    ``--control-rate`` and ``--time-limit`` (``tasks.plant_modes``, ``tasks.reaching``'s rules in time),
+    and the step budget ``--max-steps`` of the other plants."""
+    from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
+
+    parser.add_argument("--plant", choices=PLANT_MODES, default="kinematic",
+                        help="kinematic (the paper's: postures placed), dynamic (the arm settles after each step) "
+                             "or continuous (the controller at --control-rate while MuJoCo integrates; rules in time)")
+    parser.add_argument("--control-rate", type=positive("control-rate"), default=DEFAULT_CONTROL_RATE_HZ,
+                        metavar="HZ", help=f"the continuous plant's control rate (default {DEFAULT_CONTROL_RATE_HZ:g})")
+    parser.add_argument("--time-limit", type=positive("time-limit"), default=10.0, metavar="S",
+                        help="the continuous plant's time limit per test, simulated seconds (default 10)")
+    if max_steps:
+        parser.add_argument("--max-steps", type=integer("max-steps", 1), default=1000,
+                            help="the step budget per test of the kinematic and dynamic plants (default 1000)")
+
+
+def plant_kwargs(args) -> dict:
+    """What ``add_plant_options`` parsed, as ``run_suite`` takes it."""
+    return {"plant_mode": args.plant, "control_rate": args.control_rate, "time_limit_s": args.time_limit}
+
+
+def plant_meta(args) -> dict:
+    """What a results file records of the plant."""
+    meta = {"plant": args.plant}
+    if args.plant == "continuous":
+        meta.update(control_rate_hz=args.control_rate, time_limit_s=args.time_limit)
+    return meta
 
 
 def border(text):

@@ -100,13 +100,15 @@ def postures_of(record) -> list:
     raise UsageError(f"test record {record.get('index')} has no joint-angle trajectory ('postures')")
 
 
-def run_tests(method: str, tests, model, plant: str, max_steps: int, arm=None, stream=None):
-    """``run_suite`` of the tests with its table on ``stream`` (default stdout); (summary, records)."""
+def run_tests(method: str, tests, model, plant: str | dict, max_steps: int, arm=None, stream=None):
+    """``run_suite`` of the tests with its table on ``stream`` (default stdout); (summary, records).
+    ``plant``: a plant mode, or ``_args.plant_kwargs`` of a command's options."""
     from tasks import closed_loop, results
 
     stream = stream or sys.stdout
+    plant = plant if isinstance(plant, dict) else {"plant_mode": plant}
     try:
-        summary, records = closed_loop.run_suite(model, method, tests, plant_mode=plant, max_steps=max_steps, arm=arm)
+        summary, records = closed_loop.run_suite(model, method, tests, max_steps=max_steps, arm=arm, **plant)
     except (ValueError, TypeError) as e:
         raise UsageError(str(e)) from None
     stream.write(results.format_table([summary]) + "\n")

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tasks.cli._args import UsageError, add_arm_option, add_compaction_options, border, integer
+from tasks.cli._args import UsageError, add_arm_option, add_compaction_options, border, integer, plant_kwargs
 from tasks.cli._inputs import arm_for, load_model_for, postures_of, records_from_results, run_tests
 from tasks.cli.render import add_reach_options, picture_path
 from tasks.methods import METHODS, get_method
@@ -153,7 +153,7 @@ def cmd_figure7(args) -> int:
         tests = reaching.suite_tests(args.test_border)
         picks = np.unique(np.linspace(0, 25, args.per_goal).round().astype(int))
         chosen = [tests[_GOAL_NAMES.index(g) * 26 + int(k)] for g in args.goals for k in picks]
-        _, records = run_tests(args.method, chosen, load_model_for(args.model, args.method), args.plant,
+        _, records = run_tests(args.method, chosen, load_model_for(args.model, args.method), plant_kwargs(args),
                                args.max_steps)
     # panels in the order of --goals, whichever way the records came
     goals_xy = _suite_goals(args.test_border)

@@ -44,10 +44,13 @@ from tasks.cli._args import (
     UsageError,
     add_arm_option,
     add_compaction_options,
+    add_plant_options,
     border,
     degrees,
     fail,
     integer,
+    plant_kwargs,
+    plant_meta,
     run_command,
 )
 from tasks.cli._inputs import arm_for, arm_meta, arm_name, load_model_for
@@ -114,8 +117,7 @@ def build_parser() -> Parser:
                         "'posture' instead of the joint-limit avoidance")
     r.add_argument("--secondary", choices=("limits", "posture", "none"), default=None,
                    help="the null-space goal of pinv/oracle (default: limits; posture with --posture-goal)")
-    r.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
-    r.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
+    add_plant_options(r)
     r.add_argument("--rows", action="store_true", help="print one row per test")
     r.add_argument("--no-trajectories", action="store_true",
                    help="leave the joint and hand trajectories out of the results JSON (very large runs)")
@@ -131,7 +133,7 @@ def build_parser() -> Parser:
     c.add_argument("--methods", nargs="+", choices=tuple(METHODS), default=None,
                    help="methods to run (default: every method that applies to the arm)")
     c.add_argument("--test-border", type=border, default=0.3, metavar="B")
-    c.add_argument("--max-steps", type=integer("max-steps", 1), default=1000)
+    add_plant_options(c)
     c.add_argument("--out", required=True, metavar="RESULTS.json", help="summaries JSON to write")
 
     d = sub.add_parser("demo", help="train on defaults, run the 78 tests with transpose, pinv, oracle")
@@ -246,12 +248,12 @@ def cmd_reach(a) -> int:
     else:
         tests = reaching.suite_tests(a.test_border, arm_path)
         source = f"the {len(tests)} suite tests at test border {a.test_border:g}"
-    summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
+    summary, records = run_suite(model, a.method, tests, max_steps=a.max_steps, **plant_kwargs(a),
                                  stream=table, verbose=a.rows, trajectories=not a.no_trajectories,
                                  progress=not a.no_progress and len(tests) > PROGRESS_FROM,
                                  title=f"{a.method} on {source} of {arm_name(arm_path)} ({a.plant} plant)",
                                  arm=arm_path, locked_joints=a.lock_joint, controller_kwargs=controller_kwargs)
-    meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
+    meta = {"command": "reach", "model": a.model, "method": a.method, **plant_meta(a), "max_steps": a.max_steps,
             **arm_meta(arm_path), "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
             "trajectories": not a.no_trajectories,
@@ -297,7 +299,12 @@ def cmd_compare(a) -> int:
         raise UsageError(f"cannot load model: {e}") from None
     arm_path = arm_for(a, model)
     tests = reaching.suite_tests(a.test_border, arm_path)
-    spec = arm_physics(arm_path).spec
+    physics = arm_physics(arm_path)
+    spec = physics.spec
+    try:
+        physics.check_plant(a.plant)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     kind = model.MODEL_KIND if model is not None else None
     methods = a.methods or [m for m in METHODS if METHODS[m].model_kind in (None, kind)]
     if not a.methods and spec.n_joints != spec.hand_dims + 1:
@@ -310,13 +317,14 @@ def cmd_compare(a) -> int:
         if method.needs_model and method.model_kind != kind:
             raise UsageError(f"--methods {name}: {wrong_kind_message(a.model, kind, method.model_kind)}")
         summary, _ = run_suite(model if method.needs_model else None, name, tests, max_steps=a.max_steps,
-                               arm=arm_path)
+                               arm=arm_path, **plant_kwargs(a))
         summaries.append(summary)
     print(format_table(summaries, title=f"{len(tests)} suite tests of {spec.path.name} at test border "
-                                        f"{a.test_border:g}"
+                                        f"{a.test_border:g}, {a.plant} plant"
                                         + (f" (model: {model.n_iter} iterations, {model.n_macro} macro)" if model
                                            else "")))
-    write_json(out, {"command": "compare", "arm": spec.path.name, "model": a.model, "test_border": a.test_border,
+    write_json(out, {"command": "compare", "arm": spec.path.name, **plant_meta(a), "model": a.model,
+                     "test_border": a.test_border,
                      "model_iterations": model.n_iter if model else None, "summaries": summaries}, indent=1)
     print(f"results written to {out}")
     return 0

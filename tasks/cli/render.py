@@ -21,10 +21,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from tasks.cli._args import UsageError, add_arm_option
+from tasks.cli._args import UsageError, add_arm_option, add_plant_options, plant_kwargs, plant_meta
 from tasks.cli._inputs import arm_for, arm_meta, load_model_for, postures_of, records_from_results, run_tests
 from tasks.methods import METHODS, get_method
-from tasks.plant_modes import PLANT_MODES
 
 __all__ = ["COMMANDS", "add_reach_options", "add_render_parser", "run_render", "picture_path"]
 
@@ -41,8 +40,7 @@ def add_reach_options(p, model_required=False):
     p.add_argument("--method", default="transpose",
                    help=f"control method: {', '.join(METHODS)} (default transpose)")
     p.add_argument("--test-border", type=float, default=0.3, help="test border of the 78 suite tests (default 0.3)")
-    p.add_argument("--plant", choices=PLANT_MODES, default="kinematic", help="plant mode")
-    p.add_argument("--max-steps", type=int, default=1000, help="step budget per test (default 1000)")
+    add_plant_options(p)
     p.add_argument("--results", help="a results JSON of a suite run (tasks.results.save_results): render its "
                                      "trajectories instead of running the tests")
 
@@ -64,7 +62,9 @@ def add_render_parser(subparsers) -> None:
     p.add_argument("--out", default="renders/videos", help="output folder (created)")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--fps", type=float, default=None,
+                   help="video frame rate (default 30; the continuous plant's: its control rate up to 60, so the "
+                        "video plays in the simulation's real time)")
     p.add_argument("--stride", type=int, default=1, help="render every N-th step (the last is always shown)")
     p.add_argument("--hold", type=float, default=1.0, help="seconds the last frame is held (default 1)")
     p.add_argument("--gif", action="store_true", help="also write a small GIF per test (and of the montage)")
@@ -140,7 +140,7 @@ def _cmd_render(args) -> int:
     from tasks import render
 
     get_method(args.method)  # ValueError naming the valid methods
-    if args.stride < 1 or args.fps <= 0 or args.hold < 0 or args.gif_fps <= 0:
+    if args.stride < 1 or (args.fps is not None and args.fps <= 0) or args.hold < 0 or args.gif_fps <= 0:
         raise UsageError("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
     from xcsf._files import check_output_folder
 
@@ -157,15 +157,18 @@ def _cmd_render(args) -> int:
         model = load_model_for(args.model, args.method)
         arm = arm_for(args, model)
         tests = _select_tests(args, arm)
-        summary, records = run_tests(args.method, tests, model, args.plant, args.max_steps, arm=arm)
+        summary, records = run_tests(args.method, tests, model, plant_kwargs(args), args.max_steps, arm=arm)
         method = args.method
         from tasks import results
 
         out.mkdir(parents=True, exist_ok=True)
         results.save_results(out / "results.json", summary, records,
                              meta={"method": args.method, "model": args.model, "test_border": args.test_border,
-                                   "plant": args.plant, **arm_meta(arm)})
+                                   **plant_meta(args), **arm_meta(arm)})
     args.arm = arm
+    args.period_s = _control_period(records)
+    if args.fps is None:
+        args.fps = 30.0 if args.period_s is None else min(60.0, 1.0 / args.period_s)
     progress = not args.no_progress
     print(f"rendering {len(records)} test(s) at {args.width}x{args.height} with {renderer_name}", file=sys.stderr)
     written = []
@@ -178,13 +181,23 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _control_period(records) -> float | None:
+    """The continuous plant's control period of the records (their simulated time per step), None
+    for step-based records; UsageError for records of different periods."""
+    periods = {round(r["time_s"] / r["steps"], 12) for r in records if r.get("time_s") is not None and r["steps"]}
+    if len(periods) > 1:
+        raise UsageError(f"the records come from different control rates ({sorted(periods)} s per step)")
+    return periods.pop() if periods else None
+
+
 def _render_videos(args, records, method, out: Path, progress: bool):
     import numpy as np
     from PIL import Image
 
     from tasks import render
 
-    total = sum(render.trajectory_frame_count(len(postures_of(r)), args.stride, args.fps, args.hold) for r in records)
+    total = sum(render.trajectory_frame_count(len(postures_of(r)), args.stride, args.fps, args.hold, args.period_s)
+                for r in records)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -202,7 +215,8 @@ def _render_videos(args, records, method, out: Path, progress: bool):
                 def frames():
                     for k, f in enumerate(render.iter_trajectory_frames(
                             postures_of(rec), rec["goal"], idx, fps=args.fps, stride=args.stride,
-                            hold_s=args.hold, renderer=r, label=method, hand_path=rec.get("hand_path"))):
+                            hold_s=args.hold, renderer=r, label=method, hand_path=rec.get("hand_path"),
+                            period_s=args.period_s)):
                         if args.gif and k % gif_every == 0:
                             im = Image.fromarray(f)
                             scale = args.gif_width / im.width
@@ -239,7 +253,8 @@ def _render_montage(args, records, out: Path, progress: bool):
     gap = 2
     tile = min(args.height, (args.montage_width - gap * (cols + 1)) // cols)
     tile_w = tile_h = max(16, tile - tile % 2)
-    lengths = [render.trajectory_frame_count(len(postures_of(r)), args.stride, args.fps, args.hold) for r in records]
+    lengths = [render.trajectory_frame_count(len(postures_of(r)), args.stride, args.fps, args.hold, args.period_s)
+               for r in records]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -255,6 +270,7 @@ def _render_montage(args, records, out: Path, progress: bool):
 
         sources = [render.iter_trajectory_frames(postures_of(rec), rec["goal"], int(rec["index"]), fps=args.fps,
                                                  stride=args.stride, hold_s=args.hold, renderer=r,
+                                                 period_s=args.period_s,
                                                  caption=short(int(rec["index"])), hand_path=rec.get("hand_path"))
                    for rec in records]
 

@@ -14,6 +14,7 @@ MuJoCo is imported only inside the functions, once a GL context is open.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -344,33 +345,51 @@ def _trajectory(trajectory_deg, physics) -> np.ndarray:
     return t
 
 
-def _frame_steps(n_postures: int, stride: int) -> list[int]:
+def _frame_steps(n_postures: int, stride: int, period_s: float | None = None, fps: float = 30) -> list[int]:
+    """The trajectory rows the frames show: every ``stride``-th; or, for a trajectory sampled every
+    ``period_s`` seconds (the continuous plant's control period), the row at each frame's time when
+    played at ``fps`` in real time (one frame per period where ``fps`` is the control rate)."""
     stride = int(stride)
     if stride < 1:
         raise ValueError(f"stride must be >= 1, got {stride}")
+    if period_s is not None:
+        if not (period_s > 0 and fps > 0):
+            raise ValueError(f"period_s and fps must be positive, got {period_s!r} and {fps!r}")
+        duration = (n_postures - 1) * period_s
+        frames = int(math.floor(duration * fps + 1e-9)) + 1
+        steps = [min(n_postures - 1, int(round(j / fps / period_s))) for j in range(frames)]  # repeats above the rate
+        if steps[-1] != n_postures - 1:
+            steps.append(n_postures - 1)
+        return steps
     steps = list(range(0, n_postures, stride))
     if steps[-1] != n_postures - 1:
         steps.append(n_postures - 1)  # always show where it ended
     return steps
 
 
-def trajectory_frame_count(n_postures: int, stride: int = 1, fps: float = 30, hold_s: float = 0.5) -> int:
+def trajectory_frame_count(n_postures: int, stride: int = 1, fps: float = 30, hold_s: float = 0.5,
+                           period_s: float | None = None) -> int:
     """Frames ``render_trajectory`` makes for a trajectory of ``n_postures`` rows (steps + 1)."""
-    return len(_frame_steps(int(n_postures), stride)) + int(round(hold_s * fps))
+    return len(_frame_steps(int(n_postures), stride, period_s, fps)) + int(round(hold_s * fps))
 
 
-def default_caption(test_index, step, n_steps, distance, radius=SUCCESS_RADIUS, label=None) -> str:
+def default_caption(test_index, step, n_steps, distance, radius=SUCCESS_RADIUS, label=None,
+                    period_s: float | None = None) -> str:
+    """Test, method, step (or, in the continuous plant, the clock: simulated seconds), distance."""
     head = f"test {test_index}" if test_index is not None else "reach"
     if label:
         head += f"  {label}"
     state = "  reached" if distance <= radius else ""
-    return f"{head}\nstep {step:>3} / {n_steps}\ndistance {distance:6.3f}{state}"
+    clock = (f"step {step:>3} / {n_steps}" if period_s is None
+             else f"t {step * period_s:5.2f} s / {n_steps * period_s:.2f} s")
+    return f"{head}\n{clock}\ndistance {distance:6.3f}{state}"
 
 
 def iter_trajectory_frames(trajectory_deg, goal, test_index=None, fps: float = 30, stride: int = 1,
                            hold_s: float = 0.5, renderer: Renderer | None = None, width: int = 640,
                            height: int = 480, caption=True, label: str | None = None, hand_path=None,
-                           arm=None, camera=AUTO_CAMERA, success_radius: float | None = None):
+                           arm=None, camera=AUTO_CAMERA, success_radius: float | None = None,
+                           period_s: float | None = None):
     """Yields the frames of one test (see ``render_trajectory``) one at a time (constant memory). The
     inputs are checked against the arm at the call (ValueError naming what is wrong), before a frame is
     rendered; a renderer made here is opened first (no EGL: RenderUnavailable) and closed at the end."""
@@ -381,11 +400,12 @@ def iter_trajectory_frames(trajectory_deg, goal, test_index=None, fps: float = 3
     try:
         checked = _checked_trajectory(r.physics, trajectory_deg, goal, hand_path, stride)
         radius = r.success_radius if success_radius is None else _radius(success_radius)
+        _frame_steps(len(checked[0]), stride, period_s, fps)
     except BaseException:
         if own:
             r.close()
         raise
-    return _trajectory_frames(r, own, *checked, radius, test_index, fps, stride, hold_s, caption, label)
+    return _trajectory_frames(r, own, *checked, radius, test_index, fps, stride, hold_s, caption, label, period_s)
 
 
 def _checked_trajectory(physics, trajectory_deg, goal, hand_path, stride):
@@ -405,14 +425,15 @@ def _checked_trajectory(physics, trajectory_deg, goal, hand_path, stride):
     return traj, goal, hand_path
 
 
-def _trajectory_frames(r, own, traj, goal, hand_path, radius, test_index, fps, stride, hold_s, caption, label):
+def _trajectory_frames(r, own, traj, goal, hand_path, radius, test_index, fps, stride, hold_s, caption, label,
+                       period_s=None):
     try:
         dist = np.linalg.norm(hand_path - goal, axis=1)
         n_steps = len(traj) - 1
         img = None
-        for k in _frame_steps(len(traj), stride):
+        for k in _frame_steps(len(traj), stride, period_s, fps):
             if caption is True:
-                text = default_caption(test_index, k, n_steps, dist[k], radius=radius, label=label)
+                text = default_caption(test_index, k, n_steps, dist[k], radius=radius, label=label, period_s=period_s)
             elif callable(caption):
                 text = caption(k, n_steps, float(dist[k]))
             else:
@@ -430,20 +451,22 @@ def render_trajectory(trajectory_deg, goal, test_index=None, fps: float = 30, st
                       progress: bool = False, hold_s: float = 0.5, renderer: Renderer | None = None,
                       width: int = 640, height: int = 480, caption=True, label: str | None = None,
                       hand_path=None, arm=None, camera=AUTO_CAMERA,
-                      success_radius: float | None = None) -> list[np.ndarray]:
+                      success_radius: float | None = None, period_s: float | None = None) -> list[np.ndarray]:
     """Frames of one reaching test: the arm at every ``stride``-th posture of ``trajectory_deg`` (T, n)
     (degrees; the last posture always included), the goal (d,), the hand's path so far (``hand_path``
     (T, d), by default MuJoCo's hand for each posture) and a caption (test number, step, distance to the
     goal, "reached" within ``success_radius``; ``caption``: True for that, a string, a function
     (step, n_steps, distance) -> str, or False), then the last frame repeated for ``hold_s`` seconds
     at ``fps``. ``renderer``: reuse one (its arm, camera and size then win over ``arm``, ``camera``,
-    ``width``/``height``); else one is made for ``arm`` (see ``Renderer``) and closed at the end."""
+    ``width``/``height``); else one is made for ``arm`` (see ``Renderer``) and closed at the end.
+    ``period_s``: the trajectory is the continuous plant's, one row per control period of that many
+    seconds: the video plays it in real time at ``fps`` (``stride`` unused) with a clock in the caption."""
     it = iter_trajectory_frames(trajectory_deg, goal, test_index, fps, stride, hold_s, renderer, width, height,
-                                caption, label, hand_path, arm, camera, success_radius)
+                                caption, label, hand_path, arm, camera, success_radius, period_s)
     if progress:
         from tqdm.auto import tqdm
 
-        total = trajectory_frame_count(len(np.asarray(trajectory_deg)), stride, fps, hold_s)
+        total = trajectory_frame_count(len(np.asarray(trajectory_deg)), stride, fps, hold_s, period_s)
         it = tqdm(it, total=total, desc=f"test {test_index}" if test_index is not None else "frames",
                   unit="frame", leave=False)
     return [f.copy() for f in it]  # the hold frames share one array

@@ -466,3 +466,42 @@ def test_limit_gradient_points_away_from_the_nearer_limit():
     low = RANGES[:, 0] + 0.1 * np.ptp(RANGES, axis=1)
     assert np.all(ctl.limit_gradient(high) < 0) and np.all(ctl.limit_gradient(low) > 0)
     np.testing.assert_allclose(ctl.limit_gradient(high), -(0.8 ** 3) * np.ones(3))
+
+
+# ---- the approach near a goal -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", CONTROL_METHODS)
+def test_approach_takes_a_fraction_of_the_way_near_the_goal_and_full_steps_far_from_it(name):
+    """approach=a: a * the raw command where that is under a full step (so pinv on an exact map moves
+    the predicted hand a of the way to the goal), a full step of 1.8 degrees otherwise; batched the
+    same as one call per episode, bit for bit."""
+    q = POSTURES[1]
+    J, num, fit = match_set(q, m=1)
+    near, far = fk(q) + np.array([0.005, -0.01]), GOALS[0]
+    sizes = []
+    for goal in (near, far):  # fresh controllers each time: the zero-joint method's turn advances per call
+        raw = make_controller(name).raw_command(J, num, fit, q, fk(q), goal)
+        u = make_controller(name, approach=0.25)(J, num, fit, q, fk(q), goal)
+        sizes.append(0.25 * np.linalg.norm(raw))
+        if sizes[-1] < 1.8:
+            np.testing.assert_allclose(u, 0.25 * raw, rtol=1e-12)
+            if name in ("pinv", "oracle"):  # an exact map: a quarter of the way, to first order (damped)
+                np.testing.assert_allclose(jac(q) @ np.radians(u), 0.25 * (goal - fk(q)), rtol=1e-2)
+        else:
+            assert np.array_equal(u, make_controller(name)(J, num, fit, q, fk(q), goal))
+    assert sizes[0] < 1.8 < sizes[1]  # both cases were met
+    batch = make_controller(name, approach=0.25)
+    u, _ = batch.commands(np.concatenate([J, J]), np.r_[num, num], np.r_[fit, fit], np.array([0, 1, 2]),
+                          np.array([q, q]), np.array([fk(q), fk(q)]), np.array([near, far]))
+    for a, goal in enumerate((near, far)):
+        one = make_controller(name, approach=0.25)
+        if name == "zero":
+            one.turn = a and 0  # one batch advances the turn once: both episodes hold joint 0
+        assert np.array_equal(u[a], one(J, num, fit, q, fk(q), goal))
+
+
+def test_approach_must_be_a_fraction():
+    for bad in (0, -0.1, 1.5, float("nan"), "0.5"):
+        with pytest.raises(ValueError, match="approach must be None or a number in"):
+            make_controller("pinv", approach=bad)

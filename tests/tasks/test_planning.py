@@ -92,3 +92,12 @@ def test_an_adapted_model_with_a_narrowed_range_plans_in_its_own_frame(learned_m
     q = learned_model.posture_conditions().postures_deg
     own = np.asarray(adapted.arm_record["ranges_deg"])  # the changed body's, as its file gives them
     assert len(graph.postures) == np.sum(np.all((q >= own[:, 0]) & (q <= own[:, 1]), axis=1))
+
+
+def test_the_planning_methods_take_exactly_the_planners_and_the_controllers_options():
+    """tasks.methods writes the planners' option names out (importing tasks.planning there would import
+    MuJoCo before a command line is parsed); they must be the ones the factories take."""
+    from tasks.planning import PLANNED_OPTIONS, PLANNER_OPTIONS
+
+    for name in ("plan", "plan-oracle"):
+        assert sorted(get_method(name).options) == sorted(PLANNED_OPTIONS + PLANNER_OPTIONS)
