@@ -130,7 +130,8 @@ class ArmSpec:
     joint_ranges: tuple = ()
     #: The file's other joints, not part of the arm (held at their reference positions).
     held_joints: tuple[str, ...] = ()
-    #: Per arm joint, the file's actuator on it: ('position' | 'motor' | 'other', name), or None.
+    #: Per arm joint, the file's actuator on it: ('position' | 'motor' | 'other', name, index in the
+    #: file's actuators), or None; an actuator without a name is called ``actuator<index>``.
     actuators: tuple = field(default=())
 
     @property
@@ -443,17 +444,17 @@ def _damping(model: mujoco.MjModel, path: Path) -> float | None:
 
 
 def _actuator_of(model: mujoco.MjModel, joint: int) -> tuple | None:
-    """('position' | 'motor' | 'other', name) of the file's actuator on ``joint`` (the first), or None."""
+    """('position' | 'motor' | 'other', name, index) of the file's actuator on ``joint`` (the first), or None."""
     for a in range(model.nu):
         if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and int(model.actuator_trnid[a, 0]) == joint:
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}"
             gain, bias = model.actuator_gaintype[a], model.actuator_biastype[a]
             fixed = gain == mujoco.mjtGain.mjGAIN_FIXED
             if fixed and bias == mujoco.mjtBias.mjBIAS_AFFINE and model.actuator_biasprm[a, 1] < 0:
-                return ("position", name)
+                return ("position", name, a)
             if fixed and bias == mujoco.mjtBias.mjBIAS_NONE and model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE:
-                return ("motor", name)
-            return ("other", name)
+                return ("motor", name, a)
+            return ("other", name, a)
     return None
 
 

@@ -76,7 +76,11 @@ class Drive:
     def of(model: mujoco.MjModel, spec, qadr: np.ndarray, dofadr: np.ndarray) -> "Drive":
         """The drive of an arm (its ``ArmSpec``'s actuators, ``drive_class``)."""
         cls = drive_class(spec)
-        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a[1]) for a in spec.actuators])
+        ids = np.array([a[2] for a in spec.actuators])  # by index: RL suites' actuators often have no name
+        joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.joint_names]
+        if np.any(model.actuator_trnid[ids, 0] != joints):  # the loaded model's actuators are the file's
+            raise DriveError(f"{spec.path.name}: the loaded model's actuators {ids.tolist()} do not drive the arm's "
+                             f"joints {list(spec.joint_names)}")
         return cls(model, ids, qadr, dofadr) if cls is MotorDrive else cls(ids, qadr, dofadr, model)
 
     def hold(self, data, q_rad: np.ndarray) -> None:

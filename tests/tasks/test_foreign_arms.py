@@ -220,3 +220,20 @@ def test_log_messages_and_python_warnings_print_in_the_commands_format(capsys):
             root.removeHandler(handler)
         for handler in before:
             root.addHandler(handler)
+
+
+def test_motors_without_names_drive_their_joints(tmp_path):
+    """RL suites' actuators often have no name (Gymnasium's reacher): the drive finds them by index,
+    not by the display name ``actuator<index>`` (which no actuator has: every command went to the
+    file's last actuator, and the arm never moved)."""
+    import re
+
+    from tasks.physics import Plant
+
+    path = _file(tmp_path, re.sub(r' name="[a-z0-9]+" gear', " gear", FINGERS), "unnamed.xml")
+    spec = ArmSpec.from_mjcf(path)
+    assert [a[1] for a in spec.actuators] == ["actuator0", "actuator1", "actuator2"]
+    plant = Plant("dynamic", load_physics(spec))
+    plant.reset([0.0, 60.0, 0.0])
+    posture, _ = plant.step([1.0, -1.0, 0.5])
+    np.testing.assert_allclose(posture, [1.0, 59.0, 0.5], atol=0.01)
