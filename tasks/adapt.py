@@ -147,12 +147,14 @@ def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTes
                   learn_every: int = 1, every: int = 0, at: str = "midpoint", rescale: bool = True,
                   on_step: Callable[[ArmForwardModel, int], None] | None = None,
                   radius: float | None = None, max_steps: int = DEFAULT_MAX_STEPS,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, plant: dict | None = None) -> dict:
     """The arm (``arm``: the changed body's MJCF) runs ``tests`` over and over, ``method`` steering
     with ``model``, which learns from every movement (module docstring), until ``n_steps``
     movements are made. ``rng`` draws the order of the tests (a new shuffle per pass) and the motor
-    noise. Returns the acting record: ``episodes`` (outcome, movements at its end, path efficiency)
-    and ``online_errors`` (per movement, the error of the prediction before learning it)."""
+    noise. ``plant``: ``plant_mode``, ``control_rate``, ``time_limit_s`` as ``run_suite`` takes them
+    (default the kinematic plant; in the continuous one a movement is a control period's). Returns
+    the acting record: ``episodes`` (outcome, movements at its end, path efficiency) and
+    ``online_errors`` (per movement, the error of the prediction before learning it)."""
     n_steps = int(n_steps)
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
@@ -164,7 +166,15 @@ def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTes
         raise ValueError(f"method {method!r} steers on the true Jacobian: there is no model to learn")
     physics = load_physics(arm) if not isinstance(arm, ArmPhysics) else arm
     closed_loop.check_model_arm(model, physics)
-    controller = Babbling(closed_loop.build_controller(m, closed_loop.arm_context(physics), model), noise_deg, rng)
+    plant = dict(plant or {})
+    mode = plant.pop("plant_mode", "kinematic")
+    options = {}
+    if mode == "continuous":
+        physics.check_plant(mode)
+        physics.set_control_rate(plant.get("control_rate", physics.control_rate_hz))
+        options = closed_loop.continuous_options(m, physics.control_period)
+    controller = Babbling(closed_loop.build_controller(m, closed_loop.arm_context(physics), model, options),
+                          noise_deg, rng)
     learner = MovementLearner(model, n_steps, learn_every, every, on_step, at, rescale)
     source = _Unfitted(model)
     episodes = []
@@ -176,7 +186,8 @@ def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTes
         while learner.steps < n_steps:
             at_pass = learner.steps
             for i in rng.permutation(len(tests)):
-                env = reaching.environment(tests[i], physics=physics, success_radius=radius, max_steps=max_steps)
+                env = reaching.environment(tests[i], physics=physics, success_radius=radius, max_steps=max_steps,
+                                           plant_mode=mode, **plant)
                 before = learner.steps
                 try:
                     record = closed_loop.run_episode(env, source, controller, observe=learner.observe)
@@ -204,15 +215,15 @@ def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTes
 
 
 def evaluate(model: ArmForwardModel, tests: Sequence[ReachTest], arm: ArmLike, method: str = "pinv",
-             radius: float | None = None, max_steps: int = DEFAULT_MAX_STEPS) -> dict:
+             radius: float | None = None, max_steps: int = DEFAULT_MAX_STEPS, plant: dict | None = None) -> dict:
     """The tests on a frozen copy of ``model`` (learning goes on in the original): success rate,
-    mean path efficiency of the successful tests, outcomes."""
+    mean path efficiency of the successful tests, outcomes; in ``plant`` (``act_and_learn``'s)."""
     if not is_fitted(model):  # nothing learned yet: no test can start
         return {"success_rate": 0.0, "n_success": 0, "n_tests": len(tests), "path_efficiency": None,
                 "outcomes": {**{o: 0 for o in reaching.OUTCOMES}, "no_model": len(tests)}}
     frozen = copy.deepcopy(model)
     summary, _ = closed_loop.run_suite(frozen, method, tests, arm=arm, radius=radius, max_steps=max_steps,
-                                       trajectories=False)
+                                       trajectories=False, **(plant or {}))
     return {"success_rate": summary["success_rate"], "n_success": summary["n_success"],
             "n_tests": summary["n_tests"], "path_efficiency": summary["mean_path_efficiency"],
             "outcomes": summary["outcomes"]}

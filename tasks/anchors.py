@@ -33,13 +33,9 @@ import qpsolvers
 from control.inverse import Controller
 from tasks import paper_arm
 from tasks.physics import ArmPhysics
-from tasks.postures import finite_vector
+from tasks.postures import finite_vector, measured_postures
 
-__all__ = ["MinkInverse", "POSTURE_SLACK_DEG"]
-
-#: Postures this far (degrees) outside a joint range are put on the limit, farther ones refused: a
-#: dynamic plant pressed against a limit may settle a hair beyond it.
-POSTURE_SLACK_DEG = 1.0
+__all__ = ["MinkInverse"]
 #: The paper's arm's damping: the oracle's, 0.01 hand units per radian, squared (mink's ``damping``
 #: is added to J^T J, the oracle's squared one to J J^T).
 _PAPER_DAMPING = 1e-4
@@ -142,14 +138,8 @@ class MinkInverse(Controller):
         return _lifted(self.spec, change)
 
     def _posture(self, posture_deg) -> np.ndarray:
-        ranges = self.spec.ranges_deg
-        p = finite_vector(posture_deg, len(ranges), "posture_deg")
-        outside = (p < ranges[:, 0] - POSTURE_SLACK_DEG) | (p > ranges[:, 1] + POSTURE_SLACK_DEG)
-        if outside.any():
-            j = int(np.flatnonzero(outside)[0])
-            raise ValueError(f"posture_deg: {self.spec.joint_names[j]} angle {p[j]:g} degrees is outside its range "
-                             f"[{ranges[j, 0]:g}, {ranges[j, 1]:g}]")
-        return np.clip(p, ranges[:, 0], ranges[:, 1])
+        ranges = self.spec.ranges_deg  # a simulated plant may stand a hair beyond a limit
+        return measured_postures(finite_vector(posture_deg, len(ranges), "posture_deg"), ranges, self.spec.joint_names)
 
     def raw_command(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         """mink's joint change in degrees toward ``goal`` from ``posture_deg`` (before rescaling), or

@@ -26,6 +26,7 @@ from tasks.learned.inverse import ArmInverseModel
 from tasks.learned.record import wrong_kind_message
 from tasks.methods import needs_model_message
 from tasks.physics import ArmPhysics
+from tasks.postures import measured_postures
 
 __all__ = ["Feed", "ForwardFeed", "InverseFeed", "TrueFeed", "feed_for"]
 
@@ -54,6 +55,12 @@ def _stacked(parts: list[Maps]) -> tuple:
             np.concatenate([p[2] for p in parts]), offsets)
 
 
+def _measured(model: ArmModel, postures_deg) -> np.ndarray:
+    """The plant's measured postures on the model's ranges (a simulated arm may stand a hair beyond a
+    limit, ``tasks.postures.PLANT_SLACK_DEG``)."""
+    return measured_postures(postures_deg, np.asarray(model.arm_record["ranges_deg"], dtype=float), model.joint_names)
+
+
 class ForwardFeed:
     """A learned forward model's match set: Jacobians per radian (``ArmForwardModel``)."""
 
@@ -61,10 +68,10 @@ class ForwardFeed:
         self.model = model
 
     def at(self, posture_deg, hand, goal) -> Maps:
-        return self.model.jacobians(posture_deg)
+        return self.model.jacobians(_measured(self.model, posture_deg))
 
     def batch(self, postures_deg, hands, goals) -> tuple:
-        return self.model.jacobians_batch(postures_deg)
+        return self.model.jacobians_batch(_measured(self.model, postures_deg))
 
 
 class InverseFeed:
@@ -74,7 +81,8 @@ class InverseFeed:
         self.model = model
 
     def at(self, posture_deg, hand, goal) -> Maps:
-        return self.model.inverse_maps(posture_deg, np.asarray(goal, dtype=float) - np.asarray(hand, dtype=float))
+        return self.model.inverse_maps(_measured(self.model, posture_deg),
+                                       np.asarray(goal, dtype=float) - np.asarray(hand, dtype=float))
 
     def batch(self, postures_deg, hands, goals) -> tuple:
         return _stacked([self.at(p, h, g) for p, h, g in zip(postures_deg, hands, goals)])

@@ -8,11 +8,14 @@ import math
 
 import numpy as np
 
-__all__ = ["RANGE_SLACK_DEG", "shrink_ranges", "normalise_posture", "denormalise_posture", "validate_posture",
-           "finite_vector"]
+__all__ = ["RANGE_SLACK_DEG", "PLANT_SLACK_DEG", "shrink_ranges", "normalise_posture", "denormalise_posture",
+           "validate_posture", "measured_postures", "finite_vector"]
 
 #: Positions may sit this far outside a joint range (floating-point round trips) and still count as inside.
 RANGE_SLACK_DEG = 1e-9
+#: A simulated arm's measured posture may stand this far past a joint limit (MuJoCo's limits are
+#: soft: an arm pressed against one, or moving into it, goes a hair beyond) and counts as at the limit.
+PLANT_SLACK_DEG = 1.0
 
 
 def shrink_ranges(border: float, ranges) -> np.ndarray:
@@ -59,6 +62,20 @@ def validate_posture(posture_deg, ranges, name: str = "posture", joint_names=Non
             raise ValueError(f"{name}: {joint} angle is {value}, not a finite number")
         if not lo - RANGE_SLACK_DEG <= value <= hi + RANGE_SLACK_DEG:
             raise ValueError(f"{name}: {joint} angle {value:g} degrees is outside its range [{lo:g}, {hi:g}]")
+    return np.clip(p, r[:, 0], r[:, 1])
+
+
+def measured_postures(postures_deg, ranges, joint_names, name: str = "posture_deg") -> np.ndarray:
+    """Postures (n,) or (k, n) a simulated plant measured, put on the ranges where they stand at most
+    ``PLANT_SLACK_DEG`` beyond a limit; ValueError naming the joint of one farther out."""
+    p = np.asarray(postures_deg, dtype=float)
+    r = np.asarray(ranges, dtype=float)
+    outside = (p < r[:, 0] - PLANT_SLACK_DEG) | (p > r[:, 1] + PLANT_SLACK_DEG)
+    if outside.any():
+        at = np.argwhere(outside)[0]
+        j = int(at[-1])
+        raise ValueError(f"{name}: {joint_names[j]} angle {p[tuple(at)]:g} degrees is outside its range "
+                         f"[{r[j, 0]:g}, {r[j, 1]:g}]")
     return np.clip(p, r[:, 0], r[:, 1])
 
 

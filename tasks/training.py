@@ -29,7 +29,7 @@ from tasks.learned.forward import ArmForwardModel
 from tasks.learned.inverse import INVERSE_EPS0, ArmInverseModel, hand_scale_of
 from tasks.learned.record import CONTEXT_RANGES_KEY, PAPER_ARM, record_arm
 from tasks.physics import ArmLike, Plant, arm_physics, load_physics, utility_physics
-from tasks.plant_modes import PLANT_MODES
+from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.postures import denormalise_posture
 from xcsf import XCSF, ModelFileError
 from xcsf._files import jsonable
@@ -76,6 +76,9 @@ def _plant(plant_mode, model: ArmModel | None = None):
         return None if spec is None else Plant("kinematic", physics=utility_physics(spec))
     physics = load_physics() if spec is None else load_physics(spec)
     physics.check_plant(plant_mode)
+    if plant_mode == "continuous":  # babbling in time at the model's control rate (tasks.babbling)
+        rate = (model.info if model is not None else {}).get("control_rate", DEFAULT_CONTROL_RATE_HZ)
+        return Plant("continuous", physics=physics, control_rate=rate)
     return Plant("dynamic", physics=physics)
 
 
@@ -189,13 +192,14 @@ def sample_rng(seed: int) -> np.random.Generator:
 def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0: float | None = None,
                    compaction_iteration: int | None = None, plant_mode: str = "kinematic",
                    arm: ArmLike = None, inverse: bool = False, inverse_context: str = "posture",
-                   **xcsf_kwargs) -> ArmModel:
+                   control_rate: float | None = None, **xcsf_kwargs) -> ArmModel:
     """An untrained forward model of ``arm`` (an MJCF path; None: the paper's arm): XCSF seeded with
     ``default_rng([seed, 1])``, ``eps0`` by default the arm's (``PAPER_EPS0`` scaled), ``info``
     filled in. ``inverse=True``: the direct inverse model (``tasks.inverse_model``) instead, eps0 by
     default ``INVERSE_EPS0`` (in its target units, joint change / 0.18 degrees, on every arm), its
     condition on ``inverse_context`` ('posture', or 'posture+direction': also the hand change's
-    direction, ``tasks.inverse_model.CONTEXTS``)."""
+    direction, ``tasks.inverse_model.CONTEXTS``). ``control_rate``: the continuous plant's babbling
+    rate (Hz, default 50; its samples are hand changes per control period), kept in ``info``."""
     seed = int(seed)
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
@@ -211,6 +215,10 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
                random_state=np.random.default_rng([seed, 1]), **xcsf_kwargs)
     info = {"seed": seed, "train_border": float(train_border), "plant_mode": plant_mode, "n_max": n_max,
             "eps0": eps0, "compaction_iteration": compaction_iteration, **xcsf_kwargs}
+    if plant_mode == "continuous":
+        info["control_rate"] = float(DEFAULT_CONTROL_RATE_HZ if control_rate is None else control_rate)
+    elif control_rate is not None:
+        raise ValueError(f"control_rate is the continuous plant's; plant_mode is {plant_mode!r}")
     record = PAPER_ARM if paper_arm.is_paper_arm(physics.spec) else record_arm(physics)
     if inverse:
         return ArmInverseModel(est, JOINT_SCALE_DEG, {**info, "inverse": True, "inverse_context": inverse_context},
@@ -227,7 +235,8 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
                     chunk: int = DEFAULT_CHUNK, checkpoint: str | os.PathLike | None = None,
                     checkpoint_every: int = 10_000, resume: bool = False,
                     on_resume: Callable[[int], None] | None = None, inverse: bool = False,
-                    inverse_context: str = "posture", **xcsf_kwargs) -> ArmModel:
+                    inverse_context: str = "posture", control_rate: float | None = None,
+                    **xcsf_kwargs) -> ArmModel:
     """Trains a forward model from scratch for ``n_iter`` iterations (one fresh sample each).
 
     ``seed`` seeds both the sample stream (``sample_rng``: ``default_rng([seed, 0])``) and XCSF
@@ -259,7 +268,7 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
         if not directory.is_dir():
             raise FileNotFoundError(f"cannot write checkpoints: folder {directory} does not exist")
     model = make_arm_model(seed, train_border, n_max, eps0, compaction_iteration, plant_mode, arm, inverse,
-                           inverse_context, **xcsf_kwargs)
+                           inverse_context, control_rate, **xcsf_kwargs)
     rng = sample_rng(seed)
     config = {"n_iter": n_iter, "seed": seed, "train_border": train_border, "n_max": n_max,
               "eps0": model.info["eps0"], "compaction_iteration": compaction_iteration,
@@ -268,6 +277,8 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
               "xcsf_kwargs": xcsf_kwargs}
     if model.arm_record != PAPER_ARM:  # (so that checkpoints of the paper's arm keep their config)
         config["arm"] = model.arm_record
+    if plant_mode == "continuous":
+        config["control_rate"] = model.info["control_rate"]
     if inverse:  # (so that forward models' checkpoints keep theirs)
         config["inverse"] = True
         config["inverse_context"] = inverse_context

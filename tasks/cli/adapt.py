@@ -8,7 +8,7 @@ import shlex
 import sys
 
 from control.methods import METHODS
-from tasks.cli._args import add_arm_option, border, integer
+from tasks.cli._args import add_arm_option, add_plant_options, border, integer, plant_kwargs
 from tasks.cli._inputs import arm_for
 from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 
@@ -64,6 +64,7 @@ def add_adapt_parser(sub) -> None:
     p.add_argument("--act-on", choices=ACT_ON, default="suite",
                    help="what the arm runs while it learns: the suite (default) or 200 random tests of the "
                         "changed body (the suite is then evaluated on tests never practised)")
+    add_plant_options(p, max_steps=False)
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for adapt.json, adapt.png, the arm, models")
 
@@ -79,7 +80,7 @@ def cmd_adapt(a) -> int:
                               base_iterations=a.base_iterations, steps=a.steps, eval_every=a.eval_every,
                               method=a.method, noise_deg=a.noise, learn_every=a.learn_every, ga=a.ga,
                               test_border=a.test_border, conditions=a.conditions, act_on=a.act_on,
-                              progress=not a.no_progress,
+                              progress=not a.no_progress, plant=plant_kwargs(a),
                               command="xcsf-arm " + " ".join(shlex.quote(x) for x in sys.argv[1:]))
     sys.stdout.write(format_adapt(result) + "\n")
     return 0

@@ -51,6 +51,7 @@ from tasks.cli._args import (
     integer,
     plant_kwargs,
     plant_meta,
+    positive,
     run_command,
 )
 from tasks.cli._inputs import arm_for, arm_meta, arm_name, load_model_for
@@ -86,7 +87,11 @@ def build_parser() -> Parser:
     t.add_argument("--eps0", type=float, default=None, metavar="E",
                    help="XCSF's error threshold (default: the paper's 1e-4 scaled to the arm's reach)")
     add_compaction_options(t)
-    t.add_argument("--plant", choices=PLANT_MODES, default="kinematic")
+    t.add_argument("--plant", choices=PLANT_MODES, default="kinematic",
+                   help="where the samples come from: kinematic (the paper's), dynamic, or continuous (babbling in "
+                        "time: the hand change over a control period per command, tasks.babbling)")
+    t.add_argument("--control-rate", type=positive("control-rate"), default=None, metavar="HZ",
+                   help="the continuous plant's control rate (default 50; needs --plant continuous)")
     t.add_argument("--inverse", action="store_true",
                    help="learn the direct inverse model (joint change from hand change; for --method "
                         "inverse-xcsf) from the same babbling, eps0 by default 0.15 of the 0.18-degree joint scale")
@@ -202,13 +207,15 @@ def cmd_train(a) -> int:
 
     arm = arm_for(a)
     arm_physics(arm).check_plant(a.plant)  # before any work
+    if a.control_rate is not None and a.plant != "continuous":
+        raise UsageError("--control-rate is the continuous plant's: give --plant continuous")
     t0 = time.perf_counter()
     model = train_arm_model(a.iterations, a.seed, train_border=a.train_border, n_max=a.n_max, eps0=a.eps0,
                             compaction_iteration=a.compaction_iteration, plant_mode=a.plant, arm=arm,
                             progress=not a.no_progress,
                             checkpoint=ckpt, checkpoint_every=a.checkpoint_every or 10_000, resume=ckpt is not None,
                             on_resume=on_resume, inverse=a.inverse, inverse_context=a.inverse_context or "posture",
-                            **_compaction_kwargs(a))
+                            control_rate=a.control_rate, **_compaction_kwargs(a))
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
     model.save(out)

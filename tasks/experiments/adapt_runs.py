@@ -62,8 +62,8 @@ def changed_suite(base_arm: ArmLike, changed: ArmLike, test_border: float) -> li
                                  arm=changed)
 
 
-def _point(model, tests, changed, method, radius, seed, steps, t0) -> dict:
-    e = adapt.evaluate(model, tests, changed, method, radius)
+def _point(model, tests, changed, method, radius, seed, steps, t0, plant=None) -> dict:
+    e = adapt.evaluate(model, tests, changed, method, radius, plant=plant)
     error = (training.prediction_error(model, ERROR_SAMPLES, np.random.default_rng([seed, 3]))
              if adapt.is_fitted(model) else None)
     return {"steps": int(steps), "success_rate": e["success_rate"], "path_efficiency": e["path_efficiency"],
@@ -96,8 +96,9 @@ def practice_tests(act_on: str, tests, changed, test_border: float, seed: int) -
 def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps: int, eval_every: int,
                method: str, noise_deg: float, learn_every: int, ga: bool, radius: float,
                conditions: Sequence[str], out: Path, progress: bool = False, act_on: str = "suite",
-               test_border: float = reaching.DEFAULT_TEST_BORDER) -> dict:
-    """One seed's curves (``{condition: [point, ...]}``, a point per evaluation) on the changed body."""
+               test_border: float = reaching.DEFAULT_TEST_BORDER, plant: dict | None = None) -> dict:
+    """One seed's curves (``{condition: [point, ...]}``, a point per evaluation) on the changed body,
+    acting and evaluated in ``plant`` (``tasks.adapt.act_and_learn``'s; default kinematic)."""
     physics = load_physics(changed)
     practice = practice_tests(act_on, tests, changed, test_border, seed)
     curves: dict[str, list] = {}
@@ -109,7 +110,7 @@ def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps:
         curve: list = []
 
         def record(model, k, *_):
-            curve.append(_point(model, tests, changed, method, radius, seed, k, t0))
+            curve.append(_point(model, tests, changed, method, radius, seed, k, t0, plant))
 
         if condition in ("learning", "frozen"):
             model = base.for_changed_body(physics, note)
@@ -121,7 +122,7 @@ def adapt_seed(seed: int, changed: Path, tests, base: ArmForwardModel, *, steps:
                 set_learning_params(model.xcsf, theta_ga=GA_OFF)
             adapt.act_and_learn(model, physics, practice, steps, np.random.default_rng([seed, 2]), method=method,
                                 noise_deg=noise_deg, learn_every=learn_every, every=eval_every, on_step=record,
-                                radius=radius, progress=progress)
+                                radius=radius, progress=progress, plant=plant)
             if condition == "learning":
                 model.save(out / f"adapted_seed{seed}.npz")
         elif condition == "scratch_babbling":
@@ -175,7 +176,7 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
                      steps: int = 20_000, eval_every: int = 1000, method: str = "pinv", noise_deg: float = 0.5,
                      learn_every: int = 10, ga: bool = False, test_border: float = reaching.DEFAULT_TEST_BORDER,
                      conditions: Sequence[str] = CONDITIONS, act_on: str = "suite", progress: bool = False,
-                     command: str | None = None) -> dict:
+                     command: str | None = None, plant: dict | None = None) -> dict:
     """The whole experiment (module docstring) into ``out_dir``: the changed arm (``changed_arm.xml``),
     the base and adapted models, ``adapt.json`` (configuration, every seed's curves, the aggregate)
     and ``adapt.png``. Returns what ``adapt.json`` holds."""
@@ -211,6 +212,8 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
               "learn_every": int(learn_every), "ga_while_adapting": bool(ga), "test_border": float(test_border),
               "n_tests": len(tests), "success_radius": radius, "conditions": list(conditions), "act_on": act_on,
               "sample": "midpoint posture, joint change scaled to 0.18 degrees", "command": command}
+    if plant and plant.get("plant_mode", "kinematic") != "kinematic":
+        config["plant"] = dict(plant)
     runs = {}
     for seed in seeds:
         base = _base_model(int(seed), arm, int(base_iterations), base_model, out)
@@ -218,7 +221,7 @@ def adapt_experiment(changes: Sequence[str], out_dir, seeds: Sequence[int] = (0,
         runs[int(seed)] = adapt_seed(int(seed), changed, tests, base, steps=int(steps), eval_every=int(eval_every),
                                      method=method, noise_deg=noise_deg, learn_every=int(learn_every), ga=ga,
                                      radius=radius, conditions=conditions, out=out, progress=progress,
-                                     act_on=act_on, test_border=test_border)
+                                     act_on=act_on, test_border=test_border, plant=plant)
         result = {"config": config, "runs": {str(s): r for s, r in runs.items()}, "aggregate": aggregate(runs)}
         write_json(out / "adapt.json", result, indent=1)  # after every seed: a partial run is usable
     from tasks.plots.adapt import plot_adapt

@@ -10,13 +10,13 @@ import pytest
 
 from control.inverse import OracleInverse
 from tasks import paper_arm, reaching
-from tasks.anchors import POSTURE_SLACK_DEG, MinkInverse
+from tasks.anchors import MinkInverse
 from tasks.arm_spec import ArmSpec
 from tasks.arms import model_path
 from tasks.closed_loop import run_episode, run_suite
 from tasks.feeds import TrueFeed
 from tasks.physics import hand_positions, load_physics
-from tasks.postures import shrink_ranges
+from tasks.postures import PLANT_SLACK_DEG, shrink_ranges
 
 
 class Recorder:
@@ -275,6 +275,6 @@ def test_bad_calls_are_refused_and_a_posture_a_hair_outside_is_put_on_the_limit(
     posture = np.array([10.0, 150.0, 30.0])
     h = hand_positions(posture[None])[0]
     at_limit = paper_mink.raw_command(None, None, None, posture, h, h + [0.1, 0.0])
-    beyond = paper_mink.raw_command(None, None, None, posture + [0, POSTURE_SLACK_DEG / 2, 0], h, h + [0.1, 0.0])
+    beyond = paper_mink.raw_command(None, None, None, posture + [0, PLANT_SLACK_DEG / 2, 0], h, h + [0.1, 0.0])
     np.testing.assert_array_equal(at_limit, beyond)
     assert not paper_mink(None, None, None, posture, h, h).any()  # at the goal: nothing to do

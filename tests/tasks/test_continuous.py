@@ -176,3 +176,45 @@ def test_pinv_with_the_learned_60k_model_reaches_the_papers_suite_in_continuous_
     assert summary["mean_path_efficiency"] > 0.95
     assert all(r["time_s"] <= 10.0 + 1e-9 for r in records)
     assert summary["max_peak_joint_speed_deg_s"] <= 1.8 * rate * 1.2  # about a step per period at most
+
+
+# -- learning in the continuous plant -------------------------------------------------------------
+
+
+def test_babbling_in_time_samples_the_command_and_the_hand_change_over_a_period():
+    from tasks.babbling import BABBLING_PERIODS, sample_training_data
+
+    plant = Plant("continuous", load_physics(), control_rate=50)
+    ctx, command, hand = sample_training_data(2 * BABBLING_PERIODS, 0.1, np.random.default_rng(0), plant=plant)
+    assert ctx.shape == (50, 3) and command.shape == (50, 3) and hand.shape == (50, 2)
+    assert np.all((ctx >= 0) & (ctx <= 1))
+    assert 0.5 < np.max(np.linalg.norm(command, axis=1)) <= 1.8 + 1e-12  # commands of a controller's size
+    assert np.all(np.linalg.norm(hand, axis=1) < 0.2)  # at most about a 1.8-degree step of the hand
+    again = sample_training_data(2 * BABBLING_PERIODS, 0.1, np.random.default_rng(0), plant=plant)
+    assert all(np.array_equal(a, b) for a, b in zip((ctx, command, hand), again))
+
+
+def test_a_model_trained_in_the_continuous_plant_records_its_rate_and_trains_the_same_in_blocks():
+    whole = train_arm_model(2000, 3, n_max=200, plant_mode="continuous", control_rate=25)
+    assert whole.info["plant_mode"] == "continuous" and whole.info["control_rate"] == 25.0
+    from tasks.training import continue_training, make_arm_model, sample_rng
+
+    part = make_arm_model(3, n_max=200, plant_mode="continuous", control_rate=25)
+    rng = sample_rng(3)
+    continue_training(part, 1000, rng, plant_mode="continuous")
+    continue_training(part, 1000, rng, plant_mode="continuous")
+    np.testing.assert_array_equal(whole.predict_hand_change([40.0, 60.0, 50.0], [1.0, 0.5, -0.5]),
+                                  part.predict_hand_change([40.0, 60.0, 50.0], [1.0, 0.5, -0.5]))
+    with pytest.raises(ValueError, match="control_rate is the continuous plant's"):
+        train_arm_model(10, 0, control_rate=25)
+
+
+def test_the_feed_puts_a_posture_a_hair_past_a_limit_on_it_and_refuses_one_farther(model60k):
+    from tasks.feeds import ForwardFeed
+
+    feed = ForwardFeed(model60k)
+    at_limit = feed.at(np.array([40.0, 60.0, 150.0]), None, None)
+    past = feed.at(np.array([40.0, 60.0, 150.5]), None, None)  # a servo pressed on the wrist's limit
+    assert all(np.array_equal(a, b) for a, b in zip(at_limit, past))
+    with pytest.raises(ValueError, match="wrist angle 152 degrees is outside its range"):
+        feed.at(np.array([40.0, 60.0, 152.0]), None, None)
