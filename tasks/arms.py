@@ -47,7 +47,8 @@ def named_arm(text: str | os.PathLike) -> tuple[Path, dict]:
         try:
             found = Path(os.fspath(resources.files(package).joinpath(inside)))
         except ModuleNotFoundError:
-            raise ArmFileError(f"arm {text!r}: the package {package} is not installed") from None
+            extra = " (pip install 'xcsf-arm[gym]')" if package == "gymnasium" else ""
+            raise ArmFileError(f"arm {text!r}: the package {package} is not installed{extra}") from None
         if not found.is_file():
             raise ArmFileError(f"arm {text!r}: {inside} is not in the installed {package}")
         return found, dict(choices)
