@@ -146,6 +146,7 @@ def build_parser() -> Parser:
     d.add_argument("--iterations", type=integer("iterations", 1), default=60_000, metavar="N")
     d.add_argument("--seed", type=integer("seed", 0), default=0, metavar="S")
     d.add_argument("--test-border", type=border, default=0.3, metavar="B")
+    add_plant_options(d)
     d.add_argument("--out-dir", default="results/demo", metavar="DIR")
     d.add_argument("--no-progress", action="store_true")
 
@@ -354,8 +355,14 @@ def cmd_demo(a) -> int:
     from xcsf._files import write_json
 
     out_dir = _out_folder(a.out_dir, "--out-dir")
-    print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
     arm = arm_for(a)
+    from tasks.physics import arm_physics
+
+    try:
+        arm_physics(arm).check_plant(a.plant)  # before any work
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
     model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress, arm=arm)
     if arm is not None:
         print(f"arm: {model.describe_arm()}")
@@ -367,15 +374,16 @@ def cmd_demo(a) -> int:
     tests = reaching.suite_tests(a.test_border, arm)
     summaries, paths = [], {}
     for method in ("transpose", "pinv", "oracle"):
-        summary, records = run_suite(model if METHODS[method].needs_model else None, method, tests, arm=arm)
+        summary, records = run_suite(model if METHODS[method].needs_model else None, method, tests, arm=arm,
+                                     max_steps=a.max_steps, **plant_kwargs(a))
         summaries.append(summary)
         paths[method] = out_dir / f"reach-{method}.json"
         save_results(paths[method], summary, records,
                      {"command": "demo", "method": method, "test_border": a.test_border,
-                      **arm_meta(arm),
+                      **plant_meta(a), **arm_meta(arm),
                       "model": str(model_path), "model_iterations": model.n_iter, "seed": a.seed})
     print()
-    print(format_table(summaries, title=f"the {len(tests)} tests at test border {a.test_border:g} "
+    print(format_table(summaries, title=f"the {len(tests)} tests at test border {a.test_border:g}, {a.plant} plant "
                                         f"(model: {model.n_iter} iterations)"))
     write_json(out_dir / "summary.json",
                       {"iterations": model.n_iter, "seed": a.seed, "test_border": a.test_border,
