@@ -95,7 +95,9 @@ class Drive:
         where it is, kept within [``low``, ``high``] (the joint ranges, radians) and within
         ``MAX_LEAD_DEG`` of the measured posture at the end (module docstring); ``run`` walks it."""
         q = data.qpos[self.qadr]
-        end = np.clip(np.clip(self.reference + change_rad, q - self._lead, q + self._lead), low, high)
+        end = self.reference + change_rad  # (np.clip written out: a third of the time, the same values)
+        np.minimum(np.maximum(end, q - self._lead, out=end), q + self._lead, out=end)
+        np.minimum(np.maximum(end, low, out=end), high, out=end)
         delta = end - self.reference
         fractions = self._fractions.get(steps)
         if fractions is None:

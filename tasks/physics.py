@@ -154,6 +154,8 @@ class ArmPhysics(dm_mujoco.Physics):
         except DriveError as e:
             self.drive, self.drive_error = None, str(e)
         self._servo_ids = self.drive.ids if isinstance(self.drive, ServoDrive) else None
+        self._ranges_rad = tuple(np.radians(np.array(spec.ranges_deg, dtype=float)).T.copy())  # (low, high)
+        self._timestep = float(m.opt.timestep)
 
     def set_control_rate(self, rate_hz: float) -> float:
         """The continuous plant's control rate: each control period is the nearest whole number of
@@ -313,12 +315,12 @@ class ArmPhysics(dm_mujoco.Physics):
     def begin_period(self, joint_change_deg) -> None:
         """The continuous plant's command for the next control period: the actuators' reference ramps
         by ``joint_change_deg`` (n,) over its physics steps (``tasks.drive``); ``step`` runs them."""
-        self.check_plant("continuous")
+        if self.drive is None:
+            self.check_plant("continuous")  # the refusal, by name
         if self.period_steps is None:
             self.set_control_rate(self.control_rate_hz)
-        ranges = np.radians(self.joint_ranges_deg())
-        self.drive.track(self.data.ptr, np.radians(joint_change_deg), ranges[:, 0], ranges[:, 1], self.period_steps,
-                         float(self.model.opt.timestep))
+        low, high = self._ranges_rad
+        self.drive.track(self.data.ptr, np.radians(joint_change_deg), low, high, self.period_steps, self._timestep)
 
     def _place(self, change_deg) -> None:
         """Kinematic step: what ``set_posture`` does for the clipped posture, minus its checks (the

@@ -10,6 +10,8 @@
     xcsf-experiments figure7  --model MODEL --method M [--out renders/figure7.png]
     xcsf-experiments compaction [--compaction K1,K2] [--runs 3] [--arm-runs 3] [--configs f2:1:2,...]
                                 [--eval-every 5000] [--runs-out DIR] [--jobs 2] [--out results/compaction]
+    xcsf-experiments continuous [--arms A,B] [--methods M,N] [--rates 25,50,100] [--out results/continuous]
+    xcsf-experiments continuous-curves [--runs 5] [--iterations 100000] [--eval-every 10000] [--out ...]
 
 ``figure2``: n = 3 condition dimensions, m = 1..3, a = 1 and 2, b = 1, for each of f1, f2, f3
 (18 configurations x runs). Writes one JSON per run under ``OUT/runs/`` (a rerun resumes), the
@@ -38,7 +40,7 @@ import sys
 # MuJoCo needs no GL context for these figures (Figure 7 is drawn by matplotlib)
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-from tasks.cli import arm_figures  # noqa: E402
+from tasks.cli import arm_figures, continuous_figures  # noqa: E402
 from tasks.cli._args import Parser, UsageError, add_compaction_options, integer, renamed_option, run_command  # noqa: E402
 from tasks.experiments.compaction_compare import FIG2_CONFIGS, compare  # noqa: E402
 from tasks.experiments.function_runs import BACKENDS, RunSpec, aggregate, run_sweep  # noqa: E402
@@ -54,8 +56,8 @@ FIG2_A = (1.0, 2.0)
 def build_parser() -> Parser:
     p = Parser(prog=PROG,
                 description="Reproduce the function experiments of Butz & Herbort (GECCO 2008).")
-    sub = p.add_subparsers(dest="command", metavar="{figure13,figure2,figure4,figure56,figure7,compaction}",
-                           parser_class=Parser)
+    sub = p.add_subparsers(dest="command", metavar="{figure13,figure2,figure4,figure56,figure7,compaction,"
+                                                   "continuous,continuous-curves}", parser_class=Parser)
     sub.required = True
 
     def common(sp, iterations=500_000, compaction=400_000, out="results/figure2"):
@@ -100,7 +102,7 @@ def build_parser() -> Parser:
                          "1000 makes them Figure 2's runs)")
     cc.add_argument("--runs-out", default=None,
                     help="also save every function run here as Figure 2's per-run file (with --eval-every 1000, "
-                         "`figure2 --kind K --out D` takes those in D/runs as its own)")
+                         "`figure2 --compaction K --out D` takes those in D/runs as its own)")
     cc.add_argument("--no-progress", action="store_true", help="no progress bar")
     cc.add_argument("--out", default="results/compaction", help="output folder (default %(default)s)")
 
@@ -110,6 +112,7 @@ def build_parser() -> Parser:
     f13.add_argument("--seed", type=integer("--seed", 0), default=0, help="run seed")
     common(f13, out="results/figure13")
     arm_figures.add_parsers(sub)
+    continuous_figures.add_parsers(sub)
     return p
 
 
@@ -242,7 +245,8 @@ def cmd_figure13(args) -> int:
     return 0
 
 
-COMMANDS = {"figure13": cmd_figure13, "figure2": cmd_figure2, "compaction": cmd_compaction, **arm_figures.COMMANDS}
+COMMANDS = {"figure13": cmd_figure13, "figure2": cmd_figure2, "compaction": cmd_compaction, **arm_figures.COMMANDS,
+            **continuous_figures.COMMANDS}
 
 
 def main(argv=None) -> int:

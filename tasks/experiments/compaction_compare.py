@@ -186,7 +186,7 @@ def format_table(rows) -> str:
 def export_runs(results, runs_dir) -> int:
     """Writes every function run record of ``results`` as ``runs_dir/<record name>.json``, the
     per-run file of ``function_runs.run_sweep``, unless there: with the same spec (evaluation
-    interval included) Figure 2's command (``figure2 --kind K``) takes them as its own runs."""
+    interval included) Figure 2's command (``figure2 --compaction K``) takes them as its own runs."""
     runs_dir = Path(runs_dir)
     written = 0
     for res in results:
