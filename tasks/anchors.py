@@ -104,6 +104,7 @@ class MinkInverse(Controller):
             raise ValueError(f"QP solver {solver!r} is not installed; installed: "
                              f"{', '.join(qpsolvers.available_solvers) or 'none'}")
         self.solver = solver
+        self._beyond = 1.0
         self.model = physics.model.ptr  # read only; the IK has its own MjData
         self.configuration = mink.Configuration(self.model)
         self.data = self.configuration.data
@@ -149,11 +150,13 @@ class MinkInverse(Controller):
         want = self._world(finite_vector(goal, self._dims, "goal") - finite_vector(hand, self._dims, "hand"))
         distance = float(np.linalg.norm(want))
         n = len(posture)
+        self._beyond = 1.0  # how much farther the goal is than the target the QP was given
         if distance == 0.0:
             self.last_progress = math.nan
             return np.zeros(n)
         if distance > self.lookahead:
             want *= self.lookahead / distance
+            self._beyond = distance / self.lookahead
         q = self.data.qpos.copy()
         q[self._qadr] = np.radians(posture)
         self.configuration.update(q)
@@ -169,6 +172,14 @@ class MinkInverse(Controller):
         if not self.last_progress >= self.min_progress:
             return np.zeros(n)
         return np.degrees(dq)
+
+
+    def _scaled(self, u):
+        """With ``approach``, the step toward a target ``lookahead`` away stands for the whole way to the
+        goal scaled down (to first order), so the arm slows only where the goal itself is near."""
+        if self.approach is None or self._beyond == 1.0:
+            return super()._scaled(u)
+        return super()._scaled(u * self._beyond)
 
 
 def _lifted(spec, change: np.ndarray) -> np.ndarray:

@@ -40,14 +40,12 @@ from tasks.arm_spec import ArmSpec
 from tasks.arms import named_arm
 from tasks.physics import ArmPhysics, load_physics
 from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES, SIMULATED_MODES
+from tasks.postures import PLANT_SLACK_DEG
 from tasks.reach_tests import DEFAULT_TEST_BORDER, ReachTest
 
-__all__ = ["ENV_ID", "ReachEnv", "ControllerPolicy", "POSTURE_MARGIN_DEG"]
+__all__ = ["ENV_ID", "ReachEnv", "ControllerPolicy"]
 
 ENV_ID = "xcsf_arm/Reach-v0"
-#: How far past its joint limits a simulated plant's observed posture may be (its observation space):
-#: MuJoCo's joint limits are soft.
-POSTURE_MARGIN_DEG = 5.0
 
 
 class ReachEnv(gymnasium.Env):
@@ -92,7 +90,7 @@ class ReachEnv(gymnasium.Env):
         self.camera = camera
         n, d = self.arm_spec.n_joints, self.arm_spec.hand_dims
         ranges = self.physics.joint_ranges_deg()
-        margin = POSTURE_MARGIN_DEG if plant in SIMULATED_MODES else 0.0
+        margin = PLANT_SLACK_DEG if plant in SIMULATED_MODES else 0.0  # past a limit, as the models accept it
         centre, reach = self._base(), 1.05 * self.arm_spec.reach  # the hand never leaves its reach of the base
         around = spaces.Box(centre - reach, centre + reach, dtype=np.float64)
         observation = {"posture": spaces.Box(ranges[:, 0] - margin, ranges[:, 1] + margin, dtype=np.float64),

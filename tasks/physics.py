@@ -18,6 +18,7 @@ expects. Hand positions are always read from MuJoCo's ``hand`` site.
 from __future__ import annotations
 
 import functools
+import logging
 import os
 from pathlib import Path
 from typing import Sequence, Union
@@ -34,6 +35,8 @@ from tasks.drive import Drive, DriveError, ServoDrive
 from tasks.loaded_arm import GOAL_MARKER, LoadedArm, load_arm
 from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.postures import finite_vector, validate_posture
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "ArmPhysics",
@@ -164,7 +167,14 @@ class ArmPhysics(dm_mujoco.Physics):
         if not (isinstance(rate_hz, (int, float, np.floating)) and np.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"the control rate must be a positive number of Hz, got {rate_hz!r}")
         dt = float(self.model.opt.timestep)
+        if rate_hz * dt > 1.0 + 1e-9:
+            raise ValueError(f"a control rate of {rate_hz:g} Hz is faster than the arm's physics ({self.spec.path.name}: "
+                             f"time step {dt:g} s, at most {1.0 / dt:g} Hz)")
         self.period_steps = max(1, int(round(1.0 / (float(rate_hz) * dt))))
+        actual = 1.0 / (self.period_steps * dt)
+        if abs(actual - rate_hz) > 0.01 * rate_hz:
+            log.warning("control rate %g Hz: %d physics steps of %g s per period make it %.4g Hz", rate_hz,
+                        self.period_steps, dt, actual)
         self.control_rate_hz = float(rate_hz)
         return self.period_steps * dt
 

@@ -13,9 +13,11 @@ __all__ = ["RANGE_SLACK_DEG", "PLANT_SLACK_DEG", "shrink_ranges", "normalise_pos
 
 #: Positions may sit this far outside a joint range (floating-point round trips) and still count as inside.
 RANGE_SLACK_DEG = 1e-9
-#: A simulated arm's measured posture may stand this far past a joint limit (MuJoCo's limits are
-#: soft: an arm pressed against one, or moving into it, goes a hair beyond) and counts as at the limit.
-PLANT_SLACK_DEG = 1.0
+#: A simulated arm's measured posture may stand this far past a joint limit and counts as at the
+#: limit: MuJoCo's limits are soft (an arm pressed against one goes a hair beyond), and an arm moving
+#: fast in the continuous plant, or one whose hinge the file leaves unlimited (its range the
+#: testbed's [-180, 180]), overshoots a limit by a few degrees before its drive brings it back.
+PLANT_SLACK_DEG = 5.0
 
 
 def shrink_ranges(border: float, ranges) -> np.ndarray:

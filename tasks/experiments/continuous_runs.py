@@ -88,6 +88,11 @@ def plant_table(arms: Sequence[str] = DEFAULT_ARMS, methods: Sequence[str] = DEF
                 if plant != "kinematic" and physics.drive is None:
                     continue
                 kwargs = {"plant_mode": plant} if rate is None else {"plant_mode": plant, "control_rate": rate}
+                if rate is not None and rate * physics.model.ptr.opt.timestep > 1.0 + 1e-9:
+                    rows.append({"method": method, "plant": plant, "control_rate_hz": rate,
+                                 "skipped": f"faster than the arm's physics (time step "
+                                            f"{physics.model.ptr.opt.timestep:g} s)"})
+                    continue
                 t0 = time.perf_counter()
                 summary, _ = run_suite(model if needs else None, method, tests, arm=spec, trajectories=False,
                                        progress=progress, **kwargs)
@@ -114,6 +119,9 @@ def format_plant_table(result: dict) -> str:
     for arm, entry in result["arms"].items():
         for r in entry["rows"]:
             plant = r["plant"] if r["control_rate_hz"] is None else f"{r['control_rate_hz']:g} Hz"
+            if "skipped" in r:
+                lines.append(f"| {arm} | {r['method']} | {plant} | {r['skipped']} | | | | | | |")
+                continue
             lines.append(f"| {arm} | {r['method']} | {plant} | {r['n_success']}/{r['n_tests']} | "
                          f"{_f(r['mean_path_efficiency'], '.3f')} | {r['mean_steps']:.1f} | "
                          f"{_f(r['mean_time_to_goal_s'], '.2f')} | {_f(r['mean_overshoot'], '.4f')} | "
@@ -131,9 +139,11 @@ CONDITIONS = ("kinematic", "continuous")
 def _curve(condition: str, seed: int, iterations: int, eval_every: int, rate: float, tests) -> list[dict]:
     model = make_arm_model(seed, plant_mode=condition, control_rate=rate if condition == "continuous" else None)
     rng = sample_rng(seed)
-    points = []
-    while model.n_iter < iterations:
-        continue_training(model, min(eval_every, iterations - model.n_iter), rng, plant_mode=condition)
+    points, done = [], 0
+    while done < iterations:
+        step = min(eval_every, iterations - done)
+        continue_training(model, step, rng, plant_mode=condition)
+        done += step
         summary, _ = run_suite(model, "pinv", tests, plant_mode="continuous", control_rate=rate, trajectories=False)
         points.append({"iteration": model.n_iter, "success_rate": summary["success_rate"],
                        "path_efficiency": summary["mean_path_efficiency"],

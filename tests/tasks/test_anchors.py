@@ -270,8 +270,8 @@ def test_bad_calls_are_refused_and_a_posture_a_hair_outside_is_put_on_the_limit(
         paper_mink(None, None, None, [10.0, 20.0, 30.0], hand, [np.nan, 1.0])
     with pytest.raises(ValueError, match=r"hand must have shape \(2,\)"):
         paper_mink(None, None, None, [10.0, 20.0, 30.0], [1.0, 2.0, 0.0], goal)
-    with pytest.raises(ValueError, match="elbow angle 152 degrees is outside its range"):
-        paper_mink(None, None, None, [10.0, 152.0, 30.0], hand, goal)
+    with pytest.raises(ValueError, match="elbow angle 156 degrees is outside its range"):
+        paper_mink(None, None, None, [10.0, 156.0, 30.0], hand, goal)
     posture = np.array([10.0, 150.0, 30.0])
     h = hand_positions(posture[None])[0]
     at_limit = paper_mink.raw_command(None, None, None, posture, h, h + [0.1, 0.0])

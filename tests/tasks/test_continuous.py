@@ -77,10 +77,14 @@ def test_a_blocked_arm_does_not_wind_up_its_reference(tmp_path):
     assert posture[1] < before  # moving away within the fifth period
 
 
-def test_the_control_period_is_a_whole_number_of_physics_steps():
+def test_the_control_period_is_a_whole_number_of_physics_steps(caplog):
     physics = load_physics()  # 2 ms steps
-    assert physics.set_control_rate(30) == pytest.approx(0.034)  # 16.7 steps -> 17
-    assert physics.set_control_rate(1000) == pytest.approx(0.002)  # at least one step
+    assert physics.set_control_rate(50) == pytest.approx(0.02) and not caplog.records
+    assert physics.set_control_rate(30) == pytest.approx(0.034)  # 16.7 steps -> 17, said in a warning
+    assert "make it 29.41 Hz" in caplog.text
+    assert physics.set_control_rate(500) == pytest.approx(0.002)  # one step
+    with pytest.raises(ValueError, match=r"1000 Hz is faster than the arm's physics .*at most 500 Hz"):
+        physics.set_control_rate(1000)  # never a silent 500 Hz
     for bad in (0, -5, float("nan"), "50"):
         with pytest.raises(ValueError, match="control rate must be a positive number"):
             physics.set_control_rate(bad)
@@ -214,7 +218,7 @@ def test_the_feed_puts_a_posture_a_hair_past_a_limit_on_it_and_refuses_one_farth
 
     feed = ForwardFeed(model60k)
     at_limit = feed.at(np.array([40.0, 60.0, 150.0]), None, None)
-    past = feed.at(np.array([40.0, 60.0, 150.5]), None, None)  # a servo pressed on the wrist's limit
+    past = feed.at(np.array([40.0, 60.0, 153.0]), None, None)  # an arm overshooting the wrist's limit
     assert all(np.array_equal(a, b) for a, b in zip(at_limit, past))
-    with pytest.raises(ValueError, match="wrist angle 152 degrees is outside its range"):
-        feed.at(np.array([40.0, 60.0, 152.0]), None, None)
+    with pytest.raises(ValueError, match="wrist angle 156 degrees is outside its range"):
+        feed.at(np.array([40.0, 60.0, 156.0]), None, None)
