@@ -97,6 +97,21 @@ def test_a_far_goal_is_asked_for_one_lookahead_at_a_time(paper_mink):
                                                 hand + 2.0 * way)) > 5 * np.linalg.norm(far)
 
 
+def test_with_an_approach_a_far_goal_still_gets_a_full_step_and_a_near_one_a_fraction():
+    """The lookahead-limited step stands for the whole way to the goal: approach slows the arm only
+    where the goal is near (it had slowed every step to approach x a step)."""
+    slow = MinkInverse(load_physics(paper_arm.MODEL_PATH), approach=0.2)
+    posture = np.array([30.0, 60.0, 40.0])
+    hand = hand_positions(posture[None])[0]
+    way = np.array([0.6, -0.8])
+    far = slow(None, None, None, posture, hand, hand + 2.0 * way)
+    assert np.linalg.norm(far) == pytest.approx(1.8)
+    near_goal = hand + 0.01 * way  # well within one lookahead (0.113)
+    near = slow(None, None, None, posture, hand, near_goal)
+    raw = slow.raw_command(None, None, None, posture, hand, near_goal)
+    np.testing.assert_allclose(near, 0.2 * raw, rtol=1e-12)
+
+
 def test_with_the_goal_at_hand_the_redundant_joints_turn_toward_the_middle_of_their_ranges():
     # arm_7dof: 7 joints for a 3-D hand, a 4-D null space. With the goal 0.2 mm from the hand the
     # hand task asks for almost nothing, so the command is the posture task's pull, projected onto
