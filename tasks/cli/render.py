@@ -265,8 +265,11 @@ def _render_montage(args, records, out: Path, progress: bool):
                          arm=args.arm, camera=args.camera or render.AUTO_CAMERA) as r:
         radius = render.default_success_radius(args.arm)
 
-        def short(idx):
-            return lambda k, n_steps, d: f"{idx}  " + ("reached" if d <= radius else f"{d:.2f}")
+        period = args.period_s
+
+        def short(idx):  # the test, the clock in continuous time, the distance or 'reached'
+            clock = (lambda k: "") if period is None else (lambda k: f"  {k * period:4.2f} s")
+            return lambda k, n_steps, d: f"{idx}{clock(k)}  " + ("reached" if d <= radius else f"{d:.2f}")
 
         sources = [render.iter_trajectory_frames(postures_of(rec), rec["goal"], int(rec["index"]), fps=args.fps,
                                                  stride=args.stride, hold_s=args.hold, renderer=r,
