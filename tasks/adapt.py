@@ -172,7 +172,8 @@ def act_and_learn(model: ArmForwardModel, arm: ArmLike, tests: Sequence[ReachTes
     if mode == "continuous":
         physics.check_plant(mode)
         physics.set_control_rate(plant.get("control_rate", physics.control_rate_hz))
-        options = closed_loop.continuous_options(m, physics.control_period)
+        options = closed_loop.continuous_options(m, physics.control_period,
+                                                 bandwidth=closed_loop.drive_bandwidth(physics))
     controller = Babbling(closed_loop.build_controller(m, closed_loop.arm_context(physics), model, options),
                           noise_deg, rng)
     learner = MovementLearner(model, n_steps, learn_every, every, on_step, at, rescale)

@@ -29,6 +29,7 @@ import sys
 import time
 from typing import IO, Any, Callable, Sequence
 
+import mujoco
 import numpy as np
 
 from control.context import ArmContext
@@ -53,8 +54,9 @@ from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.reaching import DEFAULT_MAX_STEPS, DEFAULT_TIME_LIMIT_S, EpisodeRules, Episodes, ReachTest, unreachable_rows
 from tasks.results import format_table, make_record, summarise_records
 
-__all__ = ["ENGINES", "arm_context", "build_controller", "continuous_options", "check_model_arm", "run_episode",
-           "run_test", "run_batched", "run_suite", "BATCH", "TRAJECTORY_KEYS", "APPROACH_TIME_S"]
+__all__ = ["ENGINES", "arm_context", "build_controller", "continuous_options", "drive_bandwidth", "check_model_arm",
+           "run_episode", "run_test", "run_batched", "run_suite", "BATCH", "TRAJECTORY_KEYS", "APPROACH_TIME_S",
+           "DRIVE_TIME_CONSTANTS"]
 
 log = logging.getLogger(__name__)
 
@@ -65,8 +67,10 @@ BATCH = 2048
 #: The record entries ``trajectories=False`` leaves out.
 TRAJECTORY_KEYS = ("postures", "hand_path")
 #: The continuous plant's controllers close the distance to the goal with this time constant (s)
-#: once a full step would pass it (``continuous_options``).
+#: once a full step would pass it, or with this many of the drive's own where that is longer
+#: (``continuous_options``).
 APPROACH_TIME_S = 0.1
+DRIVE_TIME_CONSTANTS = 4.0
 
 
 def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radius: float | None = None) -> ArmContext:
@@ -87,14 +91,28 @@ def build_controller(method: Method, context: ArmContext, model: Any = None, opt
     return method.build(context, model, **(options or {}))
 
 
-def continuous_options(method: Method, control_period: float, options: dict | None = None) -> dict:
-    """The method's options for the continuous plant: ``approach`` = the control period over
-    ``APPROACH_TIME_S`` (0.2 at 50 Hz), so the arm slows down near the goal and comes to rest there
-    (``control.inverse.Controller``), unless ``options`` give one (None: full steps, the paper's)."""
+def continuous_options(method: Method, control_period: float, options: dict | None = None,
+                       bandwidth: float | None = None) -> dict:
+    """The method's options for the continuous plant: ``approach`` = the control period over the
+    approach's time constant (0.2 at 50 Hz), so the arm slows down near the goal and comes to rest
+    there (``control.inverse.Controller``), unless ``options`` give one (None: full steps, the
+    paper's). The time constant: ``APPROACH_TIME_S``, or ``DRIVE_TIME_CONSTANTS`` of the arm's
+    drive where that is longer (``bandwidth``, rad/s: ``tasks.drive.Drive.bandwidth``), so the
+    outer loop stays slower than the one that moves the arm (Gymnasium's pusher: 25 rad/s, 0.16 s;
+    approach 0.2 left it circling the goal in 39 of 100 tests)."""
     options = dict(options or {})
     if "approach" in method.options and "approach" not in options:
-        options["approach"] = min(1.0, control_period / APPROACH_TIME_S)
+        tau = APPROACH_TIME_S if bandwidth is None else max(APPROACH_TIME_S, DRIVE_TIME_CONSTANTS / bandwidth)
+        options["approach"] = min(1.0, control_period / tau)
     return options
+
+
+def drive_bandwidth(physics: ArmPhysics) -> float:
+    """The arm's drive's bandwidth at its file's reference posture (``tasks.drive.Drive.bandwidth``)."""
+    m = physics.model.ptr
+    data = mujoco.MjData(m)
+    mujoco.mj_forward(m, data)
+    return physics.drive.bandwidth(m, data)
 
 
 def check_model_arm(model: Any, physics: ArmPhysics) -> None:
@@ -302,7 +320,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     feed = feed_for(m, model, physics, context.kinematics)  # fail before the first test, not inside it
     if m.needs_model:
         check_model_arm(model, physics)
-    options = continuous_options(m, physics.control_period, controller_kwargs) if continuous else controller_kwargs
+    options = (continuous_options(m, physics.control_period, controller_kwargs, drive_bandwidth(physics)) if continuous
+               else controller_kwargs)
     controller = build_controller(m, context, model, options)
     batched = plant_mode in ("kinematic", "continuous") and m.model_kind == "forward" and controller.batched
     if engine == "batched" and not batched:

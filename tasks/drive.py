@@ -133,6 +133,11 @@ class Drive:
         else:
             self.velocity[:] = 0.0
 
+    def bandwidth(self, model, data) -> float:
+        """The slowest arm joint's natural frequency under this drive (rad/s), at the posture of
+        ``data`` (its joint-space inertia computed): how fast an outer loop may ask it to move."""
+        raise NotImplementedError
+
     def apply(self, model, data) -> None:
         """The actuators' commands for the current state (after ``mj_step1``)."""
 
@@ -179,6 +184,10 @@ class ServoDrive(Drive):
 
     def apply(self, model, data):
         data.ctrl[self.ids] = self.reference + self._lead_s * self.velocity
+
+    def bandwidth(self, model, data):
+        inertia = data.M[model.M_rowadr[self.dofadr] + model.M_rownnz[self.dofadr] - 1]
+        return float(np.min(np.sqrt(model.actuator_gainprm[self.ids, 0] / inertia)))
 
     def run(self, model, data, steps):
         """``Drive.run`` for servos: their set points do not depend on the state, so the period's are
@@ -238,3 +247,6 @@ class MotorDrive(Drive):
 
     def rest(self, data):
         data.ctrl[self.ids] = 0.0
+
+    def bandwidth(self, model, data):
+        return float(self.w)

@@ -181,7 +181,7 @@ class ControllerPolicy:
     ``reset()`` at every episode's start (the zero-joint method's turn, a planner's plan)."""
 
     def __init__(self, env: ReachEnv, method: str, model: Any = None, **options):
-        from tasks.closed_loop import arm_context, build_controller, continuous_options
+        from tasks.closed_loop import arm_context, build_controller, continuous_options, drive_bandwidth
         from tasks.feeds import feed_for
         from tasks.methods import get_method
 
@@ -190,7 +190,7 @@ class ControllerPolicy:
         context = arm_context(env.physics)
         self._feed = feed_for(m, model, env.physics, context.kinematics)
         if env.plant == "continuous":
-            options = continuous_options(m, env.physics.control_period, options)
+            options = continuous_options(m, env.physics.control_period, options, drive_bandwidth(env.physics))
         self._controller = build_controller(m, context, model, options)
 
     def reset(self) -> None:

@@ -168,8 +168,8 @@ class ArmPhysics(dm_mujoco.Physics):
             raise ValueError(f"the control rate must be a positive number of Hz, got {rate_hz!r}")
         dt = float(self.model.opt.timestep)
         if rate_hz * dt > 1.0 + 1e-9:
-            raise ValueError(f"a control rate of {rate_hz:g} Hz is faster than the arm's physics ({self.spec.path.name}: "
-                             f"time step {dt:g} s, at most {1.0 / dt:g} Hz)")
+            raise ValueError(f"a control rate of {rate_hz:g} Hz is faster than the arm's physics "
+                             f"({self.spec.path.name}: time step {dt:g} s, at most {1.0 / dt:g} Hz)")
         self.period_steps = max(1, int(round(1.0 / (float(rate_hz) * dt))))
         actual = 1.0 / (self.period_steps * dt)
         if abs(actual - rate_hz) > 0.01 * rate_hz:

@@ -199,7 +199,7 @@ def _nan(x) -> float | None:
 def format_curves(result: dict) -> str:
     """The last evaluation of each condition, one line each."""
     lines = [f"pinv in the continuous plant at {result['config']['control_rate_hz']:g} Hz, "
-             f"{result['config']['runs']} runs: trained in the ... plant"]
+             f"{result['config']['runs']} runs, the model trained in the plant named:"]
     for condition, agg in result["aggregate"].items():
         s, e, t = agg["success_rate"][-1], agg["path_efficiency"][-1], agg["time_to_goal_s"][-1]
         lines.append(f"  {condition:<10} at {agg['iteration'][-1]} iterations: success {s['mean']:.3f} "

@@ -34,6 +34,7 @@ def plot_continuous_curves(result: dict, path) -> None:
     axes[2].set_ylabel("time to the goal, s (successful tests)")
     for ax in axes:
         ax.set_xlabel("training iterations")
+        ax.xaxis.set_major_formatter(lambda v, _: f"{v / 1000:g}k")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower right")
     fig.suptitle(f"pinv in the continuous plant at {config['control_rate_hz']:g} Hz, {config['runs']} runs "

@@ -222,3 +222,22 @@ def test_the_feed_puts_a_posture_a_hair_past_a_limit_on_it_and_refuses_one_farth
     assert all(np.array_equal(a, b) for a, b in zip(at_limit, past))
     with pytest.raises(ValueError, match="wrist angle 156 degrees is outside its range"):
         feed.at(np.array([40.0, 60.0, 156.0]), None, None)
+
+
+def test_the_approach_is_slower_than_the_arms_drive(tmp_path):
+    """The outer loop's time constant: 0.1 s, or four of the drive's own where that is longer (a
+    slow drive asked to move faster leaves the arm circling the goal)."""
+    from tasks.closed_loop import continuous_options, drive_bandwidth
+    from tasks.methods import get_method
+
+    paper = load_physics()
+    bandwidth = drive_bandwidth(paper)
+    assert 40.0 < bandwidth < 41.0  # the servos' sqrt(kp / M_jj): the file's 40 rad/s, the wrist's
+    assert continuous_options(get_method("pinv"), 0.02, None, bandwidth)["approach"] == pytest.approx(0.2)
+    path = tmp_path / "fingers.xml"
+    path.write_text(FINGERS)
+    motors = load_physics(ArmSpec.from_mjcf(path))
+    slow = drive_bandwidth(motors)
+    assert slow == pytest.approx(2 * math.pi * 4.0)  # the PD loop's 4 Hz
+    assert continuous_options(get_method("oracle"), 0.02, None, slow)["approach"] == pytest.approx(0.02 / (4 / slow))
+    assert continuous_options(get_method("oracle"), 0.02, {"approach": 0.5}, slow)["approach"] == 0.5
