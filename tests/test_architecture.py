@@ -179,9 +179,23 @@ def test_controllers_and_models_are_used_through_their_interfaces():
     assert bad == []
 
 
+def _is_gymnasium_register(call) -> bool:
+    return (isinstance(call.func, ast.Attribute) and call.func.attr == "register"
+            and isinstance(call.func.value, ast.Name) and call.func.value.id == "gymnasium")
+
+
 def test_no_module_registers_into_another_ones_list():
     """The method lists are assembled where they are defined (``control.methods``, ``tasks.methods``):
-    no ``register`` call or function anywhere (importing a module changes no other module's state)."""
+    no ``register`` call or function anywhere (importing a module changes no other module's state).
+    The one exception is Gymnasium's own convention, an environment package registering its ids when
+    it is imported (``import tasks.gym``, as ``ale_py`` and ``gymnasium_robotics`` do); no other module
+    imports ``tasks.gym`` (the next test)."""
     bad = [f"{name}:{call.lineno}" for name, path in _sources() for call in _calls(path)
-           if getattr(call.func, "attr", getattr(call.func, "id", None)) == "register"]
+           if getattr(call.func, "attr", getattr(call.func, "id", None)) == "register"
+           and not (name == "tasks.gym" and _is_gymnasium_register(call))]
     assert bad == []
+
+
+def test_only_importing_tasks_gym_registers_the_gymnasium_environment():
+    users = [name for name, path in _sources() if name != "tasks.gym" and "tasks.gym" in _imports(name, path)]
+    assert users == []

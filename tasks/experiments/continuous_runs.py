@@ -21,15 +21,10 @@ from typing import Sequence
 
 import numpy as np
 
-from tasks import reaching
-from tasks.arm_spec import ArmSpec
 from tasks.arms import named_arm
-from tasks.closed_loop import run_suite
-from tasks.learned import load_model
-from tasks.methods import get_method
-from tasks.physics import load_physics
-from tasks.training import continue_training, make_arm_model, sample_rng, train_arm_model
-from xcsf._files import write_json
+
+# MuJoCo, dm_control and numba are imported by the functions that run the experiments, not here:
+# ``xcsf-experiments`` builds its parser from DEFAULT_ARMS/METHODS/RATES before a command is chosen.
 
 __all__ = ["DEFAULT_ARMS", "DEFAULT_METHODS", "DEFAULT_RATES", "plant_table", "format_plant_table",
            "learning_curves", "format_curves"]
@@ -47,7 +42,9 @@ _KEYS = ("n_success", "n_tests", "mean_path_efficiency", "mean_steps", "mean_tim
          "max_peak_joint_speed_deg_s", "mean_effort", "wall_time_s")
 
 
-def _arm(name: str) -> tuple[ArmSpec | None, str]:
+def _arm(name: str):
+    from tasks.arm_spec import ArmSpec
+
     if name == "planar":
         return None, "planar"
     path, choices = named_arm(name)
@@ -55,6 +52,9 @@ def _arm(name: str) -> tuple[ArmSpec | None, str]:
 
 
 def _model(name: str, spec, folder: Path, seed: int):
+    from tasks.learned import load_model
+    from tasks.training import train_arm_model
+
     iterations = PAPER_ITERATIONS if spec is None else OTHER_ITERATIONS
     path = folder / f"{name.replace(':', '_')}-{iterations}-s{seed}.npz"
     if path.is_file():
@@ -67,11 +67,18 @@ def _model(name: str, spec, folder: Path, seed: int):
 
 def plant_table(arms: Sequence[str] = DEFAULT_ARMS, methods: Sequence[str] = DEFAULT_METHODS,
                 rates: Sequence[float] = DEFAULT_RATES, models: str | Path = "results/continuous/models",
-                seed: int = 0, test_border: float = reaching.DEFAULT_TEST_BORDER, progress: bool = False,
+                seed: int = 0, test_border: float | None = None, progress: bool = False,
                 out: str | Path | None = None) -> dict:
     """The table of the module docstring: {"config", "arms": {arm: {"model", "rows": [row, ...]}}}, a
     row per method and plant (and rate), each the suite's summary entries of ``_KEYS``. Written to
-    ``out`` (JSON) after every arm, when given."""
+    ``out`` (JSON) after every arm, when given; ``test_border`` None: the suite's."""
+    from tasks import reaching
+    from tasks.closed_loop import run_suite
+    from tasks.methods import get_method
+    from tasks.physics import load_physics
+    from xcsf._files import write_json
+
+    test_border = reaching.DEFAULT_TEST_BORDER if test_border is None else test_border
     result = {"config": {"arms": list(arms), "methods": list(methods), "rates_hz": [float(r) for r in rates],
                          "seed": seed, "test_border": test_border,
                          "iterations": {"planar": PAPER_ITERATIONS, "others": OTHER_ITERATIONS}},
@@ -137,6 +144,9 @@ CONDITIONS = ("kinematic", "continuous")
 
 
 def _curve(condition: str, seed: int, iterations: int, eval_every: int, rate: float, tests) -> list[dict]:
+    from tasks.closed_loop import run_suite
+    from tasks.training import continue_training, make_arm_model, sample_rng
+
     model = make_arm_model(seed, plant_mode=condition, control_rate=rate if condition == "continuous" else None)
     rng = sample_rng(seed)
     points, done = [], 0
@@ -152,10 +162,15 @@ def _curve(condition: str, seed: int, iterations: int, eval_every: int, rate: fl
 
 
 def learning_curves(runs: int = 5, iterations: int = 100_000, eval_every: int = 10_000, rate: float = 50.0,
-                    test_border: float = reaching.DEFAULT_TEST_BORDER, out: str | Path | None = None,
+                    test_border: float | None = None, out: str | Path | None = None,
                     progress: bool = False) -> dict:
     """The curves of the module docstring: {"config", "runs": {condition: [[point, ...] per seed]},
-    "aggregate": {condition: {key: {"mean", "min", "max"} per evaluation}}}; written to ``out``."""
+    "aggregate": {condition: {key: {"mean", "min", "max"} per evaluation}}}; written to ``out``;
+    ``test_border`` None: the suite's."""
+    from tasks import reaching
+    from xcsf._files import write_json
+
+    test_border = reaching.DEFAULT_TEST_BORDER if test_border is None else test_border
     tests = reaching.suite_tests(test_border)
     result = {"config": {"runs": runs, "iterations": iterations, "eval_every": eval_every, "control_rate_hz": rate,
                          "test_border": test_border, "method": "pinv", "evaluated_in": "continuous"},
