@@ -176,8 +176,15 @@ def _write_checkpoint(path, model: ArmModel, rng, run, pending) -> None:
              "arm_record": jsonable(model.arm_record)}
     if isinstance(model, ArmInverseModel):
         state["hand_scale"] = model.hand_scale
-    save_checkpoint(path, model.xcsf, state,
-                    {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)})
+    try:
+        save_checkpoint(path, model.xcsf, state,
+                        {"pending_errors": np.concatenate(pending) if pending else np.zeros(0)})
+    except OSError as e:
+        from xcsf._files import noted
+
+        resume = ("the same call resumes from the checkpoint kept" if os.path.exists(path)
+                  else "no checkpoint was kept to resume from")
+        raise noted(e, f"training stopped at iteration {model.n_iter}: {resume}") from None
     log.info("checkpoint: iteration %d written to %s", model.n_iter, path)
 
 
@@ -306,8 +313,14 @@ def _resume(path, run):
                  if inverse else ArmForwardModel(*args))
     except (KeyError, TypeError, ValueError) as e:
         raise ModelFileError(f"checkpoint {path} has invalid arm metadata: {e}") from None
-    pending = saved.arrays.get("pending_errors")
-    pending = [pending] if pending is not None and pending.size else []
+    pending = saved.arrays.get("pending_errors", np.zeros(0))
+    every, n_iter = run["config"].get("callback_every"), run["config"]["n_iter"]
+    due = 0 if every is None or position == n_iter else position % every  # errors since the last callback
+    if not (pending.ndim == 1 and pending.dtype.kind == "f" and pending.size == due and np.all(np.isfinite(pending))
+            and np.all(pending >= 0)):
+        raise ModelFileError(f"checkpoint {path} has inconsistent extra_pending_errors ({pending.size} values at "
+                             f"position {position}, {due} finite non-negative ones expected)")
+    pending = [pending.astype(float)] if pending.size else []
     return model, restore_rng(saved.state.get("sample_rng")), pending
 
 

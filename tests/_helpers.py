@@ -1,5 +1,5 @@
 """What the reliability tests share: running the child processes of ``_ckpt_child.py`` (and
-killing them), and comparing two models bit for bit."""
+killing them), comparing two models bit for bit, and a command's one-line refusal."""
 from __future__ import annotations
 
 import os
@@ -63,3 +63,21 @@ def kill(proc) -> None:
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=60)
     assert proc.returncode == SIGKILLED, proc.returncode
+
+
+def cli_refusal(capsys, argv, *fragments, command=None, prog="xcsf-arm", within_s: float = 20.0) -> str:
+    """Runs ``command(argv)`` (default ``xcsf-arm``'s ``main``) and checks its refusal: exit status 2,
+    one line ``<prog>: error: ...`` on stderr holding every fragment, within ``within_s`` seconds (so
+    before the work of commands given work for days); returns the line."""
+    if command is None:
+        from tasks.cli.main import main as command
+    t0 = time.perf_counter()
+    rc = command(argv)
+    out, err = capsys.readouterr()
+    assert rc == 2, (argv, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: "), err
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+    assert time.perf_counter() - t0 < within_s  # refused before the work
+    return lines[0]

@@ -18,10 +18,17 @@ What every writer here does the same way:
 
 ``check_output_file`` and ``check_output_folder`` are the one check of an output path, for a
 command to run before it starts work: a trailing ``/`` names a folder, a missing folder is
-created, an unwritable one is refused naming the user's path (not a temporary file).
+created, an unwritable one is refused naming the user's path (not a temporary file), and an output
+that is the same file as one of the command's inputs (``same_file``: the same file through a
+symbolic link, a hard link or another spelling of its path) is refused naming both.
+
+A write that fails (a full disk, a quota, an I/O error) removes its temporary and raises an
+``OSError`` of the same ``errno`` whose message names the file and says that the old file is kept
+(or that there was none), never a bare ``[Errno 28] No space left on device``.
 """
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -32,12 +39,13 @@ import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, Optional, Union
+from typing import Any, Callable, Iterable, Iterator, Optional, Union
 
 import numpy as np
 
 __all__ = ["atomic_write", "atomic_path", "jsonable", "write_json", "check_output_file",
-           "check_output_folder", "write_target", "clean_stale_temporaries", "STDOUT"]
+           "check_output_folder", "write_target", "clean_stale_temporaries", "same_file", "check_not_inputs",
+           "file_kind", "WriteError", "write_failed", "noted", "STDOUT"]
 
 #: The path that means standard output (JSON writers only).
 STDOUT = "-"
@@ -47,6 +55,14 @@ STALE_AFTER_S = 600.0
 
 def _folder(path: Path) -> Path:
     return path.parent if str(path.parent) else Path(".")
+
+
+def file_kind(mode: int) -> str:
+    """What a file of ``os.stat`` mode ``mode`` is, in words (``a folder``, ``a character device``, ...)."""
+    return ("a regular file" if stat.S_ISREG(mode) else "a folder" if stat.S_ISDIR(mode)
+            else "a character device" if stat.S_ISCHR(mode) else "a block device" if stat.S_ISBLK(mode)
+            else "a pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "not a regular file")
 
 
 def write_target(path: Union[str, os.PathLike], what: str = "output") -> Path:
@@ -64,9 +80,7 @@ def write_target(path: Union[str, os.PathLike], what: str = "output") -> Path:
     if stat.S_ISDIR(mode):
         raise IsADirectoryError(f"cannot write {what} {path}: it is a folder; give a file name")
     if not stat.S_ISREG(mode):
-        kind = ("a character device" if stat.S_ISCHR(mode) else "a block device" if stat.S_ISBLK(mode)
-                else "a pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
-                else "not a regular file")
+        kind = file_kind(mode)
         link = f" (a link to {target})" if target != path else ""
         raise ValueError(f"cannot write {what} {path}{link}: it is {kind}, not a regular file; "
                          "write a file (JSON outputs take '-' for standard output)")
@@ -160,13 +174,61 @@ def _probe_writable(folder: Path, what: str, user_path) -> None:
     os.unlink(tmp)
 
 
+def _stat(path) -> Optional[os.stat_result]:
+    try:
+        return os.stat(path)
+    except (OSError, ValueError):
+        return None
+
+
+def same_file(a: Union[str, os.PathLike], b: Union[str, os.PathLike]) -> bool:
+    """Whether the paths ``a`` and ``b`` name one file: the same device and inode where both exist
+    (so also through a symbolic link, a hard link or another spelling of the path), the same
+    resolved path where neither does (a file yet to be written under two spellings)."""
+    sa, sb = _stat(a), _stat(b)
+    if sa is not None and sb is not None:
+        return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+    if sa is None and sb is None:
+        return os.path.realpath(a) == os.path.realpath(b)
+    return False
+
+
+def _how_same(a, b) -> str:
+    if os.path.islink(a) or os.path.islink(b):
+        return " (through a symbolic link)"
+    if os.path.realpath(a) != os.path.realpath(b):
+        return " (a hard link to it)"
+    return "" if os.fspath(a) == os.fspath(b) else " (another spelling of its path)"
+
+
+def check_not_inputs(path: Union[str, os.PathLike], what: str, inputs: Iterable = ()) -> None:
+    """ValueError if the output ``path`` is the same file (``same_file``) as one of ``inputs``, pairs
+    (what, path) such as ``("--model", "m.npz")`` (None paths skipped), naming both: a command never
+    writes over what it reads."""
+    hit = _input_at(path, inputs)
+    if hit is not None:
+        raise ValueError(f"{what} {os.fspath(path)} is the same file as {hit}: a command never writes over its "
+                         f"inputs; give {what} another path")
+
+
+def _input_at(path, inputs) -> Optional[str]:
+    """``"<what> <path> (how)"`` of the first of ``inputs`` that is the same file as ``path``, or None."""
+    for in_what, in_path in inputs:
+        if in_path is None or os.fspath(in_path) == STDOUT:
+            continue
+        if same_file(path, in_path):
+            return f"{in_what} {os.fspath(in_path)}{_how_same(path, in_path)}"
+    return None
+
+
 def check_output_file(path: Union[str, os.PathLike], what: str = "--out", stdout: bool = False,
-                      reserved_suffixes: tuple = ()) -> Optional[Path]:
+                      reserved_suffixes: tuple = (), inputs: Iterable = ()) -> Optional[Path]:
     """Checks, before any work, that a file can be written at ``path``; returns it as a Path (None
     for ``-`` where ``stdout`` is allowed). Creates a missing folder. Refused by name: ``-`` where
     standard output is not allowed, a path ending in ``/`` (a folder's name), an existing folder, a
     device, pipe or socket or a link to one, a parent that is a file, a folder that cannot be
-    written, a name ending in one of ``reserved_suffixes``."""
+    written, a name ending in one of ``reserved_suffixes``, the same file as one of ``inputs``
+    (``check_not_inputs``)."""
     text = os.fspath(path)
     if text == STDOUT:
         if stdout:
@@ -182,22 +244,34 @@ def check_output_file(path: Union[str, os.PathLike], what: str = "--out", stdout
             raise ValueError(f"{what} {text}: names ending in {suffix} are reserved (another model's "
                              "sidecar); give another file name")
     p = Path(text)
+    check_not_inputs(p, what, inputs)
     target = write_target(p, what)
     _make_folder(_folder(target), what, text)
     _probe_writable(_folder(target), what, text)
     return p
 
 
-def check_output_folder(path: Union[str, os.PathLike], what: str = "--out") -> Path:
+def check_output_folder(path: Union[str, os.PathLike], what: str = "--out", writes: Iterable[str] = (),
+                        inputs: Iterable = ()) -> Path:
     """Checks, before any work, that files can be written into the folder ``path`` (created if
     missing); refused by name: an existing non-folder, a parent that is a file, an unwritable
-    folder."""
+    folder, and a file there that the command writes (``writes``: names or glob patterns relative
+    to the folder, such as ``results.json`` or ``videos/test_*.mp4``) that is the same file as one
+    of ``inputs`` (``check_not_inputs``)."""
     text = os.fspath(path)
     if not text or text == STDOUT:
         raise ValueError(f"{what} {text!r}: give a folder")
     p = Path(text)
     if p.exists() and not p.is_dir():
         raise NotADirectoryError(f"cannot write into {what} {text}: it exists and is not a folder")
+    inputs = [(w, i) for w, i in inputs if i is not None]
+    if inputs and p.is_dir():
+        for pattern in writes:
+            for written in sorted(p.glob(pattern)) if any(c in pattern for c in "*?[") else [p / pattern]:
+                hit = _input_at(written, inputs) if os.path.lexists(written) else None
+                if hit is not None:
+                    raise ValueError(f"{what} {text} would write {written} over {hit}: a command never writes "
+                                     f"over its inputs; give {what} another folder")
     _make_folder(p, what, text)
     _probe_writable(p, what, text)
     return p
@@ -210,20 +284,60 @@ def _publish(tmp: str, path: Path) -> None:
     os.replace(tmp, path)
 
 
+#: The errors of a write that ran out of room or failed on the device (``atomic_path`` names these).
+_STORAGE_ERRORS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS})
+
+
+class WriteError(OSError):
+    """A write that failed (``errno`` that of the cause), its message naming the file, the cause and
+    what is on disk now: the old file kept, or none written (``write_failed``)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else super().__str__()
+
+
+def write_failed(error: OSError, path, existed: bool) -> WriteError:
+    """The ``WriteError`` that a failed write of ``path`` raises (``error`` itself if it is one)."""
+    if isinstance(error, WriteError):
+        return error
+    kept = "the old file is kept" if existed else "no file was written"
+    e = WriteError(f"cannot write {os.fspath(path)}: {error.strerror or error}; {kept}")
+    e.errno, e.filename = error.errno, os.fspath(path)
+    return e
+
+
+def noted(error: OSError, note: str) -> WriteError:
+    """``error`` as a ``WriteError`` (same ``errno`` and file) with ``note`` added to its message: what
+    the failed write means for the caller's work (a trained model lost, a run to resume)."""
+    e = WriteError(f"{error}; {note}")
+    e.errno, e.filename = error.errno, error.filename
+    return e
+
+
 def atomic_write(path: Union[str, os.PathLike], write: Callable) -> None:
     """Calls ``write(fh)`` on a binary file beside ``path``, syncs it, gives it the usual
-    permissions and renames it over ``path``."""
+    permissions and renames it over ``path``. A failed write (``OSError``) leaves the old file and no
+    temporary, and raises ``write_failed``'s error."""
+    user = path
     path = write_target(path)
-    fd, tmp = _temporary_beside(path, ".tmp")
+    existed = path.exists()
+    try:
+        fd, tmp = _temporary_beside(path, ".tmp")
+    except FileNotFoundError:
+        raise
+    except OSError as e:
+        raise write_failed(e, user, existed) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         _publish(tmp, path)
-    except BaseException:
+    except BaseException as e:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise write_failed(e, user, existed) from None
         raise
 
 
@@ -232,15 +346,19 @@ def atomic_path(path: Union[str, os.PathLike], suffix: Optional[str] = None) -> 
     """Yields the name of a temporary file beside ``path`` ending in ``suffix`` (default: the
     path's own, so ffmpeg, PIL and matplotlib pick the format from it); when the block ends without
     an exception the file is renamed over ``path``, otherwise deleted."""
+    user = path
     path = write_target(path)
+    existed = path.exists()
     fd, tmp = _temporary_beside(path, ".tmp" + (path.suffix if suffix is None else suffix))
     os.close(fd)
     try:
         yield tmp
         _publish(tmp, path)
-    except BaseException:
+    except BaseException as e:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, OSError) and e.errno in _STORAGE_ERRORS:
+            raise write_failed(e, user, existed) from None
         raise
 
 

@@ -1,13 +1,64 @@
-"""What the commands read, in one place: the model a method needs, the arm a command runs on (the
-model's own unless ``--arm`` says otherwise), a saved suite run's records, and a suite run with
-its table. Each refusal is a ``UsageError``, one line."""
+"""What the commands read and write, in one place: the model a method needs, the arm a command runs
+on (the model's own unless ``--arm`` says otherwise), a saved suite run's records, a suite run with
+its table, the files a command reads (``input_files``) and the one check of its outputs
+(``out_file``, ``out_folder``: writable, and never one of those inputs). Each refusal is a
+``UsageError`` or a ``ValueError``/``OSError`` naming the problem, one line."""
 from __future__ import annotations
 
+import os
 import sys
 
 from tasks.cli._args import UsageError
 
-__all__ = ["load_model_for", "arm_for", "records_from_results", "postures_of", "run_tests"]
+__all__ = ["load_model_for", "arm_for", "records_from_results", "postures_of", "run_tests", "input_files",
+           "out_file", "out_folder"]
+
+
+def input_files(args, arm=None, suite: bool = False) -> list[tuple[str, object]]:
+    """The files a command reads, as (option, path) pairs for ``out_file`` and ``out_folder``: every
+    ``--model``, ``--tests``, ``--results``, the arm's MJCF file (``arm``, an ``ArmSpec`` once read
+    (``arm_for``); else ``--arm``'s; else the paper's arm), and with ``suite`` (the command runs an
+    arm's standard suite, no ``--tests``) the committed suite file it reads (``suite_file``)."""
+    from tasks import paper_arm
+    from tasks.reach_tests import suite_file
+
+    files: list[tuple[str, object]] = []
+    models = getattr(args, "model", None)
+    for path in ([models] if isinstance(models, (str, os.PathLike)) else models or []):
+        files.append(("--model", path))
+    for option in ("tests", "results"):
+        if getattr(args, option, None):
+            files.append((f"--{option}", getattr(args, option)))
+    given = getattr(args, "arm", None)
+    if arm is not None:
+        arm_path = arm.path
+    elif isinstance(given, tuple):
+        arm_path = given[0]
+    elif given is not None and hasattr(given, "path"):
+        arm_path = given.path
+    else:
+        arm_path = paper_arm.MODEL_PATH
+    if arm_path is not None:
+        files.append(("--arm" if given is not None else "the arm's file", arm_path))
+        if suite and not getattr(args, "tests", None) and suite_file(arm_path).is_file():
+            files.append(("the arm's suite", suite_file(arm_path)))
+    return files
+
+
+def out_file(path, what: str = "--out", stdout: bool = False, reserved=(), inputs=()):
+    """The one check of an output file, before any work (``xcsf._files.check_output_file``): writable,
+    not a folder or a device, and not the same file as one of ``inputs`` (``input_files``)."""
+    from xcsf._files import check_output_file
+
+    return check_output_file(path, what, stdout=stdout, reserved_suffixes=reserved, inputs=inputs)
+
+
+def out_folder(path, what: str = "--out", writes=(), inputs=()):
+    """The one check of an output folder, before any work (``xcsf._files.check_output_folder``): the
+    files ``writes`` (names or patterns) the command writes there are none of ``inputs``."""
+    from xcsf._files import check_output_folder
+
+    return check_output_folder(path, what, writes=writes, inputs=inputs)
 
 
 def load_model_for(path, method: str | None = None):

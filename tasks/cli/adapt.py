@@ -9,7 +9,7 @@ import sys
 
 from control.methods import METHODS
 from tasks.cli._args import add_arm_option, border, integer
-from tasks.cli._inputs import arm_for
+from tasks.cli._inputs import arm_for, input_files, out_folder
 from tasks.experiments.adapt_conditions import ACT_ON, CONDITIONS
 
 __all__ = ["add_adapt_parser", "cmd_adapt"]
@@ -32,6 +32,10 @@ def _noise(text):
     if not (v == v and 0 <= v <= 1.8):
         raise argparse.ArgumentTypeError(f"noise must be in [0, 1.8] degrees, got {text}")
     return v
+
+
+#: What ``adapt`` writes into its folder.
+ADAPT_WRITES = ("adapt.json", "adapt.png", "changed_arm.xml", "base_seed*.npz", "adapted_seed*.npz")
 
 
 def add_adapt_parser(sub) -> None:
@@ -70,11 +74,10 @@ def add_adapt_parser(sub) -> None:
 
 def cmd_adapt(a) -> int:
     from tasks.experiments.adapt_runs import adapt_experiment
-    from xcsf._files import check_output_folder
 
     if a.model is not None and a.seeds != 1:
         raise ValueError("--model is one model of the original arm: use it with --seeds 1")
-    out = check_output_folder(a.out)
+    out = out_folder(a.out, writes=ADAPT_WRITES, inputs=input_files(a))
     result = adapt_experiment(a.change, out, seeds=range(a.seeds), arm=arm_for(a), base_model=a.model,
                               base_iterations=a.base_iterations, steps=a.steps, eval_every=a.eval_every,
                               method=a.method, noise_deg=a.noise, learn_every=a.learn_every, ga=a.ga,

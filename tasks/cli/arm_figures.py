@@ -7,7 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from tasks.cli._args import UsageError, add_arm_option, add_compaction_options, border, integer
-from tasks.cli._inputs import arm_for, load_model_for, postures_of, records_from_results, run_tests
+from tasks.cli._inputs import (
+    arm_for,
+    input_files,
+    load_model_for,
+    out_folder,
+    postures_of,
+    records_from_results,
+    run_tests,
+)
 from tasks.cli.render import add_reach_options, picture_path
 from tasks.methods import METHODS, get_method
 
@@ -65,16 +73,10 @@ def _compaction_kwargs(a) -> dict:
     return {} if a.compaction is None else {"compaction": a.compaction}
 
 
-def _out_folder(path):
-    from xcsf._files import check_output_folder
-
-    return check_output_folder(path, "--out")
-
-
 def cmd_figure4(a) -> int:
     from tasks.experiments import arm_runs as ex
 
-    _out_folder(a.out)
+    out_folder(a.out, writes=("fig4.json", "fig4.png", "*.json"), inputs=input_files(a))
     iterations = a.iterations
     compaction = a.compaction_iteration
     if iterations is None:
@@ -108,7 +110,7 @@ def cmd_figure4(a) -> int:
 def cmd_figure56(a) -> int:
     from tasks.experiments import arm_runs as ex
 
-    _out_folder(a.out)
+    out_folder(a.out, writes=("fig56.json", "fig56.png", "*.json"), inputs=input_files(a))
     agg, stats = ex.figure56(a.out, runs=a.runs, iterations=a.iterations, compaction=a.compaction_iteration,
                              eval_every=a.eval_every, train_border=a.train_border, test_borders=a.test_borders,
                              methods=a.methods, seed_start=a.seeds, jobs=a.jobs, n_max=a.n_max,
@@ -144,7 +146,7 @@ def cmd_figure7(args) -> int:
     if not 1 <= args.per_goal <= 26:
         raise UsageError("--per-goal must be in 1..26")
     out = Path(args.out)
-    picture_path(out)  # before any work
+    picture_path(out, args)  # before any work
     if args.results:
         records, _method, _meta = records_from_results(args.results)
     else:

@@ -40,10 +40,11 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 from tasks.cli import arm_figures  # noqa: E402
 from tasks.cli._args import Parser, UsageError, add_compaction_options, integer, renamed_option, run_command  # noqa: E402
+from tasks.cli._inputs import out_folder  # noqa: E402
 from tasks.experiments.compaction_compare import FIG2_CONFIGS, compare  # noqa: E402
 from tasks.experiments.function_runs import BACKENDS, RunSpec, aggregate, run_sweep  # noqa: E402
 from tasks.plots.functions import plot_figure1, plot_figure2, plot_figure3  # noqa: E402
-from xcsf._files import check_output_folder, write_json  # noqa: E402
+from xcsf._files import write_json  # noqa: E402
 from xcsf.estimator import COMPACTION_KINDS, XCSF  # noqa: E402
 
 PROG = "xcsf-experiments"
@@ -136,7 +137,7 @@ def configurations(text):
 
 
 def cmd_compaction(args) -> int:
-    out = check_output_folder(args.out, "--out")  # before any work
+    out = out_folder(args.out)  # before any work (these commands read no file)
     res = compare(out, args.compaction, args.configs, range(args.runs), arm_seeds=range(args.arm_runs), jobs=args.jobs,
                   progress=not args.no_progress, runs_out=args.runs_out, eval_every=args.eval_every)
     print(res["table"])
@@ -181,7 +182,7 @@ def figure2_table(agg: dict) -> str:
 
 
 def cmd_figure2(args) -> int:
-    out = check_output_folder(args.out, "--out")  # before any work
+    out = out_folder(args.out)  # before any work (these commands read no file)
     compaction = _starts(args)
     specs = figure2_specs(args.runs, args.iterations, compaction, args.n_max,
                           args.eval_every, args.n_test, args.seed0, args.compaction)
@@ -215,7 +216,7 @@ def figure13_specs(iterations, compaction, snapshot, n_max, seed, eval_every=100
 def cmd_figure13(args) -> int:
     if args.snapshot > args.iterations:
         raise UsageError(f"--snapshot ({args.snapshot}) must not exceed --iterations ({args.iterations})")
-    out = check_output_folder(args.out, "--out")  # before any work
+    out = out_folder(args.out)  # before any work (these commands read no file)
     compaction = _starts(args)
     specs = figure13_specs(args.iterations, compaction, args.snapshot, args.n_max, args.seed,
                            args.eval_every, args.n_test, args.compaction)

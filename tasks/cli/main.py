@@ -50,7 +50,7 @@ from tasks.cli._args import (
     integer,
     run_command,
 )
-from tasks.cli._inputs import arm_for, arm_meta, arm_name, load_model_for
+from tasks.cli._inputs import arm_for, arm_meta, arm_name, input_files, load_model_for, out_file, out_folder
 from tasks.methods import METHODS
 from tasks.plant_modes import PLANT_MODES
 
@@ -149,19 +149,6 @@ def build_parser() -> Parser:
 # commands
 
 
-def _out_file(path, what="--out", stdout=False, reserved=()):
-    """The one check of an output file, before any work (``xcsf._files.check_output_file``)."""
-    from xcsf._files import check_output_file
-
-    return check_output_file(path, what, stdout=stdout, reserved_suffixes=reserved)
-
-
-def _out_folder(path, what="--out") -> Path:
-    from xcsf._files import check_output_folder
-
-    return check_output_folder(path, what)
-
-
 def _test_rng(seed):
     import numpy as np
 
@@ -179,16 +166,15 @@ def cmd_train(a) -> int:
 
     if a.out == "-":
         raise UsageError("--out -: a model file is binary, not JSON; give a file name")
-    out = _out_file(a.out, reserved=(SIDECAR_SUFFIX,))
+    inputs = input_files(a)  # the arm's file; the checkpoint is read too where it exists
+    out = out_file(a.out, reserved=(SIDECAR_SUFFIX,), inputs=inputs + [("--checkpoint", a.checkpoint)])
     if a.checkpoint_every is not None and a.checkpoint is None:
         raise UsageError("--checkpoint-every needs --checkpoint PATH")
     if a.inverse_context is not None and not a.inverse:
         raise UsageError("--inverse-context needs --inverse")
     ckpt = None
     if a.checkpoint is not None:
-        ckpt = _out_file(a.checkpoint, "--checkpoint", reserved=(SIDECAR_SUFFIX,))
-        if ckpt.resolve() == out.resolve():
-            raise UsageError("--checkpoint and --out must be different files")
+        ckpt = out_file(a.checkpoint, "--checkpoint", reserved=(SIDECAR_SUFFIX,), inputs=inputs)
     resumed = []
 
     def on_resume(iteration):
@@ -209,7 +195,7 @@ def cmd_train(a) -> int:
                             **_compaction_kwargs(a))
     wall = time.perf_counter() - t0
     err = prediction_error(model, 5000, _test_rng(a.seed), a.train_border, a.plant)
-    model.save(out)
+    _save_trained(model, out, ckpt)
     print(f"arm: {model.describe_arm()}")
     print(f"trained {model.n_iter} iterations in {wall:.1f} s (seed {a.seed}, train border {a.train_border:g}, "
           f"plant {a.plant}{'' if a.compaction_iteration is None else f', compaction at {a.compaction_iteration}'}"
@@ -224,6 +210,22 @@ def cmd_train(a) -> int:
     return 0
 
 
+def _save_trained(model, out, ckpt) -> None:
+    """``model.save(out)``; a failed write says whether the trained model is lost or what keeps it."""
+    from xcsf._files import noted
+
+    try:
+        model.save(out)
+    except OSError as e:
+        if ckpt is not None and ckpt.exists():
+            note = (f"the trained model is kept in the checkpoint {ckpt} (iteration {model.n_iter}): free space and "
+                    "run the same command again to write it")
+        else:
+            note = (f"the trained model ({model.n_iter} iterations) is lost: free space and train again "
+                    "(--checkpoint PATH keeps a run on disk)")
+        raise noted(e, note) from None
+
+
 def cmd_reach(a) -> int:
     from tasks import reaching
     from tasks.closed_loop import run_suite
@@ -232,9 +234,10 @@ def cmd_reach(a) -> int:
 
     method = METHODS[a.method]
     problems = Problems()  # every refusal before any work, named at once
-    out = problems.check(_out_file, a.out, stdout=True)  # None: the JSON goes to stdout
     model = problems.check(load_model_for, a.model, a.method)
     arm_path = problems.check(arm_for, a, model) if not problems.messages else None
+    inputs = input_files(a, arm_path, suite=True) if not problems.messages else input_files(a)
+    out = problems.check(out_file, a.out, stdout=True, inputs=inputs)  # None: the JSON goes to stdout
     if not problems.messages:
         problems.check(lambda: arm_physics(arm_path).check_plant(a.plant))
     controller_kwargs = problems.check(_redundancy_options, a, method)
@@ -290,12 +293,13 @@ def cmd_compare(a) -> int:
     from tasks.results import format_table
     from xcsf._files import write_json
 
-    out = _out_file(a.out)
+    out_file(a.out, inputs=input_files(a))
     try:
         model = load_model(a.model) if a.model else None
     except (ValueError, OSError) as e:
         raise UsageError(f"cannot load model: {e}") from None
     arm_path = arm_for(a, model)
+    out = out_file(a.out, inputs=input_files(a, arm_path, suite=True))
     tests = reaching.suite_tests(a.test_border, arm_path)
     spec = arm_physics(arm_path).spec
     kind = model.MODEL_KIND if model is not None else None
@@ -331,6 +335,10 @@ def _render_hook(out_dir: Path, model_path: Path, results: dict) -> None:
         print("video: not written (see the message above)")
 
 
+#: What ``demo`` writes into its folder (the render hook's videos with it).
+DEMO_WRITES = ("model.npz", "reach-*.json", "summary.json", "videos/test_*.mp4", "videos/test_*.gif")
+
+
 def cmd_demo(a) -> int:
     from tasks import reaching
     from tasks.closed_loop import run_suite
@@ -338,14 +346,14 @@ def cmd_demo(a) -> int:
     from tasks.training import prediction_error, train_arm_model
     from xcsf._files import write_json
 
-    out_dir = _out_folder(a.out_dir, "--out-dir")
+    out_dir = out_folder(a.out_dir, "--out-dir", writes=DEMO_WRITES, inputs=input_files(a, suite=True))
     print(f"training XCSF on the arm: {a.iterations} iterations, seed {a.seed}, train border 0.1")
     arm = arm_for(a)
     model = train_arm_model(a.iterations, a.seed, train_border=0.1, progress=not a.no_progress, arm=arm)
     if arm is not None:
         print(f"arm: {model.describe_arm()}")
     model_path = out_dir / "model.npz"
-    model.save(model_path)
+    _save_trained(model, model_path, None)
     err = prediction_error(model, 5000, _test_rng(a.seed), 0.1)
     print(f"prediction error {err:.3e}; population {model.n_macro} macro / {model.n_micro} micro; "
           f"model written to {model_path}")

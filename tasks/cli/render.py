@@ -22,7 +22,17 @@ import sys
 from pathlib import Path
 
 from tasks.cli._args import UsageError, add_arm_option
-from tasks.cli._inputs import arm_for, arm_meta, load_model_for, postures_of, records_from_results, run_tests
+from tasks.cli._inputs import (
+    arm_for,
+    arm_meta,
+    input_files,
+    load_model_for,
+    out_file,
+    out_folder,
+    postures_of,
+    records_from_results,
+    run_tests,
+)
 from tasks.methods import METHODS, get_method
 from tasks.plant_modes import PLANT_MODES
 
@@ -105,11 +115,10 @@ def add_render_parser(subparsers) -> None:
 # helpers
 
 
-def picture_path(path: Path) -> None:
-    """The one output check (``xcsf._files.check_output_file``) of a picture file, before work."""
-    from xcsf._files import check_output_file
-
-    check_output_file(path, "--out")
+def picture_path(path: Path, args=None) -> None:
+    """The one output check (``out_file``) of a picture file, before work: never one of the inputs
+    of ``args`` (``input_files``)."""
+    out_file(path, "--out", inputs=input_files(args) if args is not None else ())
 
 
 def _select_tests(args, arm=None):
@@ -135,6 +144,9 @@ def _select_tests(args, arm=None):
 # --------------------------------------------------------------------------------------------------
 # commands
 
+#: What ``render`` writes into its folder.
+RENDER_WRITES = ("results.json", "test_*.mp4", "test_*.gif", "montage.mp4", "montage.png", "montage.gif")
+
 
 def _cmd_render(args) -> int:
     from tasks import render
@@ -142,9 +154,7 @@ def _cmd_render(args) -> int:
     get_method(args.method)  # ValueError naming the valid methods
     if args.stride < 1 or args.fps <= 0 or args.hold < 0 or args.gif_fps <= 0:
         raise UsageError("--stride must be >= 1, --fps and --gif-fps > 0, --hold >= 0")
-    from xcsf._files import check_output_folder
-
-    out = check_output_folder(args.out, "--out")  # before any work
+    out = out_folder(args.out, writes=RENDER_WRITES, inputs=input_files(args))  # before any work
     renderer_name = render.gl_backend_check()  # fail before running anything
     if args.results and args.tests:
         raise UsageError("--results and --tests exclude each other (--test N picks tests of the results file)")
@@ -152,10 +162,12 @@ def _cmd_render(args) -> int:
         records, method, meta = records_from_results(args.results, args.test)
         method = method or args.method
         arm = arm_for(args, meta=meta)
+        out_folder(args.out, writes=RENDER_WRITES, inputs=input_files(args, arm))
         out.mkdir(parents=True, exist_ok=True)
     else:
         model = load_model_for(args.model, args.method)
         arm = arm_for(args, model)
+        out_folder(args.out, writes=RENDER_WRITES, inputs=input_files(args, arm, suite=True))
         tests = _select_tests(args, arm)
         summary, records = run_tests(args.method, tests, model, args.plant, args.max_steps, arm=arm)
         method = args.method
@@ -300,7 +312,7 @@ def _cmd_conditions(args) -> int:
     pops = [m.xcsf.classifiers() for m in models]
     titles = args.titles or [_model_title(p, m) for p, m in zip(args.model, models)]
     out = Path(args.out)
-    picture_path(out)
+    picture_path(out, args)
     from tasks.plots.arm import plot_conditions
 
     plot_conditions(pops, out, scale=args.scale, titles=titles)
@@ -313,7 +325,7 @@ def _cmd_jacobians(args) -> int:
         raise UsageError("--grid must be >= 2")
     model = load_model_for(args.model)
     out = Path(args.out)
-    picture_path(out)
+    picture_path(out, args)
     from tasks.experiments.jacobian_field import check_paper_model, jacobian_field
     from tasks.plots.arm import plot_jacobian_field
 
@@ -335,5 +347,5 @@ def run_render(args) -> int:
 
     check_environment()  # MUJOCO_GL=egl if unset, other backends refused, before MuJoCo is imported
     if args.render_command != "render":
-        picture_path(Path(args.out))  # the picture's path is checked before any work
+        picture_path(Path(args.out), args)  # the picture's path is checked before any work
     return _HANDLERS[args.render_command](args)

@@ -12,22 +12,14 @@ import pytest
 from tasks.cli._args import EXIT_INTERRUPTED, Parser, run_command
 from tasks.cli.main import main
 from tasks.reaching import random_tests, save_tests
+from tests._helpers import cli_refusal
 from xcsf._files import atomic_write, clean_stale_temporaries, write_json
 
 NEVER = ["--iterations", str(10 ** 9), "--no-progress"]   # would run for days if the check came after
 
 
 def _error(capsys, argv, *fragments, command=main, prog="xcsf-arm"):
-    t0 = time.perf_counter()
-    rc = command(argv)
-    out, err = capsys.readouterr()
-    assert rc == 2, (argv, out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: "), err
-    for f in fragments:
-        assert f in lines[0], (f, lines[0])
-    assert time.perf_counter() - t0 < 20  # refused before the work
-    return lines[0]
+    return cli_refusal(capsys, argv, *fragments, command=command, prog=prog)
 
 
 @pytest.fixture

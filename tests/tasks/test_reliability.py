@@ -62,7 +62,7 @@ def test_cli_train_killed_by_sigkill_resumes_bit_identical(tmp_path, capsys):
     assert main(["train", "--iterations", "10", "--out", str(out), "--checkpoint-every", "5"]) != 0
     assert "needs --checkpoint" in capsys.readouterr().err
     assert main(["train", "--iterations", "10", "--out", str(out), "--checkpoint", str(out)]) != 0
-    assert "different files" in capsys.readouterr().err
+    assert "is the same file as --checkpoint" in capsys.readouterr().err
     assert main(["train", "--iterations", "10", "--out", str(out), "--checkpoint", str(tmp_path)]) != 0
     assert "folder" in capsys.readouterr().err
 
