@@ -27,7 +27,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from typing import IO, Any, Callable, Sequence
+from typing import IO, Any, Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -50,7 +50,7 @@ from tasks.physics import (
 )
 from tasks.plant_modes import PLANT_MODES
 from tasks.reaching import DEFAULT_MAX_STEPS, EpisodeRules, Episodes, ReachTest, unreachable_rows
-from tasks.results import format_table, make_record, summarise_records
+from tasks.results import SuiteSummary, format_table, make_record
 
 __all__ = ["ENGINES", "arm_context", "build_controller", "check_model_arm", "run_episode", "run_test", "run_batched",
            "run_suite", "BATCH", "TRAJECTORY_KEYS"]
@@ -146,6 +146,13 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
     """The tests side by side, step by step, under ``rules`` (module docstring); ``plant`` must be
     kinematic and ``controller`` have batched commands. Same records as ``run_episode``, bit for
     bit: each test's arithmetic is the same, only the order in which tests take their steps differs."""
+    return list(_batched_records(feed, tests, controller, plant, rules))
+
+
+def _batched_records(feed: Feed, tests: Sequence[ReachTest], controller: Controller, plant: Plant,
+                     rules: EpisodeRules) -> Iterator[dict]:
+    """``run_batched``'s records, each made when it is taken (the trajectories stay in the block's
+    arrays until then, so that a block's records never exist all at once)."""
     tests = list(tests)
     if not all(isinstance(t, ReachTest) for t in tests):
         raise TypeError("tests must be ReachTest objects")
@@ -184,8 +191,9 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
         P[idx, k], H[idx, k] = new_posture, new_hand
         active = idx[episodes.outcome[idx] == ""]
     steps = episodes.steps
-    return [make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
-                        P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius) for i, t in enumerate(tests)]
+    for i, t in enumerate(tests):
+        yield make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
+                          P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius)
 
 
 def _without_trajectory(record: dict) -> dict:
@@ -200,7 +208,7 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
               stream: IO[str] | None = None, verbose: bool = False,
               title: str | None = None, engine: str = "auto", trajectories: bool = True,
               progress: bool = False, block: int | None = None, arm: ArmLike = None,
-              locked_joints: JointRefs = ()) -> tuple[dict, list[dict]]:
+              locked_joints: JointRefs = (), sink: Callable[[dict], None] | None = None) -> tuple[dict, list[dict]]:
     """Runs every test with one method (one controller, one MuJoCo physics); returns (summary, records).
 
     Parameters
@@ -236,6 +244,11 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     locked_joints : joint names or indices
         Joints neither the task nor the controller moves; goals out of reach without them end
         'unreachable'.
+    sink : callable, optional
+        Receives each record as soon as it is made, in the order of the tests (a
+        ``tasks.results.ResultsWriter``'s ``add``); the records are then not kept (``records`` is
+        empty), so a run of any number of tests holds one block's records at most. The summary is
+        the same.
 
     Returns
     -------
@@ -246,8 +259,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         One per test (``tasks.results.make_record``).
     """
     m = get_method(method)
-    tests = list(tests)
-    if not tests:
+    tests = tests if isinstance(tests, Sequence) else list(tests)
+    if not len(tests):
         raise ValueError("run_suite needs at least one test")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
@@ -255,8 +268,7 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         raise ValueError(f"plant_mode must be one of {PLANT_MODES}, got {plant_mode!r}")
     EpisodeRules(0.0 if radius is None else radius, max_steps)  # checks them before any work
     physics = load_physics(arm or paper_arm.MODEL_PATH)
-    for t in tests:
-        reaching.check_test(t, physics.spec)
+    reaching.check_tests(tests, physics.spec)
     context = arm_context(physics, locked_joints, radius)
     rules = EpisodeRules(context.success_radius, max_steps, locked=context.locked_joints)
     feed = feed_for(m, model, physics, context.kinematics)  # fail before the first test, not inside it
@@ -275,40 +287,44 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         from tqdm.auto import tqdm
         bar = tqdm(total=len(tests), unit="test", desc=m.name, file=sys.stderr, smoothing=0.1)
     t0 = time.perf_counter()
-    records = []
+    records, rows, summaries = [], [], SuiteSummary()
+
+    def take(r):
+        r = r if trajectories else _without_trajectory(r)
+        summaries.add(r)
+        if sink is None:
+            records.append(r)
+        else:
+            sink(r)
+            if verbose:  # the table's rows, without the trajectories
+                rows.append({k: v for k, v in r.items() if k not in TRAJECTORY_KEYS})
+        if bar is not None:
+            bar.update(1)
     try:
         if batched and engine != "sequential":
             plant = Plant("kinematic", physics)
             for b0 in range(0, len(tests), block):
-                part = run_batched(feed, tests[b0:b0 + block], controller, plant, rules)
-                records += part if trajectories else [_without_trajectory(r) for r in part]
-                if bar is not None:
-                    bar.update(len(part))
+                for r in _batched_records(feed, tests[b0:b0 + block], controller, plant, rules):
+                    take(r)
         else:
             for t in tests:
-                r = run_episode(reaching.environment(t, plant_mode=plant_mode, max_steps=max_steps,
-                                                     success_radius=context.success_radius, physics=physics,
-                                                     locked_joints=context.locked_joints),
-                                feed, controller)
-                records.append(r if trajectories else _without_trajectory(r))
-                if bar is not None:
-                    bar.update(1)
+                take(run_episode(reaching.environment(t, plant_mode=plant_mode, max_steps=max_steps,
+                                                      success_radius=context.success_radius, physics=physics,
+                                                      locked_joints=context.locked_joints),
+                                 feed, controller))
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
-    summary = summarise_records(records, m.name, wall)
-    planning = [r["controller"]["planning_s"] for r in records if "planning_s" in r.get("controller", {})]
-    if planning:
-        summary["planning_s"] = {"mean": float(np.mean(planning)), "max": float(np.max(planning))}
-        summary["detours"] = sum(bool(r["controller"].get("detour")) for r in records)
+    summary = {**summaries.summary(m.name, wall), **summaries.planning()}
+    planning = "planning_s" in summary
     log.info("%s: %d/%d reached, path efficiency %s, %.1f s", m.name, summary["n_success"], summary["n_tests"],
              "-" if summary["mean_path_efficiency"] is None else f"{summary['mean_path_efficiency']:.4f}", wall)
     if stream is not None:
-        stream.write(format_table([summary], records if verbose else None, title=title) + "\n")
+        stream.write(format_table([summary], (rows or records) if verbose else None, title=title) + "\n")
         if planning:
             stream.write(f"planning per test: mean {summary['planning_s']['mean']:.3f} s, max "
-                         f"{summary['planning_s']['max']:.3f} s; {summary['detours']} of {len(records)} tests "
+                         f"{summary['planning_s']['max']:.3f} s; {summary['detours']} of {summary['n_tests']} tests "
                          f"took a planned detour\n")
         stream.flush()
     return summary, records

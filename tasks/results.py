@@ -6,12 +6,23 @@ point within the radius, over the path the hand travelled up to there; None unle
 and smallest distance, and the whole trajectory: joint angles in degrees rounded to 1e-6 and hand
 positions rounded to 1e-8 arm units (metrics are computed before rounding). ``save_results`` writes
 {"format", "version", "meta", "summary", "tests": records} atomically; ``load_results`` reads it.
+
+A run of many tests is written as it runs, in flat memory: ``ResultsWriter`` takes one record at a
+time (``add``: its JSON goes to a spool file beside the target at once, the record is dropped) and
+``finish(summary)`` writes the file, summary first as always, atomically (a temporary beside the
+target, renamed over it); ``SuiteSummary`` keeps of each record only what the summary needs. The
+file is byte for byte the one ``json.dumps`` of the whole document gives.
 """
 
 from __future__ import annotations
 
+import array
+import io
 import json
 import os
+import shutil
+import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -19,10 +30,10 @@ import numpy as np
 
 from tasks import metrics
 from tasks.reaching import OUTCOMES, ReachTest
-from xcsf._files import write_json
+from xcsf._files import STDOUT, atomic_write, jsonable, noted, temporary_beside, write_failed, write_target
 
-__all__ = ["RESULTS_FORMAT", "RESULTS_VERSION", "make_record", "summarise_records", "format_table",
-           "save_results", "load_results"]
+__all__ = ["RESULTS_FORMAT", "RESULTS_VERSION", "make_record", "summarise_records", "SuiteSummary", "format_table",
+           "ResultsWriter", "save_results", "load_results"]
 
 RESULTS_FORMAT = "xcsf-arm-reach-results"
 RESULTS_VERSION = 1
@@ -52,15 +63,50 @@ def make_record(test: ReachTest, outcome: str, steps: int, final_distance: float
     }
 
 
+class SuiteSummary:
+    """A suite run's summary of records given one at a time (``add``): ``tasks.metrics.Summary``, the
+    count of each outcome, and a planning controller's cost per test (the ``controller`` entry's
+    ``planning_s`` and ``detour``); ``summary`` is ``summarise_records`` of the same records."""
+
+    def __init__(self):
+        self.metrics = metrics.Summary()
+        self.outcomes = dict.fromkeys(OUTCOMES, 0)
+        self._planning = array.array("d")
+        self.detours = 0
+
+    def add(self, record: dict) -> None:
+        self.metrics.add(record)
+        if record["outcome"] in self.outcomes:
+            self.outcomes[record["outcome"]] += 1
+        info = record.get("controller", {})
+        if "planning_s" in info:
+            self._planning.append(info["planning_s"])
+            self.detours += bool(info.get("detour"))
+
+    def summary(self, method: str | None = None, wall_time_s: float | None = None) -> dict:
+        s = self.metrics.result()
+        s["outcomes"] = dict(self.outcomes)
+        if method is not None:
+            s = {"method": method, **s}
+        if wall_time_s is not None:
+            s["wall_time_s"] = float(wall_time_s)
+        return s
+
+    def planning(self) -> dict:
+        """What a planning controller cost over the run (``{}`` for other controllers): the planning
+        seconds per test (mean, max) and the number of tests that took a planned detour."""
+        if not self._planning:
+            return {}
+        return {"planning_s": {"mean": float(np.mean(self._planning)), "max": float(np.max(self._planning))},
+                "detours": self.detours}
+
+
 def summarise_records(records: Sequence[dict], method: str | None = None, wall_time_s: float | None = None) -> dict:
     """``tasks.metrics.summarise`` plus the count of each outcome (and method, wall time if given)."""
-    s = metrics.summarise(records)
-    s["outcomes"] = {o: sum(1 for r in records if r["outcome"] == o) for o in OUTCOMES}
-    if method is not None:
-        s = {"method": method, **s}
-    if wall_time_s is not None:
-        s["wall_time_s"] = float(wall_time_s)
-    return s
+    s = SuiteSummary()
+    for r in records:
+        s.add(r)
+    return s.summary(method, wall_time_s)
 
 
 def _fmt(x, spec=".4f"):
@@ -92,10 +138,97 @@ def format_table(summaries: Sequence[dict], records: Sequence[dict] | None = Non
     return "\n".join(lines)
 
 
+def _dumps(value) -> str:
+    return json.dumps(jsonable(value), allow_nan=False)
+
+
+def _record_json(record: dict) -> str:
+    """``_dumps(record)``, three times faster for a record of plain values (what ``make_record``
+    makes: ``json`` writes them as ``jsonable`` would; anything else goes through ``jsonable``)."""
+    try:
+        return json.dumps(record, allow_nan=False)
+    except (TypeError, ValueError):
+        return _dumps(record)
+
+
+class ResultsWriter:
+    """Writes a results file (``save_results``' format) as the records come, in flat memory (module
+    docstring). ``add(record)`` for each test in order, then ``finish(summary)``; until then the
+    target is untouched, and ``abort()`` (or leaving a ``with`` block by an exception) removes the
+    spool and leaves the old file as it was. ``path`` ``-``: standard output, at ``finish``.
+
+    The spool is named like the project's temporaries (``.<name>.<pid>.<random>.tmp.spool`` beside
+    the target), so the next write to the target removes one that a killed run left."""
+
+    def __init__(self, path: str | os.PathLike, meta: dict | None = None):
+        self.path = path
+        self._prefix = (f'{{"format": {_dumps(RESULTS_FORMAT)}, "version": {_dumps(RESULTS_VERSION)}, '
+                        f'"meta": {_dumps(meta or {})}, "summary": ')
+        if os.fspath(path) == STDOUT:
+            self._spool, self._spool_path = tempfile.TemporaryFile("w+b"), None
+        else:
+            target = write_target(path, "results")
+            fd, self._spool_path = temporary_beside(target, ".tmp.spool")
+            self._spool = os.fdopen(fd, "w+b")
+        self.n_records = 0
+
+    def add(self, record: dict) -> None:
+        """Spools one test's record (its JSON, at once)."""
+        try:
+            self._spool.write(((", " if self.n_records else "") + _record_json(record)).encode())
+        except OSError as e:
+            self.abort()
+            existed = os.fspath(self.path) != STDOUT and os.path.exists(self.path)
+            raise noted(write_failed(e, self.path, existed), f"the run stopped at test record {self.n_records}") \
+                from None
+        self.n_records += 1
+
+    def finish(self, summary: dict) -> None:
+        """Writes the file: the format, meta, ``summary`` and every record added, in one atomic rename."""
+        head = (self._prefix + _dumps(summary) + ', "tests": [').encode()
+
+        def write(fh):
+            fh.write(head)
+            self._spool.flush()
+            self._spool.seek(0)
+            shutil.copyfileobj(self._spool, fh, 1 << 20)
+            fh.write(b"]}\n")
+        try:
+            if self._spool_path is None:
+                out = sys.stdout.buffer if hasattr(sys.stdout, "buffer") else None
+                if out is None:  # a text stream (a test's capture): the document as text
+                    buf = io.BytesIO()
+                    write(buf)
+                    sys.stdout.write(buf.getvalue().decode())
+                else:
+                    sys.stdout.flush()
+                    write(out)
+                    out.flush()
+            else:
+                atomic_write(self.path, write)
+        finally:
+            self.abort()
+
+    def abort(self) -> None:
+        """Drops the spool; the target stays as it was."""
+        self._spool.close()
+        if self._spool_path is not None and os.path.exists(self._spool_path):
+            os.unlink(self._spool_path)
+
+    def __enter__(self) -> "ResultsWriter":
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        self.abort()
+
+
 def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict], meta: dict | None = None) -> None:
-    """Writes one suite run as JSON: {"format", "version", "meta", "summary", "tests": records}."""
-    write_json(path, {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "meta": meta or {},
-                             "summary": summary, "tests": list(records)})
+    """Writes one suite run as JSON: {"format", "version", "meta", "summary", "tests": records}
+    (``ResultsWriter``, the one writer of the format)."""
+    with ResultsWriter(path, meta) as writer:
+        for r in records:
+            writer.add(r)
+        writer.finish(summary)
 
 
 def load_results(path: str | os.PathLike) -> dict:

@@ -45,7 +45,7 @@ import numpy as np
 
 __all__ = ["atomic_write", "atomic_path", "jsonable", "write_json", "check_output_file",
            "check_output_folder", "write_target", "clean_stale_temporaries", "same_file", "check_not_inputs",
-           "file_kind", "WriteError", "write_failed", "noted", "STDOUT"]
+           "file_kind", "WriteError", "write_failed", "noted", "temporary_beside", "STDOUT"]
 
 #: The path that means standard output (JSON writers only).
 STDOUT = "-"
@@ -133,7 +133,10 @@ def clean_stale_temporaries(path: Union[str, os.PathLike]) -> list:
     return removed
 
 
-def _temporary_beside(path: Path, suffix: str):
+def temporary_beside(path: Path, suffix: str):
+    """``(fd, name)`` of a new temporary beside ``path`` named ``.<name>.<pid>.<random><suffix>``
+    (``suffix`` starting ``.tmp``, so that ``clean_stale_temporaries`` knows it), after removing the
+    temporaries crashed writers of ``path`` left; FileNotFoundError naming a missing folder."""
     directory = _folder(path)
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {path}: folder {directory} does not exist")
@@ -322,7 +325,7 @@ def atomic_write(path: Union[str, os.PathLike], write: Callable) -> None:
     path = write_target(path)
     existed = path.exists()
     try:
-        fd, tmp = _temporary_beside(path, ".tmp")
+        fd, tmp = temporary_beside(path, ".tmp")
     except FileNotFoundError:
         raise
     except OSError as e:
@@ -349,7 +352,7 @@ def atomic_path(path: Union[str, os.PathLike], suffix: Optional[str] = None) -> 
     user = path
     path = write_target(path)
     existed = path.exists()
-    fd, tmp = _temporary_beside(path, ".tmp" + (path.suffix if suffix is None else suffix))
+    fd, tmp = temporary_beside(path, ".tmp" + (path.suffix if suffix is None else suffix))
     os.close(fd)
     try:
         yield tmp

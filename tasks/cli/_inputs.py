@@ -19,8 +19,7 @@ def input_files(args, arm=None, suite: bool = False) -> list[tuple[str, object]]
     ``--model``, ``--tests``, ``--results``, the arm's MJCF file (``arm``, an ``ArmSpec`` once read
     (``arm_for``); else ``--arm``'s; else the paper's arm), and with ``suite`` (the command runs an
     arm's standard suite, no ``--tests``) the committed suite file it reads (``suite_file``)."""
-    from tasks import paper_arm
-    from tasks.reach_tests import suite_file
+    from tasks import paper_arm  # (not MuJoCo: a render picks its GL backend after this)
 
     files: list[tuple[str, object]] = []
     models = getattr(args, "model", None)
@@ -40,8 +39,11 @@ def input_files(args, arm=None, suite: bool = False) -> list[tuple[str, object]]
         arm_path = paper_arm.MODEL_PATH
     if arm_path is not None:
         files.append(("--arm" if given is not None else "the arm's file", arm_path))
-        if suite and not getattr(args, "tests", None) and suite_file(arm_path).is_file():
-            files.append(("the arm's suite", suite_file(arm_path)))
+        if suite and not getattr(args, "tests", None):
+            from tasks.reach_tests import suite_file
+
+            if suite_file(arm_path).is_file():
+                files.append(("the arm's suite", suite_file(arm_path)))
     return files
 
 

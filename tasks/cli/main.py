@@ -230,7 +230,7 @@ def cmd_reach(a) -> int:
     from tasks import reaching
     from tasks.closed_loop import run_suite
     from tasks.physics import arm_physics
-    from tasks.results import save_results
+    from tasks.results import ResultsWriter
 
     method = METHODS[a.method]
     problems = Problems()  # every refusal before any work, named at once
@@ -249,18 +249,20 @@ def cmd_reach(a) -> int:
     else:
         tests = reaching.suite_tests(a.test_border, arm_path)
         source = f"the {len(tests)} suite tests at test border {a.test_border:g}"
-    summary, records = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
-                                 stream=table, verbose=a.rows, trajectories=not a.no_trajectories,
-                                 progress=not a.no_progress and len(tests) > PROGRESS_FROM,
-                                 title=f"{a.method} on {source} of {arm_name(arm_path)} ({a.plant} plant)",
-                                 arm=arm_path, locked_joints=a.lock_joint, controller_kwargs=controller_kwargs)
     meta = {"command": "reach", "model": a.model, "method": a.method, "plant": a.plant, "max_steps": a.max_steps,
             **arm_meta(arm_path), "locked_joints": a.lock_joint, "controller_kwargs": controller_kwargs,
             "tests_file": a.tests, "test_border": None if a.tests else a.test_border,
             "trajectories": not a.no_trajectories,
             "model_info": model.info if model is not None else None,
             "model_iterations": model.n_iter if model is not None else None}
-    save_results("-" if out is None else out, summary, records, meta)
+    with ResultsWriter("-" if out is None else out, meta) as writer:  # each record written as it is made
+        summary, _ = run_suite(model, a.method, tests, plant_mode=a.plant, max_steps=a.max_steps,
+                               stream=table, verbose=a.rows, trajectories=not a.no_trajectories,
+                               progress=not a.no_progress and len(tests) > PROGRESS_FROM,
+                               title=f"{a.method} on {source} of {arm_name(arm_path)} ({a.plant} plant)",
+                               arm=arm_path, locked_joints=a.lock_joint, controller_kwargs=controller_kwargs,
+                               sink=writer.add)
+        writer.finish(summary)
     if out is not None:
         print(f"results written to {out}")
     return 0
