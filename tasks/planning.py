@@ -34,7 +34,7 @@ from control.planning import (
 )
 from tasks.learned.forward import ArmForwardModel
 
-__all__ = ["learned_graph", "true_graph", "plan_controller", "plan_oracle_controller", "TRUE_NODES",
+__all__ = ["learned_graph", "condition_axes", "true_graph", "plan_controller", "plan_oracle_controller", "TRUE_NODES",
            "PLANNER_OPTIONS"]
 
 #: Nodes of the true-kinematics graph (about as many as a 60k model of the paper's arm has).
@@ -73,8 +73,8 @@ def _learned_graph(model: ArmForwardModel) -> PostureGraph:
                          "at least 2")
     if c.interval:
         edges = box_overlap_edges(c.unit, c.stretch)
-    else:  # x inside iff |diag(1/s) R^T (x - c)| < 1 (an axis ellipsoid's R is the identity)
-        edges = ellipsoid_overlap_edges(c.unit, np.swapaxes(c.rotation, 1, 2) / c.stretch[:, :, None],
+    else:
+        edges = ellipsoid_overlap_edges(c.unit, condition_axes(c.rotation, c.stretch),
                                         candidates=neighbour_edges(c.unit, CANDIDATES_PER_NODE))
     edges = nearest_edges(c.unit, edges, EDGES_PER_NODE)
     J, num, fit, off = model.jacobians_batch(c.postures_deg)
@@ -83,6 +83,13 @@ def _learned_graph(model: ArmForwardModel) -> PostureGraph:
         rows = slice(off[r], off[r + 1])
         means[r] = mean_jacobian(J[rows], num[rows], fit[rows])
     return PostureGraph.build(c.postures_deg, means, edges)
+
+
+def condition_axes(rotation: np.ndarray, stretch: np.ndarray) -> np.ndarray:
+    """The matrices A (M, n, n) of XCSF's ellipsoid conditions as ``ellipsoid_overlap_edges`` takes
+    them: x lies inside condition i iff ``|A_i (x - c_i)| <= 1``, A = diag(1/s) R^T (R's columns
+    are the condition's axes, ``XCSF.classifiers``; an axis ellipsoid's R is the identity)."""
+    return np.swapaxes(rotation, 1, 2) / stretch[:, :, None]
 
 
 def true_graph(kinematics: Kinematics, ranges_deg, n_nodes: int = TRUE_NODES, seed: int = 0) -> PostureGraph:

@@ -177,6 +177,51 @@ def test_a_planned_detour_reaches_what_greedy_cannot(arm_planner):
     assert info["detour"] and info["plans"] >= 1 and info["follow_steps"] > 0 and info["planning_s"] > 0
 
 
+def test_without_drift_a_plan_is_followed_without_replanning():
+    """A linear arm (hand = posture in radians, the model exact, the graph's hands the true ones): the
+    hand is always where the plan predicts it, so following a plan never re-plans for drift (a
+    drift test against the goal instead of the observed hand would re-plan from the first step)."""
+    ranges = np.array([[0.0, 90.0], [0.0, 90.0]])
+    g = np.linspace(0.0, 90.0, 19)
+    q = np.array([[a, b] for a in g for b in g])
+    one = np.ones(1)
+    graph = PostureGraph.build(q, np.tile(np.eye(2), (len(q), 1, 1)), neighbour_edges(q / 90.0, 8),
+                               hands=np.radians(q))
+    planner = PosturePlanner(graph, lambda p: (np.eye(2)[None], one, one), OracleInverse(joint_ranges_deg=ranges),
+                             ranges, 0.02)
+    controller = PlannedReach(planner, always_plan=True)
+    controller.reset()
+    posture, goal = np.array([5.0, 80.0]), np.radians([85.0, 10.0])
+    for _ in range(500):
+        hand = np.radians(posture)
+        if np.linalg.norm(hand - goal) <= 0.02:
+            break
+        posture = np.clip(posture + controller(np.eye(2)[None], one, one, posture, hand, goal), 0.0, 90.0)
+    info = controller.episode_info()
+    assert np.linalg.norm(np.radians(posture) - goal) <= 0.02 and info["follow_steps"] > 10
+    assert info["plans"] == 1 and info["replans_drift"] == 0
+
+
+def test_a_plan_ends_at_the_cheapest_node_near_the_goal():
+    """Nodes on a line (a linear arm, so the hand map is exact), the goal beyond the last one: of the
+    nodes within the goal tolerance the plan ends at the cheapest to reach (the nearest to the start),
+    not at the one whose hand is nearest the goal."""
+    q = np.stack([np.arange(8) * 10.0, np.zeros(8)], axis=1)   # postures (8, 2), 10 degrees apart
+    J = np.tile(np.eye(2), (8, 1, 1))                          # hand = posture in radians
+    hands = np.radians(q)
+    edges = np.array([[k, k + 1] for k in range(7)])
+    graph = PostureGraph.build(q, J, edges, hands=hands)
+    one, ranges = np.ones(1), np.array([[-10.0, 90.0], [-10.0, 10.0]])
+    planner = PosturePlanner(graph, lambda p: (np.eye(2)[None], one, one), OracleInverse(joint_ranges_deg=ranges),
+                             ranges, 0.05, goal_tolerance=0.45, link=1)
+    goal = hands[7] + [0.05, 0.0]
+    close = [k for k in range(8) if np.linalg.norm(hands[k] - goal) <= 0.45]
+    assert close == [5, 6, 7]                                  # the nearest to the goal: 7
+    plan = planner.plan(q[0], hands[0], goal)
+    costs = np.cumsum([0.0] + list(planner._costs))           # along the line, from node 0
+    assert plan.nodes[-1] == 5 and plan.cost == pytest.approx(costs[5]) and plan.cost < costs[6]
+
+
 def test_where_greedy_reaches_the_plan_method_is_greedy(arm_planner):
     start, goal = np.array([45.0, 75.0, 70.0]), fk([30.0, 60.0, 40.0])[0]
     greedy, planned = OracleInverse(joint_ranges_deg=RANGES), PlannedReach(arm_planner)

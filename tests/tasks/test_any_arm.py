@@ -173,6 +173,26 @@ def test_a_locked_joint_never_moves_and_goals_it_cuts_off_end_unreachable():
     assert len(free) == len(locked)
 
 
+def test_the_task_keeps_a_locked_joint_still_whatever_the_controller():
+    """mink solves its IK with every joint free (it does not take the lock): the task itself zeroes
+    the locked joints' commands, so the yaw stays where it started, to the bit, while the other
+    joints reach the goals within reach of the locked yaw (the suite's and goals 1 degree of yaw
+    away, which free mink reaches turning the yaw by 0.5-0.75 degrees)."""
+    physics = load_physics(ARM4)
+    suite = reaching.suite_tests(0.3, ARM4)
+    off = [reaching.ReachTest(t.start, hand_positions([[t.start[0] + 1.0, 40.0, 70.0, 20.0]], physics)[0], i)
+           for i, t in enumerate(suite[:40:8])]
+    _, free = closed_loop.run_suite(None, "mink", off, arm=ARM4)
+    assert all(np.ptp(np.array(r["postures"])[:, 0]) > 0.3 for r in free)   # mink alone turns the yaw
+    for tests in (off, suite[:20]):
+        _, records = closed_loop.run_suite(None, "mink", tests, arm=ARM4, locked_joints=["yaw"])
+        moved = [r for r in records if r["outcome"] != "unreachable"]
+        assert len(moved) >= 4 and all(r["outcome"] == "reached" and r["steps"] > 5 for r in moved)
+        for r in records:
+            P = np.array(r["postures"])
+            assert np.all(P[:, 0] == P[0, 0])
+
+
 # --------------------------------------------------------------------------------------------------
 # model files know their arm
 

@@ -126,6 +126,18 @@ def test_a_hand_on_the_first_body_leaves_the_second_joint_out(tmp_path):
         ArmSpec.from_mjcf(p, joints=["j1", "j2"])
 
 
+def test_a_hinge_whose_axis_runs_through_the_hand_is_not_the_arms(tmp_path):
+    """A roll about the last limb's own axis, on the hand's body, cannot move the hand: it is left
+    out of the arm (the joints on the last jointed body are the ones checked), and naming it is
+    refused; a hinge that moves the hand stays, whatever its axis at the first body."""
+    roll = '<joint name="roll" type="hinge" axis="1 0 0" range="-90 90"/>'
+    p = _write(tmp_path, CHAIN.format(tip=HAND).replace('range="0 90"/>', 'range="0 90"/>' + roll))
+    spec = ArmSpec.from_mjcf(p)
+    assert spec.joint_names == ("j1", "j2") and spec.hand_dims == 2 and spec.held_joints == ("roll",)
+    with pytest.raises(ArmFileError, match="joint 'roll' cannot move the hand"):
+        ArmSpec.from_mjcf(p, joints=["j1", "j2", "roll"])
+
+
 def test_a_plane_about_another_axis(tmp_path):
     """Hinges about y: the arm moves in the x-z plane, goals [x, z]; an oblique axis: a plane of its own basis."""
     about_y = CHAIN.format(tip=HAND).replace('axis="0 0 1"', 'axis="0 1 0"').replace('fromto="0 0 0 1 0 0"',

@@ -43,6 +43,29 @@ def test_the_learned_graph_is_the_models(learned_model):
     assert np.median(err) < 0.3
 
 
+def test_the_graphs_ellipsoids_are_the_conditions_xcsf_matches(learned_model):
+    """``condition_axes`` (what the learned graph's overlap test takes) against XCSF's own matching:
+    at random postures, the classifiers whose condition holds the point by those axes are exactly the
+    ones XCSF's match set holds (with R instead of R^T they differ)."""
+    from tasks.planning import condition_axes
+
+    xcsf = learned_model.xcsf
+    c = xcsf.classifiers()
+    assert np.abs(c["angle"]).max() > 0.1   # rotated ellipsoids (the transpose matters)
+    A = condition_axes(c["rotation"], c["stretch"])
+    rng = np.random.default_rng(0)
+    checked = 0
+    for u in rng.uniform(0.05, 0.95, size=(60, c["center"].shape[1])):
+        d = np.einsum("mab,mb->ma", A, u - c["center"])
+        inside = set(np.flatnonzero(np.sum(d * d, axis=1) <= 1.0).tolist())
+        if not inside:
+            continue   # (XCSF's match set is then the closest classifiers)
+        context = xcsf.condition_low_ + u * xcsf.condition_scale_
+        assert inside == set(xcsf.match_set(context).tolist())
+        checked += 1
+    assert checked > 40
+
+
 def test_a_planned_detour_reaches_what_the_greedy_oracle_misses(learned_model, missed):
     oracle, _ = run_suite(None, "oracle", missed)
     assert oracle["n_success"] == 0
