@@ -13,8 +13,13 @@ there is one), with ``PYTHONPATH=PATH``; the parent reads its peak resident set 
 - ``reach N``: ``xcsf-arm reach --model M --method pinv --tests T --out R --no-progress`` on N random
   tests (``random_tests(N, 0.1, default_rng(0))``, the planar arm), the trajectories kept, the
   model trained by the tree itself (``xcsf-arm train --iterations 20000 --seed 0``, not timed);
+- ``reach 78``: the same on the paper's 78 suite tests, the floor of a ``reach`` process (the
+  imported libraries and compiled kernels);
 - ``load 200 MB``: ``tasks.reaching.load_tests`` of a tests file of about ``--mb`` MB (the 100,000
   tests' file repeated, in ``save_tests``' layout), parse and validation.
+
+The SHA-256 of each results file's summary and records, the wall time masked (``results_digest``),
+shows whether two trees wrote the same results.
 
 The files are made once in ``--work`` (default: a temporary folder) and kept there for another
 tree's run. ``--tree`` measures another checkout, e.g. the commit before a change; ``--before``
@@ -25,8 +30,10 @@ prints its JSON beside this run's. A model file with a 3 GiB member and ``fit`` 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -67,6 +74,19 @@ def child(tree: str, args: list[str]) -> dict:
     if os.WIFSIGNALED(status):
         row["said"] = f"killed by {signal.Signals(os.WTERMSIG(status)).name}"
     return row
+
+
+def results_digest(path: str) -> str:
+    """SHA-256 of a results file's summary and records, the wall time masked (the rest is seeded; the
+    ``meta`` before them names the tree's files and what it records of the arm)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 20)
+        head = head[head.index(b', "summary": '):]
+        h.update(re.sub(rb'"wall_time_s": [0-9.e+-]+', b"T", head, count=1))
+        for piece in iter(lambda: fh.read(1 << 24), b""):
+            h.update(piece)
+    return h.hexdigest()[:16]
 
 
 def make_files(work: str, sizes: list[int], mb: float) -> dict:
@@ -118,14 +138,17 @@ def main() -> None:
         if made["exit"] != 0:
             sys.exit(f"training the model failed: {made['said']}")
     cases = {}
-    for n in a.sizes:
+    for n in [78] + a.sizes:
         out = os.path.join(work, f"results-{n}.json")
-        row = child(tree, ["-m", "tasks.cli.main", "reach", "--model", model, "--method", "pinv", "--tests", files[n],
+        tests = [] if n == 78 else ["--tests", files[n]]
+        row = child(tree, ["-m", "tasks.cli.main", "reach", "--model", model, "--method", "pinv", *tests,
                            "--out", out, "--no-progress"])
-        row["results_mb"] = round(os.path.getsize(out) / 1e6, 1) if os.path.exists(out) else None
-        row["tests_mb"] = round(os.path.getsize(files[n]) / 1e6, 1)
+        row["tests_mb"] = round(os.path.getsize(files[n]) / 1e6, 1) if n != 78 else 0.0
+        if os.path.exists(out):
+            row["results_mb"] = round(os.path.getsize(out) / 1e6, 1)
+            row["results_digest"] = results_digest(out)
+            os.remove(out)
         cases[f"reach {n}"] = row
-        os.remove(out) if os.path.exists(out) else None
         print(f"reach {n}: {row}", flush=True)
     row = child(tree, ["-c", LOAD, files["big"]])
     row["tests_mb"] = round(os.path.getsize(files["big"]) / 1e6, 1)
@@ -139,13 +162,15 @@ def main() -> None:
     before = json.load(open(a.before))["cases"] if a.before else {}
     print()
     head = f"{'case':<16} {'file MB':>8} {'results MB':>10} " + (f"{'before s':>9} {'before MB':>10} " if before
-                                                                   else "") + f"{'s':>7} {'peak MB':>8}"
+                                                                   else "") + f"{'s':>7} {'peak MB':>8}  results"
     print(head)
     for name, r in cases.items():
         b = before.get(name)
         was = f"{b['seconds']:>9} {b['max_rss_mb']:>10} " if b else (" " * 21 if before else "")
+        same = "" if not (b and "results_digest" in r) else (
+            "  as before" if b.get("results_digest") == r["results_digest"] else "  DIFFER from before")
         print(f"{name:<16} {r['tests_mb']:>8} {str(r.get('results_mb', '-')):>10} {was}{r['seconds']:>7} "
-              f"{r['max_rss_mb']:>8}")
+              f"{r['max_rss_mb']:>8}  {r.get('results_digest', '')}{same}")
     if temporary is not None:
         temporary.cleanup()
 

@@ -173,7 +173,7 @@ MUTANTS = [
      "            if stuck >= 100 * STALL_CHECKS:\n",
      "a blocked arm settles for the whole step budget", ["tests/tasks/test_arm.py"]),
     ("M56", "tasks/physics.py", 'if plant_mode != "kinematic" and self.drive is None:',
-     'if plant_mode == "dynamic" and self.drive is None:', "an arm without actuators let into the continuous plant",
+     'if False:', "an arm without actuators let into the dynamic plant",
      ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_cli.py"]),
     ("M57", "tasks/logs.py", "    root.setLevel(logging.INFO if verbose else logging.WARNING)\n",
      "    root.setLevel(logging.INFO)\n", "progress messages printed without --verbose",

@@ -137,7 +137,7 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -
         committed = suite_file(spec.path)
         defaults = spec.chosen_hand is None and spec.chosen_joints is None and not spec.joint_ranges
         if test_border == DEFAULT_TEST_BORDER and committed.is_file() and defaults:
-            return load_tests(committed, arm=physics)
+            return list(load_tests(committed, arm=physics))
         return random_tests(SUITE_SIZE, test_border, np.random.default_rng(SUITE_SEED), arm=physics)
     return level_tests(test_border, physics)
 
