@@ -210,8 +210,12 @@ class ResultsWriter:
             self.abort()
 
     def abort(self) -> None:
-        """Drops the spool; the target stays as it was."""
-        self._spool.close()
+        """Drops the spool; the target stays as it was. Never raises: closing a spool on a full disk
+        fails to flush what is dropped anyway, and must not hide the error that says so."""
+        try:
+            self._spool.close()
+        except OSError:
+            pass
         if self._spool_path is not None and os.path.exists(self._spool_path):
             os.unlink(self._spool_path)
 

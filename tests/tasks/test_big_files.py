@@ -3,6 +3,7 @@ test by test, kept as arrays (``TestList``), and every file that is not a list o
 line naming the file and the problem; a suite run's results are written as they are made
 (``ResultsWriter``), byte for byte the file ``json.dumps`` of the whole document gives, atomically."""
 import errno
+import io
 import json
 import os
 import tracemalloc
@@ -197,6 +198,27 @@ def test_an_interrupted_or_failed_run_leaves_the_old_file(tmp_path, monkeypatch)
                                       r"stopped at test record 0"):
         w.add({"index": 0})
     assert out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+def test_a_spool_that_cannot_be_flushed_says_so_and_leaves_the_old_file(tmp_path):
+    """A full disk fails the spool's buffered writes when they are flushed (at the end, and again
+    when the spool is closed): the error that names the file is the one raised."""
+    out = tmp_path / "r.json"
+    out.write_text("old")
+
+    class Full(io.BytesIO):
+        def flush(self):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def close(self):
+            self.flush()
+    w = ResultsWriter(out, {})
+    w._spool.close()
+    w._spool = Full()
+    w.add({"index": 0})
+    with pytest.raises(OSError, match=r"cannot write .*r\.json: No space left on device; the old file is kept$"):
+        w.finish({})
+    assert out.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
 
 
 def test_a_long_run_writes_its_records_in_flat_memory(model, tmp_path):
