@@ -7,11 +7,12 @@ arm units in the paper).
 
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
 
-__all__ = ["reached", "path_efficiency", "summarise", "summarise_in_time"]
+__all__ = ["reached", "path_efficiency", "summarise", "Summary"]
 
 
 def _path_goal(hand_path, goal, radius):
@@ -55,50 +56,82 @@ def path_efficiency(hand_path, goal, radius=0.05):
     return float(np.linalg.norm(path[-1] - path[0])) / travelled
 
 
+class Summary:
+    """``summarise`` of records given one at a time (``add``), keeping of each only what the summary
+    needs, in compact arrays (17 bytes a test; 41 in continuous time), so that a run of any number of
+    tests summarises in flat memory; ``result()`` gives the very numbers ``summarise`` gives of the
+    same records (the same values in the same order reach ``np.mean``).
+
+    Records of the continuous plant (with ``time_s``) add its measures in time: mean simulated time
+    (all tests), mean time to the goal and mean overshoot (reached tests; None if none), the largest
+    peak joint speed, and the mean effort (None for arms not driven by motors)."""
+
+    def __init__(self):
+        self._steps = array.array("q")
+        self._steps_success = array.array("q")
+        self._efficiencies = array.array("d")
+        self.n_tests = 0
+        self._in_time = None  # the measures in time, once a record has them
+
+    def add(self, record) -> None:
+        missing = {"success", "steps", "path_efficiency"} - set(record)
+        if missing:
+            raise ValueError(f"test record {self.n_tests} lacks {sorted(missing)}")
+        self._steps.append(record["steps"])
+        if record["success"]:
+            self._steps_success.append(record["steps"])
+            eff = record["path_efficiency"]
+            if eff is not None and not math.isnan(eff):
+                self._efficiencies.append(float(eff))
+        if "time_s" in record:
+            self._add_in_time(record)
+        self.n_tests += 1
+
+    def _add_in_time(self, record) -> None:
+        if self._in_time is None:
+            self._in_time = {k: array.array("d") for k in ("time_s", "time_to_goal_s", "overshoot", "effort")}
+            self._peak = -math.inf
+        t = self._in_time
+        t["time_s"].append(float(record["time_s"]))
+        if record["success"]:
+            for key in ("time_to_goal_s", "overshoot"):
+                if record[key] is not None:
+                    t[key].append(float(record[key]))
+        if record.get("effort") is not None:
+            t["effort"].append(float(record["effort"]))
+        self._peak = max(self._peak, float(record["peak_joint_speed_deg_s"]))
+
+    def result(self) -> dict:
+        n, good = self.n_tests, len(self._steps_success)
+        if not n:
+            raise ValueError("summarise needs at least one test record")
+        out = {
+            "n_tests": n,
+            "n_success": good,
+            "n_failed": n - good,
+            "success_rate": good / n,
+            "mean_path_efficiency": float(np.mean(self._efficiencies)) if self._efficiencies else None,
+            "mean_steps": float(np.mean(self._steps)),
+            "mean_steps_success": float(np.mean(self._steps_success)) if good else None,
+        }
+        if self._in_time is not None:
+            t = self._in_time
+            mean = lambda values: float(np.mean(values)) if values else None  # noqa: E731
+            out.update({"mean_time_s": mean(t["time_s"]), "mean_time_to_goal_s": mean(t["time_to_goal_s"]),
+                        "mean_overshoot": mean(t["overshoot"]), "max_peak_joint_speed_deg_s": self._peak,
+                        "mean_effort": mean(t["effort"])})
+        return out
+
+
 def summarise(results):
     """Aggregate per-test records (dicts with ``success``, ``steps``, ``path_efficiency``).
 
     Returns n_tests, n_success, n_failed, success_rate, mean_path_efficiency (over successful tests,
     as the paper reports it; None if none succeeded), mean_steps (over all tests) and
-    mean_steps_success (over successful tests; None if none).
+    mean_steps_success (over successful tests; None if none). ``Summary`` gives the same of records
+    that come one at a time.
     """
-    records = list(results)
-    if not records:
-        raise ValueError("summarise needs at least one test record")
-    for k, r in enumerate(records):
-        missing = {"success", "steps", "path_efficiency"} - set(r)
-        if missing:
-            raise ValueError(f"test record {k} lacks {sorted(missing)}")
-    good = [r for r in records if r["success"]]
-    effs = [float(r["path_efficiency"]) for r in good
-            if r["path_efficiency"] is not None and not math.isnan(r["path_efficiency"])]
-    n = len(records)
-    return {
-        "n_tests": n,
-        "n_success": len(good),
-        "n_failed": n - len(good),
-        "success_rate": len(good) / n,
-        "mean_path_efficiency": float(np.mean(effs)) if effs else None,
-        "mean_steps": float(np.mean([r["steps"] for r in records])),
-        "mean_steps_success": float(np.mean([r["steps"] for r in good])) if good else None,
-    }
-
-
-def summarise_in_time(records):
-    """The continuous plant's measures over per-test records (``tasks.reaching``'s rules in time):
-    mean simulated time (all tests), mean time to the goal and mean overshoot (reached tests; None if
-    none), the largest peak joint speed, and the mean effort (None for arms not driven by motors)."""
-    records = list(records)
-    good = [r for r in records if r["success"]]
-
-    def mean(values):
-        values = [float(v) for v in values if v is not None]
-        return float(np.mean(values)) if values else None
-
-    return {
-        "mean_time_s": mean(r["time_s"] for r in records),
-        "mean_time_to_goal_s": mean(r["time_to_goal_s"] for r in good),
-        "mean_overshoot": mean(r["overshoot"] for r in good),
-        "max_peak_joint_speed_deg_s": max(float(r["peak_joint_speed_deg_s"]) for r in records),
-        "mean_effort": mean(r.get("effort") for r in records),
-    }
+    summary = Summary()
+    for r in results:
+        summary.add(r)
+    return summary.result()
