@@ -64,8 +64,8 @@ MUTANTS = [
     ("M16", "tasks/reaching.py", "MAX_ACTION_DEG = 1.8\n", "MAX_ACTION_DEG = 1.6\n",
      "the task clips actions at 1.6 degrees", ["tests/tasks/test_reaching_task.py", "tests/tasks/test_closed_loop.py"]),
     ("M17", "tasks/closed_loop.py",
-     "    reaching.check_tests(tests, physics.spec)\n    context = arm_context(physics, locked_joints, radius)\n",
-     "    reaching.check_tests(tests, physics.spec)\n"
+     "        physics.set_control_rate(control_rate)\n    context = arm_context(physics, locked_joints, radius)\n",
+     "        physics.set_control_rate(control_rate)\n"
      "    context = arm_context(physics, locked_joints, 0.06 if radius is None else radius)\n",
      "suite runner's default radius 0.06", ["tests/test_issue15_misses.py", "tests/tasks/test_closed_loop.py"]),
     ("M18", "tasks/reaching.py", "self.still[rows] = np.where(moved < STILL_DEG, self.still[rows] + 1, 0)",
@@ -158,7 +158,8 @@ MUTANTS = [
      "a goal marker added where the file has one", ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_arm.py"]),
     ("M50", "tasks/loaded_arm.py", "    if model.nlight == 0:\n", "    if model.nlight < 0:\n",
      "no light added to a file without one", ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_render_3d.py"]),
-    ("M51", "tasks/drive.py", "               + data.qfrc_bias[self.dofadr])", "               + 0.0)",
+    ("M51", "tasks/drive.py", "               + data.qfrc_bias[self.dofadr] - data.qfrc_gravcomp[self.dofadr])",
+     "               + 0.0)",
      "motors without gravity compensation", ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_arm.py"]),
     ("M52", "tasks/drive.py", "data.ctrl[self.ids] = np.clip(tau / self.gain, self.low, self.high)",
      "data.ctrl[self.ids] = tau / self.gain", "motors beyond their control range",
