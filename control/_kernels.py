@@ -449,10 +449,18 @@ def pseudo_inverse_nd(J, w, posture, d, damping, null_gain, lo, hi, kind, target
     for v in w:
         total += v
     Jm = np.zeros((dh, n))
-    for i in range(M):
-        Jm += (w[i] / total) * J[i]
+    for i in range(M):  # Jm += (w_i / total) J_i, entry by entry: the same operations, no temporaries
+        f = w[i] / total
+        for r in range(dh):
+            for c in range(n):
+                Jm[r, c] += f * J[i, r, c]
     if damping > 0.0:
-        u = Jm.T @ np.linalg.solve(Jm @ Jm.T + damping * damping * np.eye(dh), d)
+        G = Jm @ Jm.T
+        lam = damping * damping
+        for r in range(dh):  # + lam * I, its zeros added too (so a -0.0 becomes 0.0 as it did)
+            for c in range(dh):
+                G[r, c] += lam if r == c else 0.0
+        u = Jm.T @ np.linalg.solve(G, d)
     else:
         u = np.linalg.pinv(Jm) @ d
     size = math.sqrt(np.sum(u * u))
@@ -460,3 +468,50 @@ def pseudo_inverse_nd(J, w, posture, d, damping, null_gain, lo, hi, kind, target
         z = _secondary_gradient(kind, posture, target, lo, hi)
         u = u + (null_gain * size) * (z - np.linalg.pinv(Jm) @ (Jm @ z))
     return u
+
+
+# --------------------------------------------------------------------------------------------------
+# any arm, many episodes at once: each episode's command by the one-episode kernel above, so a batch
+# gives each episode the bits of its own call (``Controller._raw_nd`` then ``rescale``)
+
+
+@_njit
+def zero_joint_nd_batch(J, num, offsets, D, zero, singular_tol, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, J.shape[2]))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            out[a] = rescale(zero_joint_nd(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1)
+    return out, status
+
+
+@_njit
+def transpose_nd_batch(J, num, offsets, D, scale, rate, iterations, radian, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, J.shape[2]))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            u = transpose_nd(J[o0:o1], num[o0:o1], scale, D[a], rate, iterations)
+            out[a] = rescale(u * _DEGREES if radian else u, step, l1)
+    return out, status
+
+
+@_njit
+def pseudo_inverse_nd_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, kind, target, step, l1):
+    A = D.shape[0]
+    out = np.zeros((A, J.shape[2]))
+    status = np.zeros(A, np.int64)
+    for a in range(A):
+        o0, o1 = offsets[a], offsets[a + 1]
+        status[a] = _segment_status(num, o0, o1)
+        if status[a] == HAS_MODEL:
+            w = fit[o0:o1] if _any_positive(fit[o0:o1]) else num[o0:o1]
+            u = pseudo_inverse_nd(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi, kind, target)
+            out[a] = rescale(u * _DEGREES, step, l1)
+    return out, status

@@ -16,7 +16,8 @@ the pseudo-inverse spends the rest of the null space on a secondary goal (``seco
 joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per
 call
 (``control._kernels``: closed forms for the paper's 2x3 maps, numba's linear algebra for any other
-shape); nothing here knows about XCSF or MuJoCo.
+shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``);
+nothing here knows about XCSF or MuJoCo.
 """
 
 from __future__ import annotations
@@ -174,9 +175,19 @@ class Controller:
     def reset(self):
         """Forget per-episode state (none by default)."""
 
-    def episode_info(self) -> dict | None:
+    def reset_episodes(self, n: int) -> None:
+        """``n`` episodes start side by side (``commands``, the batched engine), each from a fresh
+        state. By default they share the controller's one state (``reset``): the built-in
+        controllers keep none per episode but the zero-joint turn, which every episode shares as
+        they run in step. A controller with a state per episode (a planner) keeps n of them."""
+        if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 0):
+            raise ValueError(f"n must be a number of episodes (an integer >= 0), got {n!r}")
+        self.reset()
+
+    def episode_info(self, episode: int | None = None) -> dict | None:
         """What the episode so far cost beyond its steps (a planner's planning time and plans), for
-        its record; None for a controller with nothing to add."""
+        its record; None for a controller with nothing to add. ``episode``: which of the episodes
+        of ``reset_episodes`` (None: the one-episode state of ``reset``)."""
         return None
 
     def _free_joints(self, n):
@@ -222,22 +233,22 @@ class Controller:
         owner = next(c for c in type(self).__mro__ if "_commands" in c.__dict__)
         return owner is not Controller and type(self)._raw is owner.__dict__.get("_raw")
 
-    def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals):
+    def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals, episodes=None):
         """One step of n episodes side by side: episode a's match set is rows
         ``offsets[a]:offsets[a + 1]`` of ``jacobians`` (S, d, k), ``numerosity``, ``fitness`` (S,);
         ``postures_deg`` (n, k), ``hands``, ``goals`` (n, d). Returns (commands (n, k) in degrees,
         each what ``__call__`` gives for that episode; has_model (n,) bool, False where the match set
         is empty, whose command is zeros). Advances per-episode state once, as one call per episode
-        does when the episodes run in step (the zero-joint turn)."""
+        does when the episodes run in step (the zero-joint turn). ``episodes`` (n,): which of the
+        episodes of ``reset_episodes`` the rows are (default 0..n-1), for a controller that keeps a
+        state per episode; the built-in ones share theirs."""
         if not self.batched:
             raise NotImplementedError(f"{type(self).__name__} has no batched commands (its _raw is its own)")
         J = np.ascontiguousarray(jacobians, dtype=float)
         _check_map_shape(J, "S")
         dh, nj = J.shape[1], J.shape[2]
-        off = np.ascontiguousarray(offsets, dtype=np.int64)
-        n = off.shape[0] - 1 if off.ndim == 1 else -1
-        if n < 0 or off[0] != 0 or off[-1] != J.shape[0] or np.any(np.diff(off) < 0):
-            raise ValueError(f"offsets must rise from 0 to {J.shape[0]} (the number of rows), got {off}")
+        off = batch_offsets(offsets, J.shape[0])
+        n = off.shape[0] - 1
         arrays = [J]
         for x, shape, name in ((numerosity, (J.shape[0],), "numerosity"), (fitness, (J.shape[0],), "fitness"),
                                (postures_deg, (n, nj), "postures_deg"), (hands, (n, dh), "hands"),
@@ -272,27 +283,55 @@ class Controller:
     def _commands(self, J, num, fit, offsets, P, D):  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _commands_nd(self, J, num, fit, offsets, P, D):
-        """``commands`` for shapes other than the paper's: each episode through ``_raw_nd`` (the state
-        that a step advances, the zero-joint turn, is advanced once, by ``_begin_step``)."""
-        ctx = self._begin_step(J.shape[2])
-        out = np.zeros((D.shape[0], J.shape[2]))
-        status = np.zeros(D.shape[0], np.int64)
-        for a in range(D.shape[0]):
-            o0, o1 = offsets[a], offsets[a + 1]
-            w = num[o0:o1]
-            status[a] = _k.NO_MODEL if o1 == o0 else (_k.HAS_MODEL if w.sum() > 0 else _k.BAD_WEIGHTS)
-            if status[a] == _k.HAS_MODEL:
-                u = self._raw_nd(J[o0:o1], w, fit[o0:o1], P[a], D[a], ctx)
-                out[a] = _k.rescale(u, self.step_deg, self.norm == "l1")
-        return out, status
-
-    def _begin_step(self, n_joints):
-        """Advances per-step state; returns what ``_raw_nd`` needs of it (nothing by default)."""
-        return None
+    def _commands_nd(self, J, num, fit, offsets, P, D):  # pragma: no cover - abstract
+        """``commands`` for shapes other than the paper's: one compiled loop over the episodes, each
+        through the one-episode kernel of ``_raw_nd`` (the state a step advances, the zero-joint
+        turn, advanced once)."""
+        raise NotImplementedError
 
     def _raw_nd(self, J, num, fit, posture, d, ctx):  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def _select_episode(self, episode: int) -> None:
+        """Makes episode ``episode`` of ``reset_episodes`` the current one (``commands_each``); a
+        controller without a state per episode has nothing to select."""
+
+    def commands_each(self, maps, numerosity, fitness, offsets, postures_deg, hands, goals, episodes=None):
+        """``commands`` by one call of this controller per episode on its own rows (``__call__``,
+        what the sequential engine makes, so each episode gets the bits of a run on its own), with
+        the episode's own state selected first (``_select_episode``): for a controller whose step is
+        not one compiled loop over the episodes (mink's QP, a planner, the direct inverse's numpy
+        arithmetic). An episode whose call raises ``NoLocalModel`` has no model (has_model False,
+        a command of zeros); any other error is raised as the one-episode call raises it."""
+        off = batch_offsets(offsets, len(maps))
+        n = off.shape[0] - 1
+        P, H, G = (np.asarray(x, dtype=float) for x in (postures_deg, hands, goals))
+        for x, name in ((P, "postures_deg"), (H, "hands"), (G, "goals")):
+            if x.ndim != 2 or x.shape[0] != n:
+                raise ValueError(f"{name} must have one row per episode ({n}, the offsets' count), got {x.shape}")
+        episodes = np.arange(n) if episodes is None else np.asarray(episodes)
+        if episodes.shape != (n,):
+            raise ValueError(f"episodes must name one episode per row ({n}), got shape {episodes.shape}")
+        out = np.zeros(P.shape)
+        has_model = np.zeros(n, bool)
+        for a in range(n):
+            self._select_episode(int(episodes[a]))
+            rows = slice(off[a], off[a + 1])
+            try:
+                out[a] = self(maps[rows], numerosity[rows], fitness[rows], P[a], H[a], G[a])
+            except NoLocalModel:
+                continue
+            has_model[a] = True
+        return out, has_model
+
+
+def batch_offsets(offsets, rows: int) -> np.ndarray:
+    """``offsets`` of a batch of match sets (``Controller.commands``) as int64, or the ValueError
+    naming the problem: they must rise from 0 to ``rows``."""
+    off = np.ascontiguousarray(offsets, dtype=np.int64)
+    if off.ndim != 1 or off.shape[0] < 1 or off[0] != 0 or off[-1] != rows or np.any(np.diff(off) < 0):
+        raise ValueError(f"offsets must rise from 0 to {rows} (the number of rows), got {off}")
+    return off
 
 
 class ZeroJointInverse(Controller):
@@ -337,7 +376,9 @@ class ZeroJointInverse(Controller):
         self.turn += 1
         return zero
 
-    def _raw_nd(self, J, num, fit, posture, d, zero):
+    def _frozen(self, J, zero):
+        """The joint to freeze on maps ``J`` of f free joints (-1: none, n = d), or the ValueError
+        naming the methods that work where freezing one joint leaves no square system."""
         dh, f = J.shape[1], J.shape[2]  # f: the free joints
         if f not in (dh, dh + 1):
             n = f + len(self.locked_joints)
@@ -345,12 +386,21 @@ class ZeroJointInverse(Controller):
             raise ValueError(f"the zero-joint method needs one free joint more than hand dimensions (n = d + 1, "
                              f"so that freezing one joint leaves a square system) or as many (n = d, the square "
                              f"system itself); this arm has {joints} and d={dh}: use 'transpose' or 'pinv'")
-        return _k.zero_joint_nd(J, num, d, zero if f == dh + 1 else -1, self.singular_tol) * _DEGREES
+        return zero if f == dh + 1 else -1
+
+    def _raw_nd(self, J, num, fit, posture, d, zero):
+        return _k.zero_joint_nd(J, num, d, self._frozen(J, zero), self.singular_tol) * _DEGREES
 
     def _commands(self, J, num, fit, offsets, P, D):
         zero = self.next_zero_joint
         self.turn += 1
         return _k.zero_joint_batch(J, num, offsets, D, zero, self.singular_tol, self.step_deg, self.norm == "l1")
+
+    def _commands_nd(self, J, num, fit, offsets, P, D):
+        zero = self._begin_step(J.shape[2])
+        if offsets[-1] > 0:  # (an empty batch has no episode to refuse, as one call per episode)
+            zero = self._frozen(J, zero)
+        return _k.zero_joint_nd_batch(J, num, offsets, D, zero, self.singular_tol, self.step_deg, self.norm == "l1")
 
 
 class TransposeInverse(Controller):
@@ -392,6 +442,10 @@ class TransposeInverse(Controller):
     def _commands(self, J, num, fit, offsets, P, D):
         return _k.transpose_batch(J, num, offsets, D, self._scale, self.rate, self._bits, self.units == "radian",
                                   self.step_deg, self.norm == "l1")
+
+    def _commands_nd(self, J, num, fit, offsets, P, D):
+        return _k.transpose_nd_batch(J, num, offsets, D, self._scale, self.rate, self.iterations,
+                                     self.units == "radian", self.step_deg, self.norm == "l1")
 
     @staticmethod
     def iterate(W, d, rate, iterations):
@@ -514,6 +568,11 @@ class PseudoInverse(Controller):
         lo, hi, target = self._joint_parameters(3)
         return _k.pseudo_inverse_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, lo, hi,
                                        self._kind, target, self.step_deg, self.norm == "l1")
+
+    def _commands_nd(self, J, num, fit, offsets, P, D):
+        lo, hi, target = self._joint_parameters(J.shape[2])
+        return _k.pseudo_inverse_nd_batch(J, num, fit, offsets, P, D, self.damping, self.null_gain, lo, hi,
+                                          self._kind, target, self.step_deg, self.norm == "l1")
 
 
 def set_null_space_goal(controller, null_gain, joint_ranges_deg, secondary, posture_goal_deg) -> None:
