@@ -27,7 +27,7 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 
-from tasks import paper_arm
+from tasks import batch_kinematics, paper_arm
 from tasks.arm_spec import ArmSpec
 from tasks.drive import Drive, DriveError, ServoDrive
 from tasks.loaded_arm import GOAL_MARKER, LoadedArm, load_arm
@@ -144,6 +144,10 @@ class ArmPhysics(dm_mujoco.Physics):
         """Joint angles in degrees, shape (n,) (the paper's arm: shoulder, elbow, wrist)."""
         return np.degrees(self.data.qpos[self._qadr])
 
+    def joint_angles(self) -> np.ndarray:
+        """The joint angles as MuJoCo holds them, radians, shape (n,) (``posture`` in degrees)."""
+        return self.data.qpos[self._qadr].copy()
+
     def set_posture(self, posture_deg) -> None:
         """Puts the arm at rest at a posture (degrees), its actuators holding it, the file's other
         degrees of freedom at their reference positions, and updates positions."""
@@ -205,11 +209,24 @@ class ArmPhysics(dm_mujoco.Physics):
         mujoco.mj_comPos(m, d)
         jacp = np.zeros((3, m.nv))
         (mujoco.mj_jacSite if self.spec.hand.kind == "site" else mujoco.mj_jacBody)(m, d, jacp, None, self._hand_id)
-        jac = jacp[:, self._dofadr]
+        return self._jacobian_in_hand_space(jacp[:, self._dofadr])
+
+    def _jacobian_in_hand_space(self, jac: np.ndarray) -> np.ndarray:
+        """A world Jacobian (3, n) in the hand space (d, n)."""
         spec = self.spec
         if spec.plane_axes is not None:
             return jac[list(spec.plane_axes)]
         return jac if spec.plane_basis is None else spec.plane_basis @ jac
+
+    def hand_jacobians(self, angles_rad) -> np.ndarray:
+        """``hand_jacobian`` at each row of ``angles_rad`` (k, n), the joint angles in radians as
+        MuJoCo holds them (``joint_angles``), the other degrees of freedom as they are: (k, d, n),
+        in one compiled call (``tasks.batch_kinematics``; the physics is left at the last row)."""
+        jac = batch_kinematics.hand_jacobians(self.model.ptr, self.data.ptr, self._qadr, self._dofadr,
+                                              self.spec.hand.kind == "site", self._hand_id, angles_rad)
+        if self.spec.plane_basis is None:
+            return jac[:, list(self.spec.plane_axes)] if self.spec.plane_axes is not None else jac
+        return np.array([self._jacobian_in_hand_space(j) for j in jac]).reshape(len(jac), self._dims, -1)
 
     def joint_ranges_deg(self) -> np.ndarray:
         """(n, 2) joint ranges in degrees, the arm's (``ArmSpec.ranges_deg``)."""
@@ -272,25 +289,27 @@ class ArmPhysics(dm_mujoco.Physics):
             d.ctrl[self._servo_ids] = q
         mujoco.mj_kinematics(self.model.ptr, d)
 
-    def place_many(self, postures_deg, joint_changes_deg):
+    def place_many(self, postures_deg, joint_changes_deg, angles: bool = False):
         """The kinematic step from each of k postures (k, n) by its change (k, n), one after the other;
-        returns (postures (k, n), hands (k, d)). Each row is what ``move(change, 'kinematic')`` gives
-        from that posture, to the last bit (the physics is left at the last one). For episodes run
-        side by side (``tasks.closed_loop``)."""
-        m, d = self.model.ptr, self.data.ptr
-        qpos, hand = self._fast_views()
+        returns (postures (k, n), hands (k, d)), with ``angles`` also the joint angles (k, n) in
+        radians as MuJoCo holds them. Each row is what ``move(change, 'kinematic')`` gives from that
+        posture, to the last bit (the physics is left at the last one), MuJoCo's ``mj_kinematics``
+        for all rows in one compiled call (``tasks.batch_kinematics``). For episodes run side by
+        side (``tasks.closed_loop``)."""
+        d = self.data.ptr
         ranges = self.joint_ranges_deg()
         Q = np.radians(np.minimum(np.maximum(postures_deg + joint_changes_deg, ranges[:, 0]), ranges[:, 1]))
-        hands = np.empty((len(Q), self._dims))
-        for a, q in enumerate(Q):
-            qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            hands[a] = hand
+        xyz = batch_kinematics.hand_points(self.model.ptr, d, self._qadr, self.spec.hand.kind == "site",
+                                           self._hand_id, Q)
+        if self.spec.plane_basis is None:
+            hands = self.spec.project(xyz)
+        else:  # the projection hand_position makes, point by point
+            hands = np.array([self.spec.project(p) for p in xyz]).reshape(len(xyz), self._dims)
         if len(Q):
             d.qvel[self._dofadr] = 0.0
             if self._servo_ids is not None:
                 d.ctrl[self._servo_ids] = Q[-1]
-        return np.degrees(Q), hands
+        return (np.degrees(Q), hands, Q) if angles else (np.degrees(Q), hands)
 
     def _settle(self) -> int:
         m, d = self.model.ptr, self.data.ptr
@@ -521,9 +540,10 @@ class Plant:
         self.last_settle_steps = self.physics.move(change, self.mode)
         return self.posture(), self.hand_position()
 
-    def step_many(self, postures_deg, joint_changes_deg):
+    def step_many(self, postures_deg, joint_changes_deg, angles: bool = False):
         """Kinematic mode only: ``ArmPhysics.place_many`` (each row what ``step`` gives from that
-        posture) after checking the shapes and values."""
+        posture; with ``angles`` also the joint angles in radians) after checking the shapes and
+        values."""
         if self.mode != "kinematic":
             raise ValueError("step_many needs a kinematic plant (a dynamic arm has a state beyond its posture)")
         P = np.asarray(postures_deg, dtype=float)
@@ -534,6 +554,6 @@ class Plant:
                              f"{U.shape}")
         if not (np.isfinite(P).all() and np.isfinite(U).all()):
             raise ValueError("postures_deg and joint_changes_deg must be finite")
-        return self.physics.place_many(P, U)
+        return self.physics.place_many(P, U, angles)
 
 

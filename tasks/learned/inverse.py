@@ -120,6 +120,30 @@ class ArmInverseModel(ArmModel):
                                                         direction_context(d)]))
         return lm["weights"][:, :, 1:] * self._to_maps, lm["numerosity"].astype(float), lm["fitness"]
 
+    def inverse_maps_batch(self, postures_deg: ArrayLike, directions: ArrayLike | None = None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``inverse_maps`` at each of k postures (k, n) in one compiled call of the matching (the
+        wanted hand ``directions`` (k, d) for a model with ``context='posture+direction'``):
+        (B (S, n, d), numerosity (S,), fitness (S,), offsets (k + 1,)), posture r's maps being rows
+        ``offsets[r]:offsets[r + 1]``, each what ``inverse_maps`` gives there, to the bit."""
+        p = self._postures(postures_deg)
+        if p.ndim != 2:
+            raise ValueError(f"postures_deg must have shape (k, {self._n}), got {p.shape}")
+        if self.context == "posture":
+            contexts = (p - self._low) / self._span
+        else:
+            if directions is None:
+                raise ValueError("this inverse model's conditions see the wanted hand direction "
+                                 "(context 'posture+direction'): give directions=goals - hands")
+            d = _finite(directions, "directions")
+            if d.shape != (len(p), self.hand_dims):
+                raise ValueError(f"directions must have shape ({len(p)}, {self.hand_dims}), got {d.shape}")
+            contexts = np.array([np.concatenate([(q - self._ranges[:, 0]) / self._span, direction_context(x)])
+                                 for q, x in zip(p, d)]).reshape(len(p), -1)  # row by row, as inverse_maps
+        lm = self.xcsf.local_models_batch(contexts)
+        return (lm["weights"][:, :, 1:] * self._to_maps, lm["numerosity"].astype(float), lm["fitness"],
+                lm["offsets"])
+
     def predict_joint_change(self, posture_deg: ArrayLike, hand_change: ArrayLike) -> np.ndarray:
         """XCSF's predicted joint change (k, n) in degrees for postures (k, n) and hand changes (k, d)."""
         p = self._postures(posture_deg).reshape(-1, self._n)
