@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from control import _kernels as _k
-from control.inverse import Controller, NoLocalModel, set_null_space_goal
+from control.inverse import Controller, NoLocalModel
+from control.null_space import set_null_space_goal
 
 __all__ = ["LocalInverse"]
 
@@ -43,8 +44,14 @@ class LocalInverse(Controller):
 
     @property
     def batched(self) -> bool:
-        """False: one episode per call (``run_suite`` runs it test after test)."""
-        return False
+        """True: ``commands`` steps episodes side by side, one call each (``Controller.commands_each``:
+        numpy's arithmetic, as one episode's call makes it)."""
+        return True
+
+    def commands(self, maps, numerosity, fitness, offsets, postures_deg, hands, goals, episodes=None):
+        """One step of episodes side by side (``Controller.commands``): episode a's maps are rows
+        ``offsets[a]:offsets[a + 1]`` of ``maps`` (S, n, d); each episode by its own call."""
+        return self.commands_each(maps, numerosity, fitness, offsets, postures_deg, hands, goals, episodes)
 
     def mean_map(self, maps, numerosity, fitness) -> np.ndarray:
         """The match set's fitness-weighted mean map (n, d) (numerosity weights if every fitness is 0)."""

@@ -14,7 +14,9 @@ again from the observed posture and hand when
   goal for ``patience`` steps,
 
 at most ``max_plans`` times an episode. ``episode_info()`` says what the episode cost: planning
-seconds, plans, whether it detoured, steps spent following a plan.
+seconds, plans, whether it detoured, steps spent following a plan. Episodes side by side (the
+batched engine: ``reset_episodes``, ``commands``) each keep their own state and are stepped one
+after the other, each as a run of its own would step it.
 """
 
 from __future__ import annotations
@@ -29,6 +31,23 @@ from .planning import _DEG, PosturePlanner, mean_jacobian
 __all__ = ["PlannedReach"]
 
 DIRECT, FOLLOW = "direct", "follow"
+
+
+class _Episode:
+    """One episode's state: its mode (None before the first step, ``DIRECT`` or ``FOLLOW``), its plan,
+    the plan's next posture, the (posture, predicted hand) the plan last passed, the best distance
+    and the steps since it, and what the episode cost (``PlannedReach.episode_info``)."""
+
+    __slots__ = ("mode", "plan", "next", "passed", "best", "since", "info")
+
+    def __init__(self):
+        self.mode = None
+        self.plan = None
+        self.next = 0
+        self.passed = None
+        self.best, self.since = np.inf, 0
+        self.info = {"planning_s": 0.0, "plans": 0, "detour": False, "follow_steps": 0, "replans_drift": 0,
+                     "replans_stall": 0}
 
 
 class PlannedReach(Controller):
@@ -66,58 +85,70 @@ class PlannedReach(Controller):
 
     @property
     def batched(self) -> bool:
-        """False: plans are per episode, so the loop runs it test after test (the sequential engine)."""
-        return False
+        """True: ``commands`` steps episodes side by side, each with its own state, one call each
+        (``Controller.commands_each``)."""
+        return True
 
     def reset(self):
-        self._mode = None
-        self._plan = None
-        self._next = 0
-        self._from = None  # (posture, predicted hand) the plan last passed
-        self._best, self._since = np.inf, 0
-        self._info = {"planning_s": 0.0, "plans": 0, "detour": False, "follow_steps": 0, "replans_drift": 0,
-                      "replans_stall": 0}
+        self._episode = _Episode()
+        self._episodes = [self._episode]
 
-    def episode_info(self) -> dict:
-        """What this episode's planning cost so far (module docstring)."""
-        return dict(self._info)
+    def reset_episodes(self, n: int) -> None:
+        """``n`` episodes side by side, each with a fresh state (module docstring)."""
+        super().reset_episodes(n)
+        self._episodes = [_Episode() for _ in range(n)]
+
+    def _select_episode(self, episode: int) -> None:
+        self._episode = self._episodes[episode]
+
+    def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals, episodes=None):
+        """One step of episodes side by side (``Controller.commands``), each episode by its own call
+        with its own state (``Controller.commands_each``)."""
+        return self.commands_each(jacobians, numerosity, fitness, offsets, postures_deg, hands, goals, episodes)
+
+    def episode_info(self, episode: int | None = None) -> dict:
+        """What this episode's planning cost so far (module docstring); ``episode``: one of the
+        episodes of ``reset_episodes`` (None: the current one)."""
+        return dict((self._episode if episode is None else self._episodes[episode]).info)
 
     def _make_plan(self, posture, hand, goal):
+        e = self._episode
         t0 = time.perf_counter()
-        self._plan = self.planner.plan(posture, hand, goal)
-        self._info["planning_s"] += time.perf_counter() - t0
-        self._info["plans"] += 1
-        self._info["detour"] = True
-        self._mode, self._next = FOLLOW, 0
-        self._from = (posture.copy(), hand.copy())
-        self._best, self._since = np.inf, 0
+        e.plan = self.planner.plan(posture, hand, goal)
+        e.info["planning_s"] += time.perf_counter() - t0
+        e.info["plans"] += 1
+        e.info["detour"] = True
+        e.mode, e.next = FOLLOW, 0
+        e.passed = (posture.copy(), hand.copy())
+        e.best, e.since = np.inf, 0
 
     def raw_command(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         posture = np.asarray(posture_deg, dtype=float)
         hand = np.asarray(hand, dtype=float)
         goal = np.asarray(goal, dtype=float)
-        if self._mode is None:
+        e = self._episode
+        if e.mode is None:
             t0 = time.perf_counter()
             direct = not self.always_plan and self.planner.direct_reaches(posture, hand, goal)
-            self._info["planning_s"] += time.perf_counter() - t0
+            e.info["planning_s"] += time.perf_counter() - t0
             if direct:
-                self._mode = DIRECT
+                e.mode = DIRECT
             else:
                 self._make_plan(posture, hand, goal)
-        if self._mode == FOLLOW:
+        if e.mode == FOLLOW:
             u = self._follow(jacobians, numerosity, fitness, posture, hand, goal)
             if u is not None:
-                self._info["follow_steps"] += 1
+                e.info["follow_steps"] += 1
                 return u
         u = self.greedy.raw_command(jacobians, numerosity, fitness, posture, hand, goal)
-        if self._info["detour"] and self._info["plans"] < self.max_plans:
+        if e.info["detour"] and e.info["plans"] < self.max_plans:
             d = float(np.linalg.norm(hand - goal))
-            if d < self._best - 0.01 * self.planner.radius:
-                self._best, self._since = d, 0
+            if d < e.best - 0.01 * self.planner.radius:
+                e.best, e.since = d, 0
             else:
-                self._since += 1
-            if not np.any(u) or self._since >= self.patience:
-                self._info["replans_stall"] += 1
+                e.since += 1
+            if not np.any(u) or e.since >= self.patience:
+                e.info["replans_stall"] += 1
                 self._make_plan(posture, hand, goal)
                 u = self._follow(jacobians, numerosity, fitness, posture, hand, goal)
                 if u is None:
@@ -127,18 +158,19 @@ class PlannedReach(Controller):
     def _follow(self, jacobians, numerosity, fitness, posture, hand, goal):
         """The step toward the plan's next posture, or None once the plan is done (the greedy
         final approach follows); re-plans once when the hand has drifted off the plan."""
-        plan = self._plan
-        q_from, h_from = self._from
+        e = self._episode
+        plan = e.plan
+        q_from, h_from = e.passed
         expected = h_from + mean_jacobian(jacobians, numerosity, fitness) @ ((posture - q_from) * _DEG)
-        if (np.linalg.norm(expected - hand) > self.drift_tolerance and self._info["plans"] < self.max_plans):
-            self._info["replans_drift"] += 1
+        if (np.linalg.norm(expected - hand) > self.drift_tolerance and e.info["plans"] < self.max_plans):
+            e.info["replans_drift"] += 1
             self._make_plan(posture, hand, goal)
-            plan = self._plan
-        while self._next < len(plan.postures) and (
-                np.linalg.norm(plan.postures[self._next] - posture) <= self.waypoint_tolerance_deg):
-            self._from = (plan.postures[self._next], plan.hands[self._next])
-            self._next += 1
-        if self._next == len(plan.postures):
-            self._mode = DIRECT
+            plan = e.plan
+        while e.next < len(plan.postures) and (
+                np.linalg.norm(plan.postures[e.next] - posture) <= self.waypoint_tolerance_deg):
+            e.passed = (plan.postures[e.next], plan.hands[e.next])
+            e.next += 1
+        if e.next == len(plan.postures):
+            e.mode = DIRECT
             return None
-        return plan.postures[self._next] - posture
+        return plan.postures[e.next] - posture

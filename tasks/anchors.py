@@ -17,7 +17,7 @@ as every controller's command is
 The controller keeps its own MjModel, MjData and mink ``Configuration`` (built from the arm's MJCF
 file, any arm of the convention of ``tasks.arm_spec``) and ignores the Jacobians it is handed: it is
 called like every controller, ``(jacobians, numerosity, fitness, posture_deg, hand, goal)``, and
-runs in the sequential closed loop (``batched`` is False)::
+runs in either engine of the closed loop (``commands``: one QP per episode, side by side)::
 
     run_episode(reaching.environment(t, physics=physics), TrueFeed(physics), MinkInverse(physics))
 """
@@ -135,8 +135,13 @@ class MinkInverse(Controller):
 
     @property
     def batched(self) -> bool:
-        """Always False: one QP per episode and step, so ``run_suite`` runs it test after test."""
-        return False
+        """True: ``commands`` steps episodes side by side, one QP each (``Controller.commands_each``,
+        as one episode's call solves it)."""
+        return True
+
+    def commands(self, jacobians, numerosity, fitness, offsets, postures_deg, hands, goals, episodes=None):
+        """One step of episodes side by side (``Controller.commands``; the Jacobians are not used)."""
+        return self.commands_each(jacobians, numerosity, fitness, offsets, postures_deg, hands, goals, episodes)
 
     def _world(self, change: np.ndarray) -> np.ndarray:
         return _lifted(self.spec, change)

@@ -13,9 +13,11 @@ Two engines give the same records, bit for bit (tested):
 - ``run_episode`` (the sequential engine): a plain dm_env loop over ``tasks.reaching.environment``;
   any method, plant mode and controller;
 - ``run_batched``: many tests side by side, each step one call to the feed's ``batch`` for all
-  running tests, one to ``Controller.commands`` and one to ``Plant.step_many``, so the per-call
-  overhead is paid once per step, not once per test; for a kinematic plant and a controller with
-  batched commands.
+  running tests (the true Jacobian's: ``TrueFeed.at_angles``), one to ``Controller.commands`` and
+  one to ``Plant.step_many``, so the per-call overhead is paid once per step, not once per test; for
+  a kinematic plant and a controller with batched commands: every method of ``tasks.methods``
+  (the built-in controllers in one compiled loop over the tests; mink, the planners and the direct
+  inverse one call per test, each test with its own state, ``Controller.commands_each``).
 
 A controller is built by ``build_controller``: the method's factory (``tasks.methods``) on the arm's
 ``control.context.ArmContext`` (``arm_context``). ``run_suite`` runs a list of tests with one method
@@ -35,7 +37,7 @@ from control.context import ArmContext
 from control.inverse import Controller, NoLocalModel
 from control.methods import Method
 from tasks import paper_arm, reaching
-from tasks.feeds import Feed, feed_for
+from tasks.feeds import Feed, TrueFeed, feed_for
 from tasks.learned.base import ArmModel
 from tasks.methods import get_method
 from tasks.physics import (
@@ -145,7 +147,10 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
                 rules: EpisodeRules) -> list[dict]:
     """The tests side by side, step by step, under ``rules`` (module docstring); ``plant`` must be
     kinematic and ``controller`` have batched commands. Same records as ``run_episode``, bit for
-    bit: each test's arithmetic is the same, only the order in which tests take their steps differs."""
+    bit (what a controller adds, ``episode_info``, included; its timings aside): each test's
+    arithmetic is the same, only the order in which tests take their steps differs. A
+    ``TrueFeed`` is asked at the joint angles the plant holds (radians, ``at_angles``), as the
+    sequential engine asks it at its physics' own."""
     tests = list(tests)
     if not all(isinstance(t, ReachTest) for t in tests):
         raise TypeError("tests must be ReachTest objects")
@@ -160,32 +165,46 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
     room = min(rules.max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
     P = np.zeros((n, room, spec.n_joints))
     H = np.zeros((n, room, spec.hand_dims))
+    angles = np.zeros((n, spec.n_joints))  # radians, as MuJoCo holds them
     for i, t in enumerate(tests):
         P[i, 0], H[i, 0] = plant.reset(t.start)
+        angles[i] = physics.joint_angles()
     posture, hand = P[:, 0].copy(), H[:, 0].copy()
     episodes = Episodes(rules, goals)
     episodes.begin(hand)
     episodes.stop(unreachable_rows(physics, episodes, [t.start for t in tests]), "unreachable")
-    controller.reset()
+    controller.reset_episodes(n)
+    true_maps = isinstance(feed, TrueFeed)
     active = episodes.running()
     k = 0  # every running test has taken k steps
     while active.size:
-        J, num, fit, offsets = feed.batch(posture[active], hand[active], goals[active])
-        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
+        if true_maps:
+            J, num, fit, offsets = feed.at_angles(angles[active])
+        else:
+            J, num, fit, offsets = feed.batch(posture[active], hand[active], goals[active])
+        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active],
+                                           episodes=active)
         episodes.stop(active[~has_model], "no_model")
         idx, u = episodes.actions(active[has_model], u[has_model])
-        new_posture, new_hand = plant.step_many(posture[idx], u)
+        new_posture, new_hand, new_angles = plant.step_many(posture[idx], u, angles=True)
         k += 1
         if k == P.shape[1]:
             P = np.concatenate([P, np.zeros_like(P)], axis=1)
             H = np.concatenate([H, np.zeros_like(H)], axis=1)
         episodes.moved(idx, posture[idx], new_posture, new_hand)
-        posture[idx], hand[idx] = new_posture, new_hand
+        posture[idx], hand[idx], angles[idx] = new_posture, new_hand, new_angles
         P[idx, k], H[idx, k] = new_posture, new_hand
         active = idx[episodes.outcome[idx] == ""]
     steps = episodes.steps
-    return [make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
-                        P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius) for i, t in enumerate(tests)]
+    records = []
+    for i, t in enumerate(tests):
+        record = make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
+                             P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius)
+        info = controller.episode_info(i)
+        if info is not None:  # as run_episode adds it
+            record["controller"] = info
+        records.append(record)
+    return records
 
 
 def _without_trajectory(record: dict) -> dict:
@@ -223,7 +242,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     engine : {'auto', 'batched', 'sequential'}
         'sequential' runs ``run_episode`` test after test; 'batched' runs them side by side
         (``run_batched``: same records, a fraction of the time); 'auto' takes 'batched' where it
-        applies (kinematic plant, a forward-model method, a controller with batched commands).
+        applies (a kinematic plant and a controller with batched commands: every method of
+        ``tasks.methods``).
     trajectories : bool
         False leaves the joint and hand trajectories out of the records.
     progress : bool
@@ -263,10 +283,11 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     if m.needs_model:
         check_model_arm(model, physics)
     controller = build_controller(m, context, model, controller_kwargs)
-    batched = plant_mode == "kinematic" and m.model_kind == "forward" and controller.batched
+    batched = plant_mode == "kinematic" and controller.batched
     if engine == "batched" and not batched:
-        raise ValueError("engine 'batched' needs a kinematic plant, a method on a learned forward model and a "
-                         "controller with batched commands")
+        raise ValueError("engine 'batched' needs a kinematic plant and a controller with batched commands (every "
+                         f"method's; got plant mode {plant_mode!r}, {type(controller).__name__}"
+                         f"{'' if controller.batched else ' without them'})")
     block = BATCH if block is None else int(block)
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")

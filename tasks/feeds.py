@@ -6,7 +6,8 @@ maps at a posture, given the hand and the goal, for one episode (``at``) or for 
 - ``InverseFeed``: a learned inverse model's maps (``ArmInverseModel.inverse_maps``), toward the goal
   (a model whose conditions see the wanted direction uses it);
 - ``TrueFeed``: the plant's true Jacobian as a one-classifier match set: at the episode's own
-  physics for one episode, from the plant's kinematics for many.
+  physics for one episode; for many, at the joint angles the batched engine's plant holds
+  (``at_angles``) or from the plant's kinematics (``batch``).
 
 ``feed_for(method, model, physics)`` picks the feed and refuses a missing model or one of the other
 kind by name. A model of the testbed's own kinds is fed by its type; anything else must be a
@@ -77,7 +78,8 @@ class InverseFeed:
         return self.model.inverse_maps(posture_deg, np.asarray(goal, dtype=float) - np.asarray(hand, dtype=float))
 
     def batch(self, postures_deg, hands, goals) -> tuple:
-        return _stacked([self.at(p, h, g) for p, h, g in zip(postures_deg, hands, goals)])
+        directions = np.asarray(goals, dtype=float) - np.asarray(hands, dtype=float)
+        return self.model.inverse_maps_batch(postures_deg, directions if self.model.context != "posture" else None)
 
 
 class TrueFeed:
@@ -97,6 +99,13 @@ class TrueFeed:
         if self.kinematics is None:
             raise ValueError("the true Jacobian of many postures needs the plant's kinematics")
         return _stacked([(self.kinematics.jacobian(p)[None], self._one, self._one) for p in postures_deg])
+
+    def at_angles(self, angles_rad) -> tuple:
+        """``batch``'s layout for k episodes of this feed's physics (the batched engine's plant), at
+        the joint angles (k, n) in radians as MuJoCo holds them: each episode's Jacobian what ``at``
+        gives on the episode's own physics, to the bit (``ArmPhysics.hand_jacobians``)."""
+        J = self.physics.hand_jacobians(angles_rad)
+        return J, np.ones(len(J)), np.ones(len(J)), np.arange(len(J) + 1, dtype=np.int64)
 
 
 def feed_for(method: Method, model: Any, physics: ArmPhysics, kinematics: Kinematics | None = None) -> Feed:

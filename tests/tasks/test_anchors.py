@@ -65,11 +65,26 @@ def test_reaches_the_78_tests_at_border_03_like_the_oracle(paper_mink):
         assert (J @ np.radians(u)) @ (goal - hand) > 0  # the hand moves toward the goal
 
 
-def test_is_not_batched_so_the_suite_runs_it_test_after_test(paper_mink):
-    assert paper_mink.batched is False
-    with pytest.raises(NotImplementedError):
-        paper_mink.commands(np.zeros((1, 2, 3)), np.ones(1), np.ones(1), [0, 1], np.zeros((1, 3)),
-                            np.zeros((1, 2)), np.ones((1, 2)))
+def test_batched_commands_are_one_qp_per_episode_as_one_call_solves_it(paper_mink):
+    """``commands`` steps episodes side by side, each by its own call: the same commands as one call
+    per episode; the Jacobians it is handed are not used."""
+    assert paper_mink.batched is True
+    rng = np.random.default_rng(3)
+    postures = rng.uniform(paper_arm.JOINT_RANGES_DEG[:, 0], paper_arm.JOINT_RANGES_DEG[:, 1], size=(4, 3))
+    hands = hand_positions(postures)
+    goals = hands + rng.normal(size=(4, 2))
+    u, has = paper_mink.commands(np.zeros((4, 2, 3)), np.ones(4), np.ones(4), np.arange(5), postures, hands, goals)
+    assert has.all() and u.shape == (4, 3)
+    for a in range(4):
+        np.testing.assert_array_equal(u[a], paper_mink(None, None, None, postures[a], hands[a], goals[a]))
+    with pytest.raises(ValueError, match="offsets must rise from 0 to 4"):
+        paper_mink.commands(np.zeros((4, 2, 3)), np.ones(4), np.ones(4), [0, 1, 5], postures, hands, goals)
+    with pytest.raises(ValueError, match="postures_deg must have one row per episode"):
+        paper_mink.commands(np.zeros((4, 2, 3)), np.ones(4), np.ones(4), np.arange(5), postures[:3], hands, goals)
+    with pytest.raises(ValueError, match="episodes must name one episode per row"):
+        paper_mink.commands(np.zeros((4, 2, 3)), np.ones(4), np.ones(4), np.arange(5), postures, hands, goals, [0])
+    with pytest.raises(ValueError, match="n must be a number of episodes"):
+        paper_mink.reset_episodes(-1)
 
 
 def test_a_local_minimum_in_the_limits_stalls_instead_of_hopping_across_it():

@@ -286,9 +286,8 @@ def test_engine_choice_and_errors(learned_model, tests03):
 
     with pytest.raises(ValueError, match="engine"):
         run_suite(learned_model, "pinv", tests03[:1], engine="parallel")
-    with pytest.raises(ValueError, match="batched"):
-        run_suite(None, "oracle", tests03[:1], engine="batched")
-    with pytest.raises(ValueError, match="batched"):
+    assert run_suite(None, "oracle", tests03[:1], engine="batched")[0]["n_success"] == 1  # every method batches
+    with pytest.raises(ValueError, match="batched.* kinematic plant .*'dynamic'"):
         run_suite(learned_model, "pinv", tests03[:1], plant_mode="dynamic", engine="batched")
     from tests.control._arms import make_controller
     with pytest.raises(ValueError, match="max_steps"):
