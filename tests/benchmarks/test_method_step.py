@@ -1,0 +1,48 @@
+"""benchmarks/method_step.py: its timers (a nested call of the same part counted once) and its count
+of a step's floating-point operations."""
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+sys.path.append(str(BENCH))  # after the rest: benchmarks/ has modules named like common words
+
+import method_step as ms  # noqa: E402
+
+
+class _Owner:
+    def outer(self, depth):
+        time.sleep(0.01)
+        return self.outer(depth - 1) if depth else 0
+
+
+def test_a_call_inside_a_timed_call_of_the_same_part_is_not_counted_twice():
+    with ms.Timers(("part",)) as t:
+        t.wrap(_Owner, "outer", "part")
+        t.wrap(_Owner, "missing", "part")  # nothing to time: left alone
+        _Owner().outer(2)
+    assert 0.03 <= t.total["part"] < 0.06  # three sleeps of 10 ms, counted once
+    assert _Owner.outer.__name__ == "outer"  # unwrapped again
+
+
+def test_the_pseudo_inverse_counts_its_svd_only_off_the_papers_closed_forms():
+    paper = ms.controller_flops("pinv", 2, 3, 40)
+    seven = ms.controller_flops("pinv", 3, 7, 40)
+    assert paper == 2 * 40 * 6 + 15 + 10 + 9 + 18 + 40 + 10
+    assert seven - 2 * 40 * 21 > ms.svd_flops(3, 7) == 6 * 7 * 9 + 20 * 27
+    assert ms.svd_flops(7, 3) == ms.svd_flops(3, 7)
+    assert ms.controller_flops("oracle", 2, 3, 1) == ms.controller_flops("pinv", 2, 3, 1)
+    for method in ("mink", "plan", "plan-oracle"):
+        assert ms.controller_flops(method, 3, 7, 40) is None  # not counted
+
+
+@pytest.mark.parametrize("method", ["zero", "transpose", "inverse-xcsf"])
+def test_the_count_grows_with_the_match_set(method):
+    assert ms.controller_flops(method, 3, 4, 80) > ms.controller_flops(method, 3, 4, 40) > 0
+
+
+def test_mujocos_kinematics_are_estimated_from_the_models_sizes():
+    assert ms.kinematics_flops(6, 3, 7, 2) == 88 * 6 + 90 * 3 + 63 * 9
+    assert ms.jacobian_flops(6, 3) == 60 * 6 + 50 * 3
