@@ -15,6 +15,7 @@ import os
 import platform
 import subprocess
 import sys
+import time
 from typing import Sequence
 
 import numpy as np
@@ -22,7 +23,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-__all__ = ["render_table", "loadavg", "git_state", "machine_meta", "write_json", "shown", "renamed_option"]
+__all__ = ["render_table", "loadavg", "git_state", "machine_meta", "write_json", "shown", "renamed_option", "Timers"]
 
 
 def render_table(rows: Sequence[Sequence[str]], left: int = 0) -> str:
@@ -104,3 +105,54 @@ def renamed_option(parser: argparse.ArgumentParser, old: str, new: str) -> None:
     the project's commands; this one ends in argparse's usage error, exit status 2)."""
     parser.add_argument(old, action=_Renamed, new=new, dest=f"_renamed_{old.strip('-').replace('-', '_')}",
                         default=None)
+
+
+class Timers:
+    """Accumulating wall timers around functions and methods (of a module, a class or one object),
+    installed by patching and removed on leaving the ``with`` block: ``total[part]`` seconds and
+    ``calls[part]`` calls. A call made inside another timed call of the same part is not counted
+    again (a controller's call inside its batch of calls, an inherited method wrapped on the base
+    class and on the subclass); a name the owner does not have is left alone."""
+
+    def __init__(self, parts):
+        self.total = dict.fromkeys(parts, 0.0)
+        self.calls = dict.fromkeys(parts, 0)
+        self._depth = dict.fromkeys(parts, 0)
+        self._undo = []
+
+    def wrap(self, owner, name, part):
+        original = getattr(owner, name, None)
+        if original is None:
+            return
+        total, calls, depth, clock = self.total, self.calls, self._depth, time.perf_counter
+
+        def timed(*args, **kw):
+            if depth[part]:
+                return original(*args, **kw)
+            depth[part] += 1
+            t0 = clock()
+            try:
+                return original(*args, **kw)
+            finally:
+                total[part] += clock() - t0
+                calls[part] += 1
+                depth[part] -= 1
+
+        self.patch(owner, name, timed)
+
+    def patch(self, owner, name, replacement):
+        """``owner.name = replacement`` until the ``with`` block ends (what ``wrap`` installs; a
+        counting stand-in of one's own)."""
+        self._undo.append((owner, name, getattr(owner, name), name in vars(owner)))
+        setattr(owner, name, replacement)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, original, own in reversed(self._undo):
+            if own:
+                setattr(owner, name, original)
+            else:  # it was the class's (or a base class's): the object's own stand-in goes
+                delattr(owner, name)
+        return False

@@ -55,7 +55,7 @@ for _p in (ROOT, HERE):
     if _p not in sys.path:
         sys.path.insert(0, _p)
 
-from _common import loadavg, machine_meta, render_table, shown, write_json
+from _common import Timers, loadavg, machine_meta, render_table, shown, write_json
 
 ARMS = ("planar", "arm_4dof", "arm_7dof", "dm_control:reacher", "dm_control:manipulator", "gymnasium:reacher",
         "gymnasium:pusher")
@@ -121,44 +121,6 @@ def jacobian_flops(nbody: int, nv: int) -> int:
 # timing
 
 
-class Timers:
-    """Accumulating wall timers around methods, installed by patching and removed afterwards; a
-    call inside another timed call of the same part is not counted twice."""
-
-    def __init__(self, parts):
-        self.total = dict.fromkeys(parts, 0.0)
-        self.depth = dict.fromkeys(parts, 0)
-        self._undo = []
-
-    def wrap(self, owner, name, part):
-        if name not in vars(owner):  # inherited: the owner's base is wrapped, or nothing to time
-            return
-        original = vars(owner)[name]
-        total, depth, clock = self.total, self.depth, time.perf_counter
-
-        def timed(*args, **kw):
-            if depth[part]:
-                return original(*args, **kw)
-            depth[part] += 1
-            t0 = clock()
-            try:
-                return original(*args, **kw)
-            finally:
-                total[part] += clock() - t0
-                depth[part] -= 1
-
-        setattr(owner, name, timed)
-        self._undo.append((owner, name, original))
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        for owner, name, original in reversed(self._undo):
-            setattr(owner, name, original)
-        return False
-
-
 def _install(t: Timers, matched: list) -> None:
     """The timers of the module docstring's parts, on whichever of the engines' entry points exist."""
     from control import direct_inverse, inverse, planned
@@ -188,11 +150,10 @@ def _install(t: Timers, matched: list) -> None:
         matched[1] += 1
         return rows
 
-    learning.match_sets, learning.match_set = match_sets, match_set
+    t.patch(learning, "match_sets", match_sets)
+    t.patch(learning, "match_set", match_set)
     t.wrap(learning, "match_sets", "matching")
     t.wrap(learning, "match_set", "matching")
-    t._undo.insert(0, (learning, "match_set", original_set))
-    t._undo.insert(0, (learning, "match_sets", original_sets))
 
 
 # --------------------------------------------------------------------------------------------------

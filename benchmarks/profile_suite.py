@@ -64,7 +64,7 @@ for _p in (ROOT, HERE):
     if _p not in sys.path:
         sys.path.insert(0, _p)
 
-from _common import loadavg, machine_meta, render_table, shown, write_json
+from _common import Timers, loadavg, machine_meta, render_table, shown, write_json
 
 DEFAULT_MODEL = os.path.join(HERE, "results", "arm_model_100k.npz")
 DEFAULT_OUT = os.path.join(ROOT, "docs", "benchmarks", "profile_suite.json")
@@ -96,46 +96,13 @@ def load_or_train(path, iterations, seed):
     return model, "trained"
 
 
-class _Timers:
-    """Accumulating wall timers around methods, installed by patching and removed afterwards."""
-
-    def __init__(self):
-        self.total = dict.fromkeys(("matching", "jacobians", "controller", "plant"), 0.0)
-        self.calls = dict.fromkeys(self.total, 0)
-        self._undo = []
-
-    def wrap(self, owner, name, key):
-        original = getattr(owner, name)
-        total, calls = self.total, self.calls
-        clock = time.perf_counter
-
-        def timed(*args, **kw):
-            t0 = clock()
-            try:
-                return original(*args, **kw)
-            finally:
-                total[key] += clock() - t0
-                calls[key] += 1
-
-        setattr(owner, name, timed)
-        self._undo.append((owner, name, original))
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        for owner, name, original in reversed(self._undo):
-            setattr(owner, name, original)
-        return False
-
-
 def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
     from tasks.closed_loop import run_suite
     from tasks.physics import ArmPhysics, Plant
     from xcsf import learning
 
-    with _Timers() as t:
+    with Timers(("matching", "jacobians", "controller", "plant")) as t:
         if engine == "batched":  # one call per step for all running tests
             t.wrap(learning, "match_sets", "matching")
             t.wrap(model, "jacobians_batch", "jacobians")  # instance attribute: this model only

@@ -1,7 +1,8 @@
-"""benchmarks/_common.py: the one table renderer of the benchmark scripts, and the refusal of a
-renamed option."""
+"""benchmarks/_common.py: the one table renderer of the benchmark scripts, the refusal of a renamed
+option, and the timers the profiling scripts patch in."""
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,3 +39,27 @@ def test_a_renamed_option_is_refused_naming_the_new_one(capsys):
             ap.parse_args(argv)
         assert exc.value.code == 2
         assert "bench: error: --kind is now --compaction" in capsys.readouterr().err
+
+
+class _Owner:
+    def outer(self, depth):
+        time.sleep(0.01)
+        return self.outer(depth - 1) if depth else 0
+
+
+class _Child(_Owner):
+    pass
+
+
+def test_a_call_inside_a_timed_call_of_the_same_part_is_counted_once_and_all_is_undone():
+    one = _Owner()
+    with _common.Timers(("part", "other")) as t:
+        t.wrap(_Owner, "outer", "part")
+        t.wrap(_Child, "outer", "part")  # inherited: wrapped on the subclass too, counted once
+        t.wrap(_Owner, "missing", "part")  # nothing to time: left alone
+        t.wrap(one, "outer", "other")  # one object's method
+        _Child().outer(2)
+        one.outer(0)
+    assert 0.03 <= t.total["part"] < 0.06 and t.calls["part"] == 2  # four sleeps of 10 ms in two calls
+    assert 0.01 <= t.total["other"] < 0.03 and t.calls["other"] == 1
+    assert "outer" not in vars(_Child) and "outer" not in vars(one) and _Owner.outer.__name__ == "outer"

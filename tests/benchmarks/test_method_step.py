@@ -1,7 +1,5 @@
-"""benchmarks/method_step.py: its timers (a nested call of the same part counted once) and its count
-of a step's floating-point operations."""
+"""benchmarks/method_step.py: its count of a step's floating-point operations."""
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -10,21 +8,6 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 sys.path.append(str(BENCH))  # after the rest: benchmarks/ has modules named like common words
 
 import method_step as ms  # noqa: E402
-
-
-class _Owner:
-    def outer(self, depth):
-        time.sleep(0.01)
-        return self.outer(depth - 1) if depth else 0
-
-
-def test_a_call_inside_a_timed_call_of_the_same_part_is_not_counted_twice():
-    with ms.Timers(("part",)) as t:
-        t.wrap(_Owner, "outer", "part")
-        t.wrap(_Owner, "missing", "part")  # nothing to time: left alone
-        _Owner().outer(2)
-    assert 0.03 <= t.total["part"] < 0.06  # three sleeps of 10 ms, counted once
-    assert _Owner.outer.__name__ == "outer"  # unwrapped again
 
 
 def test_the_pseudo_inverse_counts_its_svd_only_off_the_papers_closed_forms():
