@@ -314,47 +314,81 @@ def _any_positive(w):
     return False
 
 
-@_njit
-def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1):
+@_inline
+def _batch(one, J, num, fit, offsets, P, D, args, step, l1):
+    """Each episode a's command from its match set ``J[offsets[a]:offsets[a + 1]]``:
+    ``one(J, num, fit, posture, d, args)`` (its raw command in degrees, the one-episode kernel's),
+    rescaled to ``step``; and its status (``HAS_MODEL``, ``NO_MODEL``, ``BAD_WEIGHTS``). ``one``
+    is a compile-time constant of each entry point below."""
     A = D.shape[0]
-    out = np.zeros((A, 3))
+    out = np.zeros((A, J.shape[2]))
     status = np.zeros(A, np.int64)
     for a in range(A):
         o0, o1 = offsets[a], offsets[a + 1]
         status[a] = _segment_status(num, o0, o1)
         if status[a] == HAS_MODEL:
-            out[a] = rescale(zero_joint(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1)
+            out[a] = rescale(one(J[o0:o1], num[o0:o1], fit[o0:o1], P[a], D[a], args), step, l1)
     return out, status
+
+
+@_inline
+def _zero_joint_one(J, num, fit, posture, d, args):
+    zero, singular_tol = args
+    return zero_joint(J, num, d, zero, singular_tol) * _DEGREES
+
+
+@_inline
+def _zero_joint_nd_one(J, num, fit, posture, d, args):
+    zero, singular_tol = args
+    return zero_joint_nd(J, num, d, zero, singular_tol) * _DEGREES
+
+
+@_inline
+def _transpose_one(J, num, fit, posture, d, args):
+    scale, rate, bits, radian = args
+    u = transpose(J, num, scale, d, rate, bits)
+    return u * _DEGREES if radian else u
+
+
+@_inline
+def _transpose_nd_one(J, num, fit, posture, d, args):
+    scale, rate, iterations, radian = args
+    u = transpose_nd(J, num, scale, d, rate, iterations)
+    return u * _DEGREES if radian else u
+
+
+@_inline
+def _pseudo_inverse_one(J, num, fit, posture, d, args):
+    damping, null_gain, lo, hi, kind, target = args
+    w = fit if _any_positive(fit) else num
+    return pseudo_inverse(J, w, posture, d, damping, null_gain, lo, hi, kind, target) * _DEGREES
+
+
+@_inline
+def _pseudo_inverse_nd_one(J, num, fit, posture, d, args):
+    damping, null_gain, lo, hi, kind, target = args
+    w = fit if _any_positive(fit) else num
+    return pseudo_inverse_nd(J, w, posture, d, damping, null_gain, lo, hi, kind, target) * _DEGREES
+
+
+# the batches: the paper's 2x3 maps (closed forms) and any other shape (``*_nd``); the zero-joint
+# and transpose methods take no posture (D stands in for it)
+
+
+@_njit
+def zero_joint_batch(J, num, offsets, D, zero, singular_tol, step, l1):
+    return _batch(_zero_joint_one, J, num, num, offsets, D, D, (zero, singular_tol), step, l1)
 
 
 @_njit
 def transpose_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1):
-    A = D.shape[0]
-    out = np.zeros((A, 3))
-    status = np.zeros(A, np.int64)
-    for a in range(A):
-        o0, o1 = offsets[a], offsets[a + 1]
-        status[a] = _segment_status(num, o0, o1)
-        if status[a] == HAS_MODEL:
-            u = transpose(J[o0:o1], num[o0:o1], scale, D[a], rate, bits)
-            out[a] = rescale(u * _DEGREES if radian else u, step, l1)
-    return out, status
+    return _batch(_transpose_one, J, num, num, offsets, D, D, (scale, rate, bits, radian), step, l1)
 
 
 @_njit
 def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, kind, target, step, l1):
-    A = D.shape[0]
-    out = np.zeros((A, 3))
-    status = np.zeros(A, np.int64)
-    for a in range(A):
-        o0, o1 = offsets[a], offsets[a + 1]
-        status[a] = _segment_status(num, o0, o1)
-        if status[a] == HAS_MODEL:
-            w = fit[o0:o1] if _any_positive(fit[o0:o1]) else num[o0:o1]
-            u = pseudo_inverse(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi, kind, target)
-            out[a] = rescale(u * _DEGREES, step, l1)
-    return out, status
-
+    return _batch(_pseudo_inverse_one, J, num, fit, offsets, P, D, (damping, null_gain, lo, hi, kind, target), step,
+                  l1)
 
 # --------------------------------------------------------------------------------------------------
 # any arm: J (M, d, n)
@@ -470,48 +504,17 @@ def pseudo_inverse_nd(J, w, posture, d, damping, null_gain, lo, hi, kind, target
     return u
 
 
-# --------------------------------------------------------------------------------------------------
-# any arm, many episodes at once: each episode's command by the one-episode kernel above, so a batch
-# gives each episode the bits of its own call (``Controller._raw_nd`` then ``rescale``)
-
-
 @_njit
 def zero_joint_nd_batch(J, num, offsets, D, zero, singular_tol, step, l1):
-    A = D.shape[0]
-    out = np.zeros((A, J.shape[2]))
-    status = np.zeros(A, np.int64)
-    for a in range(A):
-        o0, o1 = offsets[a], offsets[a + 1]
-        status[a] = _segment_status(num, o0, o1)
-        if status[a] == HAS_MODEL:
-            out[a] = rescale(zero_joint_nd(J[o0:o1], num[o0:o1], D[a], zero, singular_tol) * _DEGREES, step, l1)
-    return out, status
+    return _batch(_zero_joint_nd_one, J, num, num, offsets, D, D, (zero, singular_tol), step, l1)
 
 
 @_njit
 def transpose_nd_batch(J, num, offsets, D, scale, rate, iterations, radian, step, l1):
-    A = D.shape[0]
-    out = np.zeros((A, J.shape[2]))
-    status = np.zeros(A, np.int64)
-    for a in range(A):
-        o0, o1 = offsets[a], offsets[a + 1]
-        status[a] = _segment_status(num, o0, o1)
-        if status[a] == HAS_MODEL:
-            u = transpose_nd(J[o0:o1], num[o0:o1], scale, D[a], rate, iterations)
-            out[a] = rescale(u * _DEGREES if radian else u, step, l1)
-    return out, status
+    return _batch(_transpose_nd_one, J, num, num, offsets, D, D, (scale, rate, iterations, radian), step, l1)
 
 
 @_njit
 def pseudo_inverse_nd_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi, kind, target, step, l1):
-    A = D.shape[0]
-    out = np.zeros((A, J.shape[2]))
-    status = np.zeros(A, np.int64)
-    for a in range(A):
-        o0, o1 = offsets[a], offsets[a + 1]
-        status[a] = _segment_status(num, o0, o1)
-        if status[a] == HAS_MODEL:
-            w = fit[o0:o1] if _any_positive(fit[o0:o1]) else num[o0:o1]
-            u = pseudo_inverse_nd(J[o0:o1], w, P[a], D[a], damping, null_gain, lo, hi, kind, target)
-            out[a] = rescale(u * _DEGREES, step, l1)
-    return out, status
+    return _batch(_pseudo_inverse_nd_one, J, num, fit, offsets, P, D, (damping, null_gain, lo, hi, kind, target), step,
+                  l1)
