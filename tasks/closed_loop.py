@@ -13,9 +13,11 @@ Two engines give the same records, bit for bit (tested):
 - ``run_episode`` (the sequential engine): a plain dm_env loop over ``tasks.reaching.environment``;
   any method, plant mode and controller;
 - ``run_batched``: many tests side by side, each step one call to the feed's ``batch`` for all
-  running tests, one to ``Controller.commands`` and one to ``Plant.step_many``, so the per-call
-  overhead is paid once per step, not once per test; for a kinematic plant and a controller with
-  batched commands.
+  running tests (the true Jacobian's: ``TrueFeed.at_angles``), one to ``Controller.commands`` and
+  one to ``Plant.step_many``, so the per-call overhead is paid once per step, not once per test; for
+  a kinematic plant and a controller with batched commands: every method of ``tasks.methods``
+  (the built-in controllers in one compiled loop over the tests; mink, the planners and the direct
+  inverse one call per test, each test with its own state, ``Controller.commands_each``).
 
 A controller is built by ``build_controller``: the method's factory (``tasks.methods``) on the arm's
 ``control.context.ArmContext`` (``arm_context``). ``run_suite`` runs a list of tests with one method
@@ -36,7 +38,7 @@ from control.context import ArmContext
 from control.inverse import Controller, NoLocalModel
 from control.methods import Method
 from tasks import paper_arm, reaching
-from tasks.feeds import Feed, feed_for
+from tasks.feeds import Feed, TrueFeed, feed_for
 from tasks.fleet import ArmFleet
 from tasks.learned.base import ArmModel
 from tasks.methods import get_method
@@ -179,8 +181,10 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
     """The tests side by side, step by step, under ``rules`` (module docstring); ``plant``: a
     kinematic ``Plant``, or for the continuous plant the ``ArmPhysics`` (at its control rate) each
     test gets a copy of (``tasks.fleet.ArmFleet``); ``controller`` must have batched commands. Same
-    records as ``run_episode``, bit for bit: each test's arithmetic is the same, only the order in
-    which tests take their steps differs."""
+    records as ``run_episode``, bit for bit (what a controller adds, ``episode_info``, included; its
+    timings aside): each test's arithmetic is the same, only the order in which tests take their
+    steps differs. A ``TrueFeed`` is asked at the joint angles the kinematic plant holds (radians,
+    ``at_angles``), as the sequential engine asks it at its physics' own."""
     return list(_batched_records(feed, tests, controller, plant, rules))
 
 
@@ -203,43 +207,55 @@ def _batched_records(feed: Feed, tests: Sequence[ReachTest], controller: Control
     room = min(rules.max_steps, 255) + 1  # trajectory rows kept; doubled when a test runs longer
     P = np.zeros((n, room, spec.n_joints))
     H = np.zeros((n, room, spec.hand_dims))
+    angles = np.zeros((n, spec.n_joints))  # radians, as MuJoCo holds them (the kinematic plant's)
     if continuous:
         fleet = ArmFleet(physics, n)
         P[:, 0], H[:, 0] = fleet.reset([t.start for t in tests], goals)
     else:
         for i, t in enumerate(tests):
             P[i, 0], H[i, 0] = plant.reset(t.start)
+            angles[i] = physics.joint_angles()
     posture, hand = P[:, 0].copy(), H[:, 0].copy()
     episodes = Episodes(rules, goals)
     episodes.begin(hand)
     episodes.stop(unreachable_rows(physics, episodes, [t.start for t in tests]), "unreachable")
-    controller.reset()
+    controller.reset_episodes(n)
+    true_maps = isinstance(feed, TrueFeed)
     active = episodes.running()
     k = 0  # every running test has taken k steps
     while active.size:
-        J, num, fit, offsets = feed.batch(posture[active], hand[active], goals[active])
-        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active])
+        if true_maps:
+            J, num, fit, offsets = feed.at_angles(angles[active])
+        else:
+            J, num, fit, offsets = feed.batch(posture[active], hand[active], goals[active])
+        u, has_model = controller.commands(J, num, fit, offsets, posture[active], hand[active], goals[active],
+                                           episodes=active)
         episodes.stop(active[~has_model], "no_model")
         idx, u = episodes.actions(active[has_model], u[has_model])
         if continuous:
-            new_posture, new_hand, speeds = fleet.step(idx, u)
+            (new_posture, new_hand, speeds), new_angles = fleet.step(idx, u), None
         else:
-            (new_posture, new_hand), speeds = plant.step_many(posture[idx], u), None
+            (new_posture, new_hand, new_angles), speeds = plant.step_many(posture[idx], u, angles=True), None
         k += 1
         if k == P.shape[1]:
             P = np.concatenate([P, np.zeros_like(P)], axis=1)
             H = np.concatenate([H, np.zeros_like(H)], axis=1)
         episodes.moved(idx, posture[idx], new_posture, new_hand, speeds)
         posture[idx], hand[idx] = new_posture, new_hand
+        if not continuous:
+            angles[idx] = new_angles
         P[idx, k], H[idx, k] = new_posture, new_hand
         active = idx[episodes.outcome[idx] == ""]
     steps = episodes.steps
     for i, t in enumerate(tests):
-        r = make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
-                        P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius)
+        record = make_record(t, episodes.outcome[i], steps[i], episodes.distance[i], episodes.min_distance[i],
+                             P[i, :steps[i] + 1], H[i, :steps[i] + 1], rules.success_radius)
         if continuous:
-            r.update(episodes.timing(i), effort=fleet.effort(i))
-        yield r
+            record.update(episodes.timing(i), effort=fleet.effort(i))
+        info = controller.episode_info(i)
+        if info is not None:  # as run_episode adds it
+            record["controller"] = info
+        yield record
 
 
 def _without_trajectory(record: dict) -> dict:
@@ -279,7 +295,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     engine : {'auto', 'batched', 'sequential'}
         'sequential' runs ``run_episode`` test after test; 'batched' runs them side by side
         (``run_batched``: same records, a fraction of the time); 'auto' takes 'batched' where it
-        applies (kinematic plant, a forward-model method, a controller with batched commands).
+        applies (a kinematic plant and a controller with batched commands: every method of
+        ``tasks.methods``).
     trajectories : bool
         False leaves the joint and hand trajectories out of the records.
     progress : bool
@@ -335,10 +352,13 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     options = (continuous_options(m, physics.control_period, controller_kwargs, drive_bandwidth(physics)) if continuous
                else controller_kwargs)
     controller = build_controller(m, context, model, options)
-    batched = plant_mode in ("kinematic", "continuous") and m.model_kind == "forward" and controller.batched
+    # the continuous plant's fleet steps episodes of a learned forward model; the true kinematics
+    # of a moving arm are asked of the physics itself, test after test (the sequential engine)
+    batched = controller.batched and (plant_mode == "kinematic" or (continuous and m.model_kind == "forward"))
     if engine == "batched" and not batched:
-        raise ValueError("engine 'batched' needs a kinematic or continuous plant, a method on a learned forward "
-                         "model and a controller with batched commands")
+        raise ValueError("engine 'batched' needs a controller with batched commands (every method's) on a kinematic "
+                         "plant, or a method on a learned forward model in the continuous plant (got plant mode "
+                         f"{plant_mode!r}, {type(controller).__name__}{'' if controller.batched else ' without them'})")
     block = BATCH if block is None else int(block)
     if block < 1:
         raise ValueError(f"block must be >= 1, got {block}")
