@@ -124,7 +124,7 @@ def jacobian_flops(nbody: int, nv: int) -> int:
 def _install(t: Timers, matched: list) -> None:
     """The timers of the module docstring's parts, on whichever of the engines' entry points exist."""
     from control import direct_inverse, inverse, planned
-    from tasks import anchors, closed_loop, feeds, physics
+    from tasks import anchors, closed_loop, feeds, physics, plant
     from xcsf import learning
 
     for cls in (feeds.ForwardFeed, feeds.InverseFeed, feeds.TrueFeed):
@@ -133,9 +133,9 @@ def _install(t: Timers, matched: list) -> None:
     for cls in (inverse.Controller, planned.PlannedReach, direct_inverse.LocalInverse, anchors.MinkInverse):
         for name in ("__call__", "commands"):
             t.wrap(cls, name, "controller")
-    t.wrap(physics.Plant, "step_many", "plant")
+    t.wrap(plant.Plant, "step_many", "plant")
     t.wrap(physics.ArmPhysics, "move", "plant")
-    t.wrap(closed_loop, "run_batched", "batched")
+    t.wrap(closed_loop, "_batched_records", "batched")  # counted, not timed: a generator
     original_sets, original_set = learning.match_sets, learning.match_set
 
     def match_sets(*args, **kw):  # also counts the members, for the mean match set
@@ -206,7 +206,7 @@ def run_cell(arm, spec, method, model, tests) -> dict:
     steps = max(sum(r["steps"] for r in records), 1)
     parts = {p: tot[p] for p in PARTS[:-1]}
     parts["loop"] = wall - sum(parts.values())
-    return {"arm": arm, "method": method, "engine": "batched" if tot["batched"] > 0 else "sequential",
+    return {"arm": arm, "method": method, "engine": "batched" if t.calls["batched"] else "sequential",
             "wall_s": wall, "cpu_s": cpu, "steps": steps, "n_tests": len(tests), "n_success": summary["n_success"],
             "us_per_step": 1e6 * wall / steps, "us_per_step_by_part": {p: 1e6 * v / steps for p, v in parts.items()},
             "matching_us_per_step": 1e6 * tot["matching"] / steps,

@@ -27,7 +27,7 @@ Per method and engine, two runs of ``run_suite`` on the 78 tests, after an untim
      Jacobians per radian);
    - controller: ``Controller.commands`` / ``__call__`` (input checks, the compiled inversion,
      rescaling to 1.8 degrees);
-   - plant: ``tasks.physics.Plant.step_many`` / ``ArmPhysics.move`` (clip, MuJoCo ``mj_kinematics``,
+   - plant: ``tasks.plant.Plant.step_many`` / ``ArmPhysics.move`` (clip, MuJoCo ``mj_kinematics``,
      reading posture and hand);
    - loop overhead: everything else in ``run_batched`` / ``run_episode`` / ``run_suite`` (the episode's
      rules, trajectories, rounding them for the record, path efficiency, summaries).
@@ -99,7 +99,8 @@ def load_or_train(path, iterations, seed):
 def breakdown(model, method, tests, engine) -> dict:
     from control import inverse
     from tasks.closed_loop import run_suite
-    from tasks.physics import ArmPhysics, Plant
+    from tasks.physics import ArmPhysics
+    from tasks.plant import Plant
     from xcsf import learning
 
     with Timers(("matching", "jacobians", "controller", "plant")) as t:

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from control import _kernels as _k
+from control._checks import NoLocalModel, check_map_shape, checked, locked_joint_indices, vector
 from control.null_space import set_null_space_goal
 
 __all__ = [
@@ -40,80 +41,6 @@ __all__ = [
 ]
 
 _NORMS = ("l2", "l1")
-
-
-class NoLocalModel(ValueError):
-    """The match set is empty: no classifier covers this posture, so there is no model to invert."""
-
-
-# --------------------------------------------------------------------------------------------------
-# input checks
-
-
-def _vector(x, n, name):
-    a = np.asarray(x, dtype=float)
-    if a.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} contains NaN or infinite values: {a}")
-    return a
-
-
-_MESSAGES = {
-    _k.BAD_J: "jacobians contain NaN or infinite values",
-    _k.NEG_NUM: "numerosity must be non-negative with a positive sum",
-    _k.NEG_FIT: "fitness must be non-negative",
-}
-
-
-def _checked(jacobians, numerosity, fitness, posture_deg, hand, goal):
-    """The controller inputs as contiguous float arrays, or the ValueError that names the problem
-    (``NoLocalModel`` for an empty match set). Shapes are checked here, values in one compiled pass."""
-    J = np.ascontiguousarray(jacobians, dtype=float)
-    if J.size == 0:
-        raise NoLocalModel("no classifier for this posture: the match set is empty (M=0)")
-    _check_map_shape(J, "M")
-    m, dh, nj = J.shape
-    arrays = [J]
-    for x, n, name in ((numerosity, m, "numerosity"), (fitness, m, "fitness"), (posture_deg, nj, "posture_deg"),
-                       (hand, dh, "hand"), (goal, dh, "goal")):
-        a = np.ascontiguousarray(x, dtype=float)
-        if a.shape != (n,):
-            raise ValueError(f"{name} must have shape ({n},) to go with jacobians of shape {J.shape} ({dh} hand "
-                             f"dimensions, {nj} joints), got {a.shape}")
-        arrays.append(a)
-    code = _k.first_bad_input(*arrays)
-    if code != _k.OK:
-        if code in _MESSAGES:
-            raise ValueError(_MESSAGES[code])
-        name, a = {_k.BAD_NUM: ("numerosity", arrays[1]), _k.BAD_FIT: ("fitness", arrays[2]),
-                   _k.BAD_POSTURE: ("posture_deg", arrays[3]), _k.BAD_HAND: ("hand", arrays[4]),
-                   _k.BAD_GOAL: ("goal", arrays[5])}[code]
-        raise ValueError(f"{name} contains NaN or infinite values: {a}")
-    return arrays
-
-
-def _check_map_shape(J, rows):
-    if J.ndim != 3 or J.shape[1] not in (2, 3) or J.shape[2] < 1:
-        raise ValueError(f"jacobians must have shape ({rows}, d, n) with d = 2 or 3 hand dimensions and n >= 1 "
-                         f"joints (the paper's arm: ({rows}, 2, 3)), got {J.shape}")
-
-
-def _locked_joints(locked_joints) -> tuple:
-    """``locked_joints`` as a tuple of distinct non-negative ints, or the ValueError naming the bad entry
-    (whether each is in range is known only once the Jacobians show the arm's joint count)."""
-    try:
-        items = tuple(locked_joints)
-    except TypeError:
-        raise ValueError(f"locked_joints must be a tuple of joint indices, got {locked_joints!r}") from None
-    for j in items:
-        if isinstance(j, (bool, np.bool_)) or not isinstance(j, (int, np.integer)) or j < 0:
-            raise ValueError(f"locked_joints must hold joint indices (integers >= 0), got {j!r} in {items}")
-    items = tuple(int(j) for j in items)
-    twice = sorted({j for j in items if items.count(j) > 1})
-    if twice:
-        raise ValueError(f"locked_joints lists joint(s) {twice} more than once: {items}")
-    return items
 
 
 def _paper_shape(J) -> bool:
@@ -131,7 +58,7 @@ def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
     """
     h = np.asarray(hand, dtype=float)
     n = h.shape[0] if h.ndim == 1 and h.shape[0] in (2, 3) else 2
-    return _vector(goal, n, "goal") - _vector(hand, n, "hand")
+    return vector(goal, n, "goal") - vector(hand, n, "hand")
 
 
 def rescale(u_deg: ArrayLike, step_deg: float = 1.8, norm: str = "l2") -> np.ndarray:
@@ -178,7 +105,7 @@ class Controller:
         self.step_deg = float(step_deg)
         self.norm = norm
         self.approach = None if approach is None else float(approach)
-        self.locked_joints = _locked_joints(locked_joints)
+        self.locked_joints = locked_joint_indices(locked_joints)
         self._free_by_n = {}
 
     def reset(self):
@@ -219,7 +146,7 @@ class Controller:
 
     def raw_command(self, jacobians, numerosity, fitness, posture_deg, hand, goal):
         """The joint change in degrees before rescaling (checks inputs; may advance internal state)."""
-        J, num, fit, posture, hand, goal = _checked(jacobians, numerosity, fitness, posture_deg, hand, goal)
+        J, num, fit, posture, hand, goal = checked(jacobians, numerosity, fitness, posture_deg, hand, goal)
         free = self._free_joints(J.shape[2])
         if free is None:
             return self._raw(J, num, fit, posture, goal - hand)
@@ -260,7 +187,7 @@ class Controller:
         if not self.batched:
             raise NotImplementedError(f"{type(self).__name__} has no batched commands (its _raw is its own)")
         J = np.ascontiguousarray(jacobians, dtype=float)
-        _check_map_shape(J, "S")
+        check_map_shape(J, "S")
         dh, nj = J.shape[1], J.shape[2]
         off = batch_offsets(offsets, J.shape[0])
         n = off.shape[0] - 1
@@ -547,7 +474,7 @@ class PseudoInverse(Controller):
         return self._gradient(self._kind, posture_deg)
 
     def _gradient(self, kind, posture_deg):
-        q = _vector(posture_deg, len(self._lo), "posture_deg")
+        q = vector(posture_deg, len(self._lo), "posture_deg")
         return _k.secondary_gradient(kind, q, self._target, self._lo, self._hi)
 
     def _joint_parameters(self, f):

@@ -1,5 +1,5 @@
 """Motor babbling: the training samples of an arm's learned models (paper section 4, footnote 3;
-SPEC section 3), drawn from a plant (``tasks.physics.Plant``).
+SPEC section 3), drawn from a plant (``tasks.plant.Plant``).
 
 A sample is a posture drawn uniformly inside the joint ranges shrunk by the train border, one joint
 moved by U(-0.18, 0.18) degrees, and the hand change that movement made (MuJoCo's hand site).
@@ -15,7 +15,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from tasks.physics import Plant, utility_physics
+from tasks.physics import utility_physics
+from tasks.plant import Plant
 from tasks.postures import normalise_posture, shrink_ranges
 
 __all__ = ["MAX_TRAINING_CHANGE_DEG", "MAX_BABBLING_COMMAND_DEG", "BABBLING_PERIODS", "HOLD_PERIODS",

@@ -46,12 +46,12 @@ from tasks.physics import (
     ArmLike,
     ArmPhysics,
     JointRefs,
-    Plant,
     TrueKinematics,
     control_ranges,
     load_physics,
     true_kinematics,
 )
+from tasks.plant import Plant
 from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.reaching import DEFAULT_MAX_STEPS, DEFAULT_TIME_LIMIT_S, EpisodeRules, Episodes, ReachTest, unreachable_rows
 from tasks.results import SuiteSummary, format_table, make_record
@@ -356,8 +356,8 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
     # of a moving arm are asked of the physics itself, test after test (the sequential engine)
     batched = controller.batched and (plant_mode == "kinematic" or (continuous and m.model_kind == "forward"))
     if engine == "batched" and not batched:
-        raise ValueError("engine 'batched' needs a controller with batched commands (every method's) on a kinematic "
-                         "plant, or a method on a learned forward model in the continuous plant (got plant mode "
+        raise ValueError("engine 'batched' needs a kinematic plant and a controller with batched commands (every "
+                         "method's), or the continuous plant and a method on a learned forward model (got plant mode "
                          f"{plant_mode!r}, {type(controller).__name__}{'' if controller.batched else ' without them'})")
     block = BATCH if block is None else int(block)
     if block < 1:

@@ -28,7 +28,8 @@ from tasks.learned.base import JOINT_SCALE_DEG, ArmModel
 from tasks.learned.forward import ArmForwardModel
 from tasks.learned.inverse import INVERSE_EPS0, ArmInverseModel, hand_scale_of
 from tasks.learned.record import CONTEXT_RANGES_KEY, PAPER_ARM, record_arm
-from tasks.physics import ArmLike, Plant, arm_physics, load_physics, utility_physics
+from tasks.physics import ArmLike, arm_physics, load_physics, utility_physics
+from tasks.plant import Plant
 from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
 from tasks.postures import denormalise_posture
 from xcsf import XCSF, ModelFileError

@@ -27,7 +27,8 @@ from tasks import (
 from tasks.babbling import sample_training_data
 from tasks.closed_loop import run_suite  # noqa: E402
 from tasks.learned.inverse import noise_floor  # noqa: E402
-from tasks.physics import Plant, arm_physics, control_ranges, load_physics, utility_physics
+from tasks.physics import arm_physics, control_ranges, load_physics, utility_physics
+from tasks.plant import Plant
 from tasks.postures import denormalise_posture
 from tasks.results import format_table  # noqa: E402
 from tasks.training import continue_training, make_arm_model, prediction_error, sample_rng  # noqa: E402

@@ -18,7 +18,8 @@ from tasks.body_change import parse_change, write_changed_arm
 from tasks.cli.main import main
 from tasks.learned.forward import ArmForwardModel
 from tasks.learned.record import CONTEXT_RANGES_KEY
-from tasks.physics import Plant, hand_positions, load_physics
+from tasks.physics import hand_positions, load_physics
+from tasks.plant import Plant
 from tasks.postures import denormalise_posture, normalise_posture
 from xcsf.retune import set_learning_params
 

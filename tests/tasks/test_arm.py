@@ -6,7 +6,8 @@ import pytest
 
 from tasks import paper_arm, reachability
 from tasks.babbling import sample_training_data
-from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
+from tasks.physics import MAX_SETTLE_STEPS, hand_positions, load_physics
+from tasks.plant import Plant
 from tasks.postures import denormalise_posture, normalise_posture, shrink_ranges, validate_posture
 
 SPEC_RANGES = np.array([[-60.0, 150.0], [0.0, 150.0], [-10.0, 150.0]])

@@ -7,7 +7,8 @@ from tasks import paper_arm
 from tasks.arm_spec import ArmFileError, ArmSpec
 from tasks.arms import model_path
 from tasks.babbling import sample_training_data
-from tasks.physics import MAX_SETTLE_STEPS, Plant, hand_positions, load_physics
+from tasks.physics import MAX_SETTLE_STEPS, hand_positions, load_physics
+from tasks.plant import Plant
 from tasks.postures import denormalise_posture
 
 

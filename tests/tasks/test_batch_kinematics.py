@@ -11,7 +11,8 @@ import pytest
 from tasks import batch_kinematics, paper_arm
 from tasks.arm_spec import ArmSpec
 from tasks.arms import named_arm
-from tasks.physics import Plant, load_physics
+from tasks.physics import load_physics
+from tasks.plant import Plant
 
 ARMS = ("planar", "arm_4dof", "arm_7dof", "dm_control:reacher", "dm_control:manipulator", "gymnasium:reacher",
         "gymnasium:pusher")

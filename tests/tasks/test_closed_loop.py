@@ -10,7 +10,8 @@ import pytest
 from tasks import paper_arm
 from tasks.closed_loop import run_suite, run_test
 from tasks.experiments import arm_runs as ex
-from tasks.physics import ArmPhysics, Plant, hand_positions, load_physics
+from tasks.physics import ArmPhysics, hand_positions, load_physics
+from tasks.plant import Plant
 from tasks.reaching import OUTCOMES, ReachTest, suite_tests
 from tasks.results import format_table, load_results, save_results
 from tests._feeds import FakeFeed

@@ -10,7 +10,8 @@ from tasks import reaching
 from tasks.arm_spec import ArmSpec
 from tasks.closed_loop import run_suite
 from tasks.drive import MAX_LEAD_DEG
-from tasks.physics import Plant, load_physics
+from tasks.physics import load_physics
+from tasks.plant import Plant
 from tasks.reach_tests import suite_tests
 from tasks.reaching import EpisodeRules, Episodes
 from tasks.training import train_arm_model

@@ -228,7 +228,7 @@ def test_motors_without_names_drive_their_joints(tmp_path):
     file's last actuator, and the arm never moved)."""
     import re
 
-    from tasks.physics import Plant
+    from tasks.plant import Plant
 
     path = _file(tmp_path, re.sub(r' name="[a-z0-9]+" gear', " gear", FINGERS), "unnamed.xml")
     spec = ArmSpec.from_mjcf(path)
