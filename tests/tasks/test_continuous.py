@@ -161,6 +161,25 @@ def test_the_batched_engine_gives_the_dm_control_tasks_records_bit_for_bit(model
     assert r["steps"] * 0.02 == pytest.approx(r["time_s"])
 
 
+def _without_timings(records):
+    for r in records:
+        r.get("controller", {}).pop("planning_s", None)
+    return records
+
+
+@pytest.mark.parametrize("method", ["zero", "transpose", "plan"])
+def test_every_learned_forward_method_steps_in_the_fleet_as_test_after_test(model60k, method):
+    """The fleet (one MjData, each test's state swapped in) gives the sequential engine's records for
+    every method on a learned forward model, a planner's per-episode state included."""
+    tests = suite_tests(0.1 if method == "plan" else 0.3)[::13]  # at 0.1 some tests detour, some not
+    _, batched = run_suite(model60k, method, tests, plant_mode="continuous", engine="batched")
+    _, sequential = run_suite(model60k, method, tests, plant_mode="continuous", engine="sequential")
+    assert _without_timings(batched) == _without_timings(sequential)
+    assert any(r["steps"] > 1 for r in batched)
+    if method == "plan":
+        assert len({r["controller"]["detour"] for r in batched}) == 2
+
+
 def test_a_motor_arm_in_the_continuous_plant_both_engines(tmp_path):
     path = tmp_path / "fingers.xml"
     path.write_text(FINGERS)
