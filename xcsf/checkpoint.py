@@ -59,13 +59,39 @@ class HasFileState(Protocol):
 
 
 def rng_state(generator: np.random.Generator) -> dict:
-    """A JSON-able copy of a numpy Generator's state (``restore_rng`` rebuilds it)."""
+    """A JSON-able copy of a numpy Generator's state (``restore_rng`` rebuilds it).
+
+    Parameters
+    ----------
+    generator : numpy.random.Generator
+        The generator (not changed).
+
+    Returns
+    -------
+    dict
+        ``class``: the bit generator's class name; ``state``: its state.
+    """
     bitgen = generator.bit_generator
     return {"class": type(bitgen).__name__, "state": copy.deepcopy(bitgen.state)}
 
 
 def restore_rng(state: dict) -> np.random.Generator:
-    """The Generator whose state ``rng_state`` recorded."""
+    """The Generator whose state ``rng_state`` recorded.
+
+    Parameters
+    ----------
+    state : dict
+        What ``rng_state`` returned (as read back from a checkpoint).
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    ModelFileError
+        ``state`` is not a valid generator state.
+    """
     try:
         bitgen = getattr(np.random, state["class"])()
         bitgen.state = state["state"]
@@ -75,7 +101,18 @@ def restore_rng(state: dict) -> np.random.Generator:
 
 
 def data_digest(*arrays: np.ndarray) -> str:
-    """A SHA-256 of arrays' shapes, dtypes and bytes: a resumed run checks it sees the same data."""
+    """A SHA-256 of arrays' shapes, dtypes and bytes: a resumed run checks it sees the same data.
+
+    Parameters
+    ----------
+    *arrays : numpy.ndarray
+        The data, in order.
+
+    Returns
+    -------
+    str
+        The digest in hex.
+    """
     h = hashlib.sha256()
     for a in arrays:
         a = np.ascontiguousarray(a)
@@ -91,7 +128,28 @@ def _jsonable(obj):
 def save_checkpoint(path: Union[str, os.PathLike], model: HasFileState, state: dict,
                     arrays: Optional[dict] = None) -> None:
     """Writes ``model`` (a fitted ``XCSF``) plus the loop's ``state`` (JSON-able) and ``arrays``
-    to ``path``, atomically."""
+    to ``path``, atomically.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The checkpoint file (replaced atomically if it exists).
+    model : HasFileState
+        A fitted ``XCSF``.
+    state : dict
+        The training loop's state (JSON-able): the header's ``checkpoint`` entry.
+    arrays : dict, optional
+        Arrays stored as ``extra_<name>``.
+
+    Raises
+    ------
+    NotFittedError
+        ``model`` is not fitted.
+    ValueError
+        A model that may not be written (``ModelFileError``), or ``path`` not a regular file.
+    OSError
+        The file cannot be written (``WriteError``: the previous checkpoint is kept).
+    """
     header, model_arrays = model._to_file_state(f"cannot write checkpoint {path}")
     entry = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **_jsonable(state)}
     write_model_file(path, header, model_arrays, checkpoint=entry, extras=arrays)
@@ -105,6 +163,26 @@ def load_checkpoint(path: Union[str, os.PathLike], model_type: Optional[type] = 
     FileNotFoundError if there is no file; ``ModelFileError`` naming the problem if the file is not
     a model file (see ``xcsf.io``), is a plain model file without checkpoint state, or is a
     checkpoint of a newer version (and, with ``model_type``, if the model in it is invalid).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A file written by ``save_checkpoint``.
+    model_type : type, optional
+        The model's class (``XCSF``); None: the model is not built.
+
+    Returns
+    -------
+    Checkpoint
+        ``model`` (None without ``model_type``), ``state`` and ``arrays``.
+
+    Raises
+    ------
+    FileNotFoundError
+        There is no file (IsADirectoryError: a folder).
+    ModelFileError
+        Not a model file, a model file without checkpoint state, a checkpoint of a newer version,
+        or (with ``model_type``) an invalid model in it.
     """
     file: ModelFile = read_model_file(path, getattr(model_type, "_file_layout", None))
     state = file.header.get("checkpoint")
@@ -118,7 +196,20 @@ def load_checkpoint(path: Union[str, os.PathLike], model_type: Optional[type] = 
 
 def check_checkpoint_file(path: Union[str, os.PathLike]) -> None:
     """Refuses, before any work, a checkpoint path that cannot be written: a missing folder
-    (FileNotFoundError) or a folder given as the file (IsADirectoryError)."""
+    (FileNotFoundError) or a folder given as the file (IsADirectoryError).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The checkpoint file to be written.
+
+    Raises
+    ------
+    FileNotFoundError
+        Its folder does not exist.
+    IsADirectoryError
+        ``path`` is a folder.
+    """
     folder = os.path.dirname(os.fspath(path)) or "."
     if not os.path.isdir(folder):
         raise FileNotFoundError(f"cannot write checkpoints: folder {folder} does not exist")
@@ -127,7 +218,22 @@ def check_checkpoint_file(path: Union[str, os.PathLike]) -> None:
 
 
 def check_same_run(path: Union[str, os.PathLike], saved: dict, expected: dict) -> None:
-    """Raises ``CheckpointMismatch`` naming the first entry of ``expected`` that ``saved`` differs in."""
+    """Raises ``CheckpointMismatch`` naming the first entry of ``expected`` that ``saved`` differs in.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The checkpoint (for the message).
+    saved : dict
+        The run configuration the checkpoint holds.
+    expected : dict
+        This run's configuration.
+
+    Raises
+    ------
+    CheckpointMismatch
+        ``saved`` differs from ``expected`` in an entry (a sub-entry of a dict is named).
+    """
     saved, expected = _jsonable(saved), _jsonable(expected)
     for key, value in expected.items():
         there = saved.get(key)

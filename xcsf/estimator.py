@@ -87,6 +87,65 @@ class XCSF(RegressorMixin, BaseEstimator):
     As in scikit-learn, the constructor and ``set_params`` only store the values given; ``fit``
     and ``partial_fit`` check them all before they learn anything and raise ValueError naming the
     first one out of range.
+
+    Parameters
+    ----------
+    n_max : int, default 6400
+        Population size in micro-classifiers (N), an integer >= 1.
+    beta : float, default 0.1
+        Learning rate of the error, fitness and set-size estimates, in (0, 1].
+    alpha : float, default 1.0
+        Accuracy ``alpha * (eps0 / eps) ** nu`` above ``eps0``, in (0, 1].
+    nu : float, default 5.0
+        The accuracy's exponent, > 0.
+    eps0 : float, default 0.01
+        Error threshold: a classifier of error at most ``eps0`` is accurate, > 0.
+    theta_ga : float, default 50
+        GA threshold on the match set's mean time stamp, >= 0.
+    tau : float, default 0.4
+        Tournament size as a fraction of the match set, in (0, 1].
+    chi : float, default 1.0
+        Crossover probability, in [0, 1].
+    mu : float or None, default None
+        Mutation probability per allele, in [0, 1]; None: 1 / the number of alleles.
+    theta_del : float, default 20
+        Deletion experience threshold, >= 0.
+    delta : float, default 0.1
+        Deletion's fitness fraction, in [0, 1].
+    theta_sub : float, default 20
+        GA subsumption's experience threshold, >= 0.
+    subsumption : bool, default True
+        Whether GA subsumption is on.
+    r0 : float, default 1.0
+        Covering stretch ``0.01 + U(0, 1) * r0`` per dimension, > 0.
+    rls_delta : float, default 1000.0
+        RLS start gain ``rls_delta * I``, > 0.
+    rls_lambda : float, default 1.0
+        RLS forgetting factor, in (0, 1].
+    x0 : float, default 1.0
+        Constant offset input of the linear prediction (finite).
+    init_fitness : float, default 0.01
+        Fitness of a covering classifier, in (0, 1].
+    fitness_reduction : float, default 0.1
+        An offspring's share of its parent's fitness, in (0, 1].
+    angle_step : float, default pi / 4
+        Largest mutation of an angle (radians), >= 0.
+    condition : str, default 'ellipsoid'
+        ``'ellipsoid'`` (rotating), ``'axis_ellipsoid'`` or ``'interval'``.
+    compaction_iteration : int or None, default None
+        Learning iteration at which compaction starts; None: never.
+    compaction : str, default 'matching'
+        How compaction works, one of ``COMPACTION_KINDS``.
+    n_closest : int, default 20
+        Numerosity that closest-classifier matching gathers, an integer >= 1.
+    condition_range : 'data' or (low, high), default (0.0, 1.0)
+        Maps the condition input onto [0, 1]: scalars or per-dimension arrays, or ``'data'``.
+    random_state : None, int or numpy.random.Generator, default None
+        Drives every random choice; a seed fixes a run bit for bit.
+    n_iter : int or None, default None
+        Run option: the learning iterations of ``fit``; None: one per sample.
+    progress : bool, default False
+        Run option: whether ``fit`` shows a progress bar.
     """
 
     def __init__(self, n_max: int = 6400, beta: float = 0.1, alpha: float = 1.0, nu: float = 5.0,
@@ -139,7 +198,23 @@ class XCSF(RegressorMixin, BaseEstimator):
     def set_params(self, **params) -> "XCSF":
         """scikit-learn's: stores the values; ``fit``/``partial_fit`` check them (ValueError). On a
         fitted model the learning knobs take effect at once, and a parameter fixed by the fit is
-        refused by name by ``partial_fit`` and ``save`` until the next ``fit`` (:mod:`xcsf.retune`)."""
+        refused by name by ``partial_fit`` and ``save`` until the next ``fit`` (:mod:`xcsf.retune`).
+
+        Parameters
+        ----------
+        **params
+            Constructor parameters by name, with their new values.
+
+        Returns
+        -------
+        XCSF
+            The model itself.
+
+        Raises
+        ------
+        ValueError
+            A name that is not a parameter (scikit-learn's check).
+        """
         super().set_params(**params)
         if hasattr(self, "population_"):
             try:
@@ -289,6 +364,57 @@ class XCSF(RegressorMixin, BaseEstimator):
         Every parameter and option is checked before anything is learned: ValueError naming it.
         Another thread's ``fit`` or ``partial_fit`` on the same model meanwhile raises
         ``ModelInUseError``.
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d)
+            Prediction input (classic XCSF: also the condition input).
+        y : array-like of shape (n,) or (n, m)
+            Targets.
+        context : array-like of shape (n, k), optional
+            Condition input (separated inputs); None: classic XCSF.
+        n_iter : int, optional
+            Learning iterations for this call; None: the constructor's.
+        progress : bool, optional
+            A progress bar for this call; None: the constructor's.
+        callback : callable, optional
+            ``callback(model, iteration, train_errors)``, every ``callback_every`` iterations and at the end.
+        callback_every : int, default 1000
+            Iterations between callbacks, >= 1.
+        checkpoint : str or PathLike, optional
+            A file that receives a checkpoint every ``checkpoint_every`` iterations and at the end.
+        checkpoint_every : int, default 10000
+            Iterations between checkpoints, >= 1.
+        resume : bool, default False
+            Continue from an existing ``checkpoint`` instead of starting over.
+
+        Returns
+        -------
+        XCSF
+            The model itself, fitted.
+
+        Raises
+        ------
+        ValueError
+            A parameter or option out of range, inputs that are not finite numbers of matching
+            shapes, ``resume=True`` without ``checkpoint``.
+        CheckpointMismatch
+            With ``resume``: a checkpoint written by another run (a ValueError).
+        ModelFileError
+            With ``resume``: a checkpoint that cannot be read or is inconsistent (a ValueError).
+        FileNotFoundError
+            The checkpoint's folder does not exist (IsADirectoryError: ``checkpoint`` is a folder).
+        OSError
+            A checkpoint could not be written (``WriteError``: the previous one is kept).
+        ModelInUseError
+            Another thread is fitting the same model.
+        FloatingPointError
+            The population's estimates went out of range (the model is left partially updated).
+
+        Warns
+        -----
+        ConditionRangeWarning
+            Condition inputs outside ``condition_range``.
         """
         with self._exclusive("fit", wait=False):
             return self._fit(X, y, context, n_iter, progress, callback, callback_every, checkpoint,
@@ -399,6 +525,35 @@ class XCSF(RegressorMixin, BaseEstimator):
         fitted model learns on with the learning knobs as they are now (``set_params``); a
         parameter that the fit fixed (``n_max``, ``condition``, ...: :mod:`xcsf.retune`) and that
         was changed since is refused by name.
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d)
+            Prediction input (classic XCSF: also the condition input).
+        y : array-like of shape (n,) or (n, m)
+            Targets.
+        context : array-like of shape (n, k), optional
+            Condition input; given exactly when the model was fitted with one.
+
+        Returns
+        -------
+        XCSF
+            The model itself.
+
+        Raises
+        ------
+        ValueError
+            A parameter out of range or changed since the fit though fixed by it, inputs that are
+            not finite numbers of the fitted shapes, a context missing or extra.
+        ModelInUseError
+            Another thread is fitting the same model.
+        FloatingPointError
+            The population's estimates went out of range (the model is left partially updated).
+
+        Warns
+        -----
+        ConditionRangeWarning
+            Condition inputs outside ``condition_range``.
         """
         with self._exclusive("partial_fit", wait=False):
             self._validate_params()
@@ -411,6 +566,28 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ prediction
     def predict(self, X: ArrayLike, context: Optional[ArrayLike] = None) -> np.ndarray:
+        """The system prediction for each row: the fitness-weighted mean of the match set's linear
+        predictions (zeros for an empty population).
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d)
+            Prediction input (classic XCSF: also the condition input).
+        context : array-like of shape (n, k), optional
+            Condition input; given exactly when the model was fitted with one.
+
+        Returns
+        -------
+        numpy.ndarray of shape (n,) or (n, m)
+            One row per input; 1-D where the model was fitted on 1-D targets.
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        ValueError
+            Inputs that are not finite numbers of the fitted shapes, a context missing or extra.
+        """
         cond, phi, _ = self._prepare(X, None, context, fitting=False)
         out = np.zeros((cond.shape[0], self.n_outputs_))
         with self._exclusive("predict"):
@@ -421,12 +598,54 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def score(self, X: ArrayLike, y: ArrayLike, context: Optional[ArrayLike] = None,
               sample_weight: Optional[ArrayLike] = None) -> float:
-        """Coefficient of determination R^2 (scikit-learn's regressor convention)."""
+        """Coefficient of determination R^2 (scikit-learn's regressor convention).
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d)
+            Prediction input, as ``predict`` takes it.
+        y : array-like of shape (n,) or (n, m)
+            True targets.
+        context : array-like of shape (n, k), optional
+            Condition input, as ``predict`` takes it.
+        sample_weight : array-like of shape (n,), optional
+            Weights of the rows.
+
+        Returns
+        -------
+        float
+            R^2 of ``predict(X, context)`` against ``y``.
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        ValueError
+            Inputs as ``predict`` refuses them, or ``y`` of another length.
+        """
         return r2_score(y, self.predict(X, context=context), sample_weight=sample_weight)
 
     def match_set(self, context: ArrayLike) -> np.ndarray:
         """Rows of the classifiers that match one condition input (the closest set where none
-        matches, and always while compacting in the closest kinds), as the learner would use them."""
+        matches, and always while compacting in the closest kinds), as the learner would use them.
+
+        Parameters
+        ----------
+        context : array-like of shape (k,) or (1, k)
+            One condition input (classic XCSF: one row of ``X``).
+
+        Returns
+        -------
+        numpy.ndarray of int64
+            Row indices into the population (empty for an empty population).
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        ValueError
+            Not one row of ``n_context_`` finite numbers.
+        """
         self._check_fitted()
         if (type(context) is np.ndarray and context.dtype == np.float64 and context.shape == (self.n_context_,)
                 and all(abs(v) <= MAX_ABS_VALUE for v in context.tolist())):
@@ -451,7 +670,25 @@ class XCSF(RegressorMixin, BaseEstimator):
 
     def local_models(self, context: ArrayLike) -> dict:
         """The match set's linear models for one condition input: ``weights`` (M, m, 1 + d) with
-        column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,)."""
+        column 0 the offset, ``numerosity`` (M,), ``fitness`` (M,), ``error`` (M,).
+
+        Parameters
+        ----------
+        context : array-like of shape (k,) or (1, k)
+            One condition input, as ``match_set`` takes it.
+
+        Returns
+        -------
+        dict
+            ``weights``, ``numerosity``, ``fitness`` and ``error`` of the match set (copies).
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        ValueError
+            Not one row of ``n_context_`` finite numbers.
+        """
         with self._exclusive("local_models"):
             rows = self.match_set(context)
             return _gather(self.population_, rows)
@@ -504,6 +741,17 @@ class XCSF(RegressorMixin, BaseEstimator):
 
         Centres and stretches are in normalised condition space ([0, 1] per dimension);
         ``rotation`` is each ellipsoid's R (columns are its axes).
+
+        Returns
+        -------
+        dict
+            ``center``, ``stretch``, ``angle``, ``rotation``, ``weights``, ``error``, ``fitness``,
+            ``numerosity``, ``experience``, ``set_size`` and ``timestamp``, one row per classifier.
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
         """
         self._check_fitted()
         pop, n = self.population_, self.n_macro_
@@ -519,7 +767,20 @@ class XCSF(RegressorMixin, BaseEstimator):
                 "timestamp": pop.timestamp[:n].copy()}
 
     def summary(self) -> dict:
-        """A few numbers that describe the population (what a log line or a table shows)."""
+        """A few numbers that describe the population (what a log line or a table shows).
+
+        Returns
+        -------
+        dict
+            ``iterations``, ``macro``, ``micro``, ``compacting``, and the numerosity-weighted
+            ``mean_error``, ``mean_experience``, ``mean_stretch`` and ``accurate_fraction`` (NaN
+            for an empty population).
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        """
         self._check_fitted()
         pop, n = self.population_, self.n_macro_
         num = pop.numerosity[:n]
@@ -534,7 +795,28 @@ class XCSF(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ persistence
     def save(self, path: PathLike, metadata: Optional[dict] = None) -> None:
         """Write the model to ``path`` (atomically; :mod:`xcsf.io`), with ``metadata`` (JSON values
-        an application keeps with its model; ``load(path, with_metadata=True)`` gives it back)."""
+        an application keeps with its model; ``load(path, with_metadata=True)`` gives it back).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The file to write (replaced atomically if it exists).
+        metadata : dict, optional
+            JSON values kept with the model.
+
+        Raises
+        ------
+        NotFittedError
+            The model is not fitted.
+        ValueError
+            A parameter changed since the fit that the file cannot hold, or a path that is not a
+            regular file (``ModelFileError``: a population that would not load).
+        TypeError
+            ``metadata`` is not a dict.
+        OSError
+            The file cannot be written: FileNotFoundError for a missing folder, IsADirectoryError
+            for a folder, ``WriteError`` (the old file kept) for a failed write.
+        """
         with self._exclusive("save"):
             header, arrays = self._to_file_state(f"cannot save {path}")
             write_model_file(path, header, arrays, metadata=None if metadata is None else jsonable(metadata))
@@ -545,7 +827,27 @@ class XCSF(RegressorMixin, BaseEstimator):
         ``with_metadata=True``, ``(model, metadata given to save or None)``. FileNotFoundError if
         there is none, IsADirectoryError for a folder; ``ModelFileError`` (a ValueError) naming the
         file and the problem if it is truncated, corrupt, foreign, of a newer version,
-        inconsistent or does not match its digest."""
+        inconsistent or does not match its digest.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            A file written by ``save`` (or a checkpoint).
+        with_metadata : bool, default False
+            Also return the metadata given to ``save``.
+
+        Returns
+        -------
+        XCSF or tuple of (XCSF, dict or None)
+            The model; with ``with_metadata``, ``(model, metadata)``.
+
+        Raises
+        ------
+        FileNotFoundError
+            There is no file (IsADirectoryError: a folder).
+        ModelFileError
+            A ValueError naming the file and what is wrong with it.
+        """
         file = read_model_file(path, cls._file_layout)
         model = cls._from_file_state(file)
         return (model, file.header.get("metadata")) if with_metadata else model

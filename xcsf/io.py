@@ -126,7 +126,33 @@ def write_model_file(path: PathLike, header: dict, arrays: Dict[str, np.ndarray]
     """Writes a model file atomically: ``header`` (a model's JSON-able entries, after ``format``
     and ``version``) and ``arrays`` (every name of ``MODEL_ARRAYS``); ``checkpoint`` (JSON-able)
     becomes the header's ``checkpoint`` entry, ``metadata`` (a JSON-able dict) its ``metadata``
-    entry, and ``extras`` are stored as ``extra_<name>``. The header's ``digest`` covers it all."""
+    entry, and ``extras`` are stored as ``extra_<name>``. The header's ``digest`` covers it all.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file to write (replaced atomically if it exists).
+    header : dict
+        The model's JSON-able header entries.
+    arrays : dict of str to numpy.ndarray
+        The model's arrays, every name of ``MODEL_ARRAYS`` among them.
+    checkpoint : dict, optional
+        The header's ``checkpoint`` entry (JSON-able).
+    extras : dict of str to numpy.ndarray, optional
+        Arrays stored as ``extra_<name>``.
+    metadata : dict, optional
+        The header's ``metadata`` entry (JSON values).
+
+    Raises
+    ------
+    ValueError
+        An array of ``MODEL_ARRAYS`` is missing, or ``path`` is not a regular file.
+    TypeError
+        ``metadata`` is not a dict.
+    OSError
+        The file cannot be written: FileNotFoundError for a missing folder, IsADirectoryError for
+        a folder, ``WriteError`` (the old file kept) for a failed write.
+    """
     path = Path(path)
     missing = [name for name in MODEL_ARRAYS if name not in arrays]
     if missing:
@@ -172,7 +198,9 @@ def read_model_file(path: PathLike, layout: Optional[Callable[[dict], Layout]] =
     Raises
     ------
     FileNotFoundError
-        If there is no file (IsADirectoryError for a folder).
+        If there is no file.
+    IsADirectoryError
+        If ``path`` is a folder.
     ModelFileError
         A ValueError naming the file and what is wrong: not an ``.npz`` archive, truncated or
         corrupt, no or a corrupt header, another format or a newer or unknown version, a member
