@@ -98,5 +98,15 @@ class ArmContext:
         return len(self.joint_names)
 
     def damping_or(self, default: float) -> float:
-        """The file's damping where it sets one, else ``default`` (the method's own)."""
+        """The file's damping where it sets one, else ``default`` (the method's own).
+
+        Parameters
+        ----------
+        default : float
+            The method's damping.
+
+        Returns
+        -------
+        float
+        """
         return default if self.damping is None else float(self.damping)

@@ -128,6 +128,23 @@ def step_direction(hand: ArrayLike, goal: ArrayLike) -> np.ndarray:
     solves, the transpose iteration started from u=0, the pseudo-inverse) or, with the null-space term,
     positively homogeneous in this vector (that term is scaled by the task term's size), and the command
     is rescaled to ``step_deg`` afterwards. Only its direction counts; a zero vector gives a zero command.
+
+    Parameters
+    ----------
+    hand : ArrayLike
+        The hand position (d,), d = 2 or 3.
+    goal : ArrayLike
+        The goal (d,).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``goal - hand`` (d,).
+
+    Raises
+    ------
+    ValueError
+        ``hand`` and ``goal`` not both of shape (d,), d = 2 or 3, or not finite.
     """
     h = np.asarray(hand, dtype=float)
     n = h.shape[0] if h.ndim == 1 and h.shape[0] in (2, 3) else 2
@@ -139,6 +156,25 @@ def rescale(u_deg: ArrayLike, step_deg: float = 1.8, norm: str = "l2") -> np.nda
 
     ``norm='l2'`` (default) makes the Euclidean length of the n-vector equal ``step_deg``; ``'l1'``
     makes the sum of absolute joint changes equal it (the other reading of "total angular movement").
+
+    Parameters
+    ----------
+    u_deg : ArrayLike
+        The command (n,), degrees.
+    step_deg : float, default 1.8
+        The total movement wanted, degrees.
+    norm : str, default 'l2'
+        'l2' or 'l1'.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) the rescaled command, degrees.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``norm``, or ``u_deg`` not of shape (n,) with n >= 1.
     """
     if norm not in _NORMS:
         raise ValueError(f"norm must be one of {_NORMS}, got {norm!r}")

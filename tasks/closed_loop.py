@@ -79,7 +79,26 @@ def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radi
     """The ``ArmContext`` of the arm of ``physics``: its joints, the ranges the controllers use
     (``control_ranges``), the damping its file asks for, the joints locked, the success radius
     (default the arm's) and its true kinematics (on a private physics of the arm, so that a method
-    asking them never moves the episode's)."""
+    asking them never moves the episode's).
+
+    Parameters
+    ----------
+    physics : ArmPhysics
+        The arm.
+    locked_joints : JointRefs, default ()
+        Joint names or indices the controllers never move.
+    success_radius : float, optional
+        None: the arm's.
+
+    Returns
+    -------
+    ArmContext
+
+    Raises
+    ------
+    ValueError
+        An unknown or repeated locked joint, every joint locked, or a radius that is not positive.
+    """
     spec = physics.spec
     kinematics = (true_kinematics(spec) if spec.digest  # one per arm (file and choices), cached
                   else TrueKinematics(physics.copy(share_model=True)))  # a model built in memory
@@ -89,7 +108,30 @@ def arm_context(physics: ArmPhysics, locked_joints: JointRefs = (), success_radi
 
 
 def build_controller(method: Method, context: ArmContext, model: Any = None, options: dict | None = None) -> Controller:
-    """``method``'s controller for the arm of ``context`` (``Method.build``)."""
+    """``method``'s controller for the arm of ``context`` (``Method.build``).
+
+    Parameters
+    ----------
+    method : Method
+        The method (``tasks.methods.get_method``).
+    context : ArmContext
+        The arm (``arm_context``).
+    model : Any, optional
+        The learned model a method on one needs (None for the true Jacobian's).
+    options : dict, optional
+        The method's options (``Method.options``).
+
+    Returns
+    -------
+    Controller
+
+    Raises
+    ------
+    TypeError
+        ``context`` is not an ``ArmContext``.
+    ValueError
+        An option the method does not take, or a bad value.
+    """
     return method.build(context, model, **(options or {}))
 
 
@@ -101,7 +143,24 @@ def continuous_options(method: Method, control_period: float, options: dict | No
     paper's). The time constant: ``APPROACH_TIME_S``, or ``DRIVE_TIME_CONSTANTS`` of the arm's
     drive where that is longer (``bandwidth``, rad/s: ``tasks.drive.Drive.bandwidth``), so the
     outer loop stays slower than the one that moves the arm (Gymnasium's pusher: 25 rad/s, 0.16 s;
-    approach 0.2 left it circling the goal in 39 of 100 tests)."""
+    approach 0.2 left it circling the goal in 39 of 100 tests).
+
+    Parameters
+    ----------
+    method : Method
+        The method (only one with an ``approach`` option gets one).
+    control_period : float
+        Seconds per control step.
+    options : dict, optional
+        The options given (copied, not changed).
+    bandwidth : float, optional
+        The arm's drive's bandwidth (rad/s); None: ``APPROACH_TIME_S`` alone.
+
+    Returns
+    -------
+    dict
+        ``options`` with ``approach`` added where the method takes it and none was given.
+    """
     options = dict(options or {})
     if "approach" in method.options and "approach" not in options:
         tau = APPROACH_TIME_S if bandwidth is None else max(APPROACH_TIME_S, DRIVE_TIME_CONSTANTS / bandwidth)
@@ -110,7 +169,18 @@ def continuous_options(method: Method, control_period: float, options: dict | No
 
 
 def drive_bandwidth(physics: ArmPhysics) -> float:
-    """The arm's drive's bandwidth at its file's reference posture (``tasks.drive.Drive.bandwidth``)."""
+    """The arm's drive's bandwidth at its file's reference posture (``tasks.drive.Drive.bandwidth``).
+
+    Parameters
+    ----------
+    physics : ArmPhysics
+        An arm that has a drive (servos or motors).
+
+    Returns
+    -------
+    float
+        rad/s.
+    """
     m = physics.model.ptr
     data = mujoco.MjData(m)
     mujoco.mj_forward(m, data)
@@ -119,7 +189,20 @@ def drive_bandwidth(physics: ArmPhysics) -> float:
 
 def check_model_arm(model: Any, physics: ArmPhysics) -> None:
     """ValueError unless a learned model was trained on an arm with this arm's joints, ranges and
-    hand space (a stand-in ``Feed`` is not checked)."""
+    hand space (a stand-in ``Feed`` is not checked).
+
+    Parameters
+    ----------
+    model : Any
+        A learned model (``ArmModel``) or anything else (not checked).
+    physics : ArmPhysics
+        The arm.
+
+    Raises
+    ------
+    ValueError
+        The model was trained on another arm.
+    """
     if isinstance(model, ArmModel):
         model.check_arm(physics.spec)
 
@@ -130,7 +213,24 @@ def run_episode(env: Any, feed: Feed, controller: Controller,
     loop; returns its record. The agent: the feed's local maps at the observed posture, the
     controller's command toward the observed target. The controller is ``reset()`` first.
     ``observe(before, after)``, where given, sees the observations before and after every step taken
-    (how an agent learns while acting: ``tasks.adapt``)."""
+    (how an agent learns while acting: ``tasks.adapt``).
+
+    Parameters
+    ----------
+    env : Any
+        A reaching environment (``tasks.reaching.environment``).
+    feed : Feed
+        The local maps (``tasks.feeds.feed_for``).
+    controller : Controller
+        The method's controller.
+    observe : callable, optional
+        ``observe(before, after)`` after every step.
+
+    Returns
+    -------
+    dict
+        The episode's record (``tasks.results.make_record``; an empty population: 'no_model').
+    """
     task = env.task
     controller.reset()
     ts = env.reset()
@@ -162,7 +262,50 @@ def run_test(model: Any, test: ReachTest, method: str, plant_mode: str = "kinema
     """Runs one test in the closed loop (``run_episode`` on ``reaching.environment(test, ...)``);
     returns its record. ``model``: the learned model (ignored, may be None, for a method on the true
     Jacobian). ``arm``: the arm's MJCF (default the paper's); ``radius``: default the arm's success
-    radius. ``controller`` and ``physics`` may be passed in to reuse them across tests."""
+    radius. ``controller`` and ``physics`` may be passed in to reuse them across tests.
+
+    Parameters
+    ----------
+    model : Any
+        The learned model (or a ``Feed``); None for a method on the true Jacobian.
+    test : ReachTest
+        The test.
+    method : str
+        A name of ``tasks.methods.METHODS``.
+    plant_mode : str, default 'kinematic'
+        'kinematic', 'dynamic' or 'continuous'.
+    max_steps : int, default 1000
+        The step budget.
+    radius : float, optional
+        The success radius; None: the arm's.
+    controller : Controller, optional
+        A controller to reuse; None: built for the method.
+    physics : ArmPhysics, optional
+        A physics to reuse (it is the arm then).
+    arm : ArmLike, optional
+        The arm without ``physics``; None: the paper's arm.
+    locked_joints : JointRefs, default ()
+        Joint names or indices neither the task nor the controller moves.
+    controller_kwargs : dict, optional
+        The method's options, where the controller is built.
+
+    Returns
+    -------
+    dict
+        The test's record (``tasks.results.make_record``).
+
+    Raises
+    ------
+    ValueError
+        An unknown method or plant mode, a step budget or radius out of range, a method on a
+        learned model without one (or with one of the other kind), a bad locked joint or option.
+    TypeError
+        ``test`` is not a ``ReachTest``, or a model of neither of the testbed's kinds.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     m = get_method(method)
     if not isinstance(test, ReachTest):
         raise TypeError(f"test must be a ReachTest, got {type(test).__name__}")
@@ -184,7 +327,33 @@ def run_batched(feed: Feed, tests: Sequence[ReachTest], controller: Controller, 
     records as ``run_episode``, bit for bit (what a controller adds, ``episode_info``, included; its
     timings aside): each test's arithmetic is the same, only the order in which tests take their
     steps differs. A ``TrueFeed`` is asked at the joint angles the kinematic plant holds (radians,
-    ``at_angles``), as the sequential engine asks it at its physics' own."""
+    ``at_angles``), as the sequential engine asks it at its physics' own.
+
+    Parameters
+    ----------
+    feed : Feed
+        The local maps (``tasks.feeds.feed_for``).
+    tests : Sequence[ReachTest]
+        The tests, side by side.
+    controller : Controller
+        A controller with batched commands.
+    plant : Plant | ArmPhysics
+        A kinematic ``Plant``, or the continuous plant's ``ArmPhysics``.
+    rules : EpisodeRules
+        The rules of every episode.
+
+    Returns
+    -------
+    list of dict
+        One record per test, in their order.
+
+    Raises
+    ------
+    TypeError
+        A test that is not a ``ReachTest``, or ``rules`` not an ``EpisodeRules``.
+    ValueError
+        A test that does not fit the arm (``check_test``).
+    """
     return list(_batched_records(feed, tests, controller, plant, rules))
 
 
@@ -292,6 +461,10 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         The method's options (``Method.options``).
     stream : text file, optional
         Receives the table of ``format_table`` (one row per test only with ``verbose``).
+    verbose : bool
+        The table has a row per test.
+    title : str, optional
+        The table's title.
     engine : {'auto', 'batched', 'sequential'}
         'sequential' runs ``run_episode`` test after test; 'batched' runs them side by side
         (``run_batched``: same records, a fraction of the time); 'auto' takes 'batched' where it
@@ -325,6 +498,20 @@ def run_suite(model: Any, method: str, tests: Sequence[ReachTest], plant_mode: s
         tests), mean_steps, mean_steps_success, outcomes (count per outcome), wall_time_s.
     records : list of dict
         One per test (``tasks.results.make_record``).
+
+    Raises
+    ------
+    ValueError
+        No tests, an unknown method, engine or plant mode, a step budget, radius or time limit out
+        of range, tests of another arm, a plant mode that cannot drive the arm (``DriveError``), a
+        method on a learned model without one (or with one of the other kind or arm), engine
+        'batched' where it does not apply, ``block`` < 1, or an option the method does not take.
+    TypeError
+        A model of neither of the testbed's kinds.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
     """
     m = get_method(method)
     tests = tests if isinstance(tests, Sequence) else list(tests)

@@ -71,7 +71,22 @@ METHODS: Mapping[str, Method] = MappingProxyType({**CONTROL_METHODS, **{m.name: 
 
 
 def get_method(name: str) -> Method:
-    """The method called ``name``, or ValueError listing the valid names."""
+    """The method called ``name``, or ValueError listing the valid names.
+
+    Parameters
+    ----------
+    name : str
+        A name of ``METHODS``.
+
+    Returns
+    -------
+    Method
+
+    Raises
+    ------
+    ValueError
+        An unknown name (the message lists the valid ones).
+    """
     try:
         return METHODS[name]
     except (KeyError, TypeError):
@@ -79,7 +94,18 @@ def get_method(name: str) -> Method:
 
 
 def needs_model_message(method: Method) -> str:
-    """Why ``method`` cannot run without a model, and how to get one (one wording for every command)."""
+    """Why ``method`` cannot run without a model, and how to get one (one wording for every command).
+
+    Parameters
+    ----------
+    method : Method
+        A method on a learned model.
+
+    Returns
+    -------
+    str
+        The message.
+    """
     train = "xcsf-arm train --inverse" if method.model_kind == "inverse" else "xcsf-arm train"
     article = "an" if method.model_kind == "inverse" else "a"
     free = ", ".join(n for n, m in METHODS.items() if not m.needs_model)

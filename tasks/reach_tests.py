@@ -71,7 +71,27 @@ SUITE_SIZE = 100
 
 def success_radius(arm: ArmLike = None) -> float:
     """The default success radius of an arm: ``SUCCESS_RADIUS`` (0.05) for the paper's arm, scaled
-    by reach for others (``ArmSpec.scaled``: 0.0092 m for the shipped 3-D arms, reach 0.66 m)."""
+    by reach for others (``ArmSpec.scaled``: 0.0092 m for the shipped 3-D arms, reach 0.66 m).
+
+    Parameters
+    ----------
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    float
+        The radius, in the arm's hand units.
+
+    Raises
+    ------
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     return arm_physics(arm).spec.scaled(SUCCESS_RADIUS)
 
 
@@ -109,7 +129,20 @@ class ReachTest:
 
 
 def check_test(test: ReachTest, spec: ArmSpec) -> None:
-    """ValueError unless the test's start has the arm's joints and its goal the arm's hand space."""
+    """ValueError unless the test's start has the arm's joints and its goal the arm's hand space.
+
+    Parameters
+    ----------
+    test : ReachTest
+        The test.
+    spec : ArmSpec
+        The arm.
+
+    Raises
+    ------
+    ValueError
+        A start of another number of joints, or a goal of another number of coordinates.
+    """
     if test.start.shape[0] != spec.n_joints:
         raise ValueError(f"test {test.index}: start has {test.start.shape[0]} joint angles, but the arm is "
                          f"{spec.describe()}")
@@ -130,6 +163,28 @@ def suite_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -
     Any other arm: ``random_tests(SUITE_SIZE, test_border, default_rng(SUITE_SEED), arm=...)``, read
     from the committed ``<arm>.tests.json`` beside the arm's file where it exists (written for test
     border 0.3 and the file's default choices: ``write_suite``).
+
+    Parameters
+    ----------
+    test_border : float, default 0.3
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    list of ReachTest
+
+    Raises
+    ------
+    ValueError
+        ``test_border`` outside [0, 0.5), or a committed suite file that does not load.
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
     """
     physics = arm_physics(arm)
     spec = physics.spec
@@ -147,7 +202,31 @@ def level_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -
     with each joint at the low end, centre or high end of its range shrunk by the border (3^n);
     goals the arm's own hand at the all-low, all-centre and all-high postures, each from the starts
     other than its own posture; goal-major, starts with the first joint slowest. For the paper's
-    arm with a changed body (``tasks.adapt``): the same tests, the goals where that body's hand is."""
+    arm with a changed body (``tasks.adapt``): the same tests, the goals where that body's hand is.
+
+    Parameters
+    ----------
+    test_border : float, default 0.3
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    list of ReachTest
+        3 * (3^n - 1) tests.
+
+    Raises
+    ------
+    ValueError
+        ``test_border`` outside [0, 0.5).
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     physics = arm_physics(arm)
     n = physics.spec.n_joints
     lo, hi = shrink_ranges(test_border, control_ranges(physics)).T
@@ -164,14 +243,47 @@ def level_tests(test_border: float = DEFAULT_TEST_BORDER, arm: ArmLike = None) -
 
 
 def suite_file(arm_path: str | os.PathLike) -> Path:
-    """Where an arm's committed suite lives: ``<arm file without .xml>.tests.json`` beside it."""
+    """Where an arm's committed suite lives: ``<arm file without .xml>.tests.json`` beside it.
+
+    Parameters
+    ----------
+    arm_path : str | os.PathLike
+        The arm's MJCF file.
+
+    Returns
+    -------
+    pathlib.Path
+        The suite's file (which may not exist).
+    """
     arm_path = Path(arm_path)
     return arm_path.with_name(arm_path.stem + ".tests.json")
 
 
 def write_suite(arm_path: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
     """Writes an arm's standard suite at test border 0.3 (``suite_tests``' generator) to ``path``
-    (default: ``suite_file``); returns the path. How the shipped suites were made."""
+    (default: ``suite_file``); returns the path. How the shipped suites were made.
+
+    Parameters
+    ----------
+    arm_path : str | os.PathLike
+        The arm's MJCF file.
+    path : str | os.PathLike, optional
+        Where to write; None: ``suite_file(arm_path)``.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    FileNotFoundError
+        No MJCF file at ``arm_path``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    OSError
+        The file cannot be written (as ``save_tests``).
+    """
     physics = arm_physics(arm_path)
     tests = random_tests(SUITE_SIZE, DEFAULT_TEST_BORDER, np.random.default_rng(SUITE_SEED), arm=physics)
     path = suite_file(arm_path) if path is None else Path(path)
@@ -180,7 +292,33 @@ def write_suite(arm_path: str | os.PathLike, path: str | os.PathLike | None = No
 
 
 def closest_distances(goals: ArrayLike, stop_below: float | None = None, arm: ArmLike = None) -> np.ndarray:
-    """``reachability.closest_postures``' distances for goals (k, d): how close the arm's hand can come."""
+    """``reachability.closest_postures``' distances for goals (k, d): how close the arm's hand can come.
+
+    Parameters
+    ----------
+    goals : ArrayLike
+        Goals (k, d) in hand coordinates.
+    stop_below : float, optional
+        A goal this close stops being refined (its distance is then only known to be below it).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    numpy.ndarray
+        (k,) distances.
+
+    Raises
+    ------
+    ValueError
+        Goals that do not make rows of d coordinates.
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     return reachability.closest_postures(goals, arm, stop_below=stop_below)[1]
 
 
@@ -201,6 +339,32 @@ def load_tests(path: str | os.PathLike, success_radius: float | None = None, arm
     The file is read in pieces and test by test (``_json_list``), never as one document in memory;
     the tests are kept as arrays (``TestList``: 8 numbers a test for the paper's arm), so memory
     grows by about 70 bytes a test, whatever the file's size or layout.
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        A JSON file of tests.
+    success_radius : float, optional
+        The radius a start's hand must lie beyond; None: the arm's.
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    TestList
+        The tests, in the file's order.
+
+    Raises
+    ------
+    FileNotFoundError
+        There is no file at ``path``, or no MJCF file at ``arm``.
+    ValueError
+        Naming the file, test and problem: any of those above (``ArmFileError``: an arm file that
+        cannot be read).
+    OSError
+        The file cannot be read.
+    TypeError
+        An ``arm`` of another type.
     """
     path = Path(path)
     _check_regular_file(path)
@@ -272,7 +436,20 @@ class TestList(Sequence):
 
 
 def check_tests(tests: Sequence[ReachTest], spec: ArmSpec) -> None:
-    """``check_test`` of every test (of a ``TestList`` at once: its arrays' widths)."""
+    """``check_test`` of every test (of a ``TestList`` at once: its arrays' widths).
+
+    Parameters
+    ----------
+    tests : Sequence[ReachTest]
+        The tests (a ``TestList`` too).
+    spec : ArmSpec
+        The arm.
+
+    Raises
+    ------
+    ValueError
+        As ``check_test``, for the first test that fails.
+    """
     if isinstance(tests, TestList):
         if len(tests) and (tests.starts.shape[1] != spec.n_joints or tests.goals.shape[1] != spec.hand_dims):
             check_test(tests[0], spec)
@@ -282,7 +459,28 @@ def check_tests(tests: Sequence[ReachTest], spec: ArmSpec) -> None:
 
 
 def success_radius_or_default(radius: float | None, arm: ArmLike = None) -> float:
-    """``radius`` if given, else the arm's default (``success_radius``)."""
+    """``radius`` if given, else the arm's default (``success_radius``).
+
+    Parameters
+    ----------
+    radius : float | None
+        The radius given, or None.
+    arm : ArmLike, optional
+        The arm whose default applies (``success_radius``); None: the paper's arm.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    TypeError
+        With ``radius`` None: an ``arm`` of another type.
+    FileNotFoundError
+        With ``radius`` None: no MJCF file at ``arm``.
+    ArmFileError
+        With ``radius`` None: an MJCF file whose arm cannot be read (a ValueError).
+    """
     return success_radius(arm) if radius is None else float(radius)
 
 
@@ -536,7 +734,23 @@ def _norms(D: np.ndarray) -> np.ndarray:
 
 
 def save_tests(tests: Iterable[ReachTest], path: str | os.PathLike) -> None:
-    """Writes tests in the format ``load_tests`` reads (atomically: no half-written file)."""
+    """Writes tests in the format ``load_tests`` reads (atomically: no half-written file).
+
+    Parameters
+    ----------
+    tests : Iterable[ReachTest]
+        The tests, in order.
+    path : str | os.PathLike
+        The file (replaced atomically if it exists).
+
+    Raises
+    ------
+    ValueError
+        ``path`` is not a regular file (a device, a pipe).
+    OSError
+        The file cannot be written: FileNotFoundError for a missing folder, IsADirectoryError for
+        a folder, ``WriteError`` (the old file kept) for a failed write.
+    """
     from xcsf._files import atomic_write
 
     text = (json.dumps([t.to_json() for t in tests], indent=1) + "\n").encode()
@@ -547,7 +761,37 @@ def random_tests(n: int, test_border: float, rng: np.random.Generator,
                  success_radius: float | None = None, arm: ArmLike = None) -> list[ReachTest]:
     """n random tests: starts uniform inside the ranges shrunk by ``test_border``; goals the (MuJoCo)
     hand positions of other uniform postures inside the border, so always reachable. Pairs whose start
-    hand is already within ``success_radius`` (default: the arm's) of the goal are drawn again."""
+    hand is already within ``success_radius`` (default: the arm's) of the goal are drawn again.
+
+    Parameters
+    ----------
+    n : int
+        Number of tests.
+    test_border : float
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    rng : numpy.random.Generator
+        Draws the postures.
+    success_radius : float, optional
+        The radius a start's hand must lie beyond; None: the arm's.
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+
+    Returns
+    -------
+    list of ReachTest
+        ``n`` tests, with their goal postures.
+
+    Raises
+    ------
+    TypeError
+        ``rng`` is not a numpy Generator, or an ``arm`` of another type.
+    ValueError
+        ``test_border`` outside [0, 0.5).
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy Generator, got {type(rng).__name__}")
     physics = arm_physics(arm)

@@ -131,6 +131,41 @@ def closest_postures(goals: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLik
     other ranges than the arm's, e.g. a locked joint's range collapsed to its angle. ``stop_below``:
     a goal whose hand is already that close stops being refined (its distance is then only known to
     be <= ``stop_below``: enough to tell reachable goals, and 100,000 goals take seconds).
+
+    Parameters
+    ----------
+    goals : ArrayLike
+        Goals (k, d) in hand coordinates (one goal (d,) is one row).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+    ranges_deg : ArrayLike, optional
+        Joint ranges (n, 2) in degrees; None: the arm's.
+    n_candidates : int, default 16
+        Pool postures refined per goal.
+    iterations : int, default 60
+        Levenberg-Marquardt steps per goal at most.
+    chunk : int, default 4096
+        Goals refined at once (bounds the memory).
+    stop_below : float, optional
+        A goal this close stops being refined; None: every goal runs all iterations.
+
+    Returns
+    -------
+    postures : numpy.ndarray
+        (k, n) degrees, inside the ranges.
+    distances : numpy.ndarray
+        (k,) hand-goal distances at those postures.
+
+    Raises
+    ------
+    ValueError
+        Goals that do not make rows of d coordinates.
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
     """
     key = _arm_key(arm)
     kin = _kinematics(key)
@@ -182,7 +217,39 @@ def closest_postures(goals: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLik
 
 def closest_posture(goal: ArrayLike, arm: ArmLike = None, ranges_deg: ArrayLike | None = None, n_candidates: int = 16,
                     iterations: int = 60) -> tuple[np.ndarray, float]:
-    """``closest_postures`` for one goal (d,): (posture_deg (n,), distance)."""
+    """``closest_postures`` for one goal (d,): (posture_deg (n,), distance).
+
+    Parameters
+    ----------
+    goal : ArrayLike
+        One goal (d,) in hand coordinates.
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+    ranges_deg : ArrayLike, optional
+        Joint ranges (n, 2) in degrees; None: the arm's.
+    n_candidates : int, default 16
+        Pool postures refined.
+    iterations : int, default 60
+        Levenberg-Marquardt steps at most.
+
+    Returns
+    -------
+    posture_deg : numpy.ndarray
+        (n,) degrees, inside the ranges.
+    distance : float
+        The hand-goal distance there.
+
+    Raises
+    ------
+    ValueError
+        ``goal`` is not d finite numbers.
+    TypeError
+        An ``arm`` of another type.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     kin = _kinematics(_arm_key(arm))
     goal = finite_vector(goal, kin.dims, "goal")
     q, dist = closest_postures(goal[None], arm, ranges_deg, n_candidates, iterations)

@@ -147,7 +147,20 @@ STILL_SPEED_DEG_S = 1.0
 
 
 def hand_distances(hands: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """|hand - goal| per row of (n, d) arrays, written out so that every engine gets the same bits."""
+    """|hand - goal| per row of (n, d) arrays, written out so that every engine gets the same bits.
+
+    Parameters
+    ----------
+    hands : numpy.ndarray
+        Hand positions (n, d).
+    goals : numpy.ndarray
+        Goals (n, d).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) distances.
+    """
     d = hands - goals
     s = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     for c in range(2, d.shape[1]):
@@ -157,7 +170,25 @@ def hand_distances(hands: np.ndarray, goals: np.ndarray) -> np.ndarray:
 
 def locked_joint_indices(locked: JointRefs, spec: ArmSpec) -> tuple[int, ...]:
     """Joint names or indices -> sorted indices of the arm's joints; ValueError naming an unknown
-    joint, a duplicate, or a lock of every joint."""
+    joint, a duplicate, or a lock of every joint.
+
+    Parameters
+    ----------
+    locked : JointRefs
+        Joint names or indices (empty or None: none).
+    spec : ArmSpec
+        The arm.
+
+    Returns
+    -------
+    tuple of int
+        The joints' indices, sorted.
+
+    Raises
+    ------
+    ValueError
+        An unknown joint or an index out of range, a joint named twice, or every joint locked.
+    """
     out = []
     for j in locked or ():
         if isinstance(j, (int, np.integer)) and not isinstance(j, bool):
@@ -179,7 +210,30 @@ def locked_joint_indices(locked: JointRefs, spec: ArmSpec) -> tuple[int, ...]:
 def locked_unreachable(physics: ArmPhysics, start: ArrayLike, goal: ArrayLike, locked: tuple[int, ...],
                        radius: float) -> bool:
     """Whether ``goal`` is out of reach (by more than ``radius``) of an arm whose ``locked`` joints stay
-    at their ``start`` angles: ``reachability.closest_posture`` with those ranges collapsed."""
+    at their ``start`` angles: ``reachability.closest_posture`` with those ranges collapsed.
+
+    Parameters
+    ----------
+    physics : ArmPhysics
+        The arm.
+    start : ArrayLike
+        The start posture (n,), degrees.
+    goal : ArrayLike
+        The goal (d,).
+    locked : tuple of int
+        Indices of the locked joints (empty: never unreachable).
+    radius : float
+        The success radius.
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ValueError
+        ``goal`` is not d finite numbers.
+    """
     if not locked:
         return False
     ranges = physics.joint_ranges_deg().copy()
@@ -192,7 +246,26 @@ def decide_outcomes(distance: ArrayLike, still: ArrayLike, steps: ArrayLike, suc
                     max_steps: int) -> np.ndarray:
     """The outcome of each episode after a step (or at the start), '' while it runs: 'reached' within
     the radius, else 'stalled' after ``STALL_STEPS`` still steps, else 'timeout' once ``max_steps``
-    steps are spent. ``distance``, ``still`` (steps in a row without movement) and ``steps``: (n,)."""
+    steps are spent. ``distance``, ``still`` (steps in a row without movement) and ``steps``: (n,).
+
+    Parameters
+    ----------
+    distance : ArrayLike
+        Each episode's hand-goal distance (n,).
+    still : ArrayLike
+        Each episode's steps in a row without movement (n,).
+    steps : ArrayLike
+        Each episode's steps taken (n,).
+    success_radius : float
+        Reached within this distance.
+    max_steps : int
+        The step budget.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) outcomes (object array of str).
+    """
     distance, still, steps = np.asarray(distance), np.asarray(still), np.asarray(steps)
     return np.where(distance <= success_radius, "reached",
                     np.where(still >= STALL_STEPS, "stalled",
@@ -369,7 +442,22 @@ class Episodes:
 
 def unreachable_rows(physics: ArmPhysics, episodes: Episodes, starts: Sequence[ArrayLike]) -> np.ndarray:
     """The running episodes whose goal is out of reach of the joints their rules leave free
-    (``locked_unreachable``), from start postures ``starts`` (one per episode)."""
+    (``locked_unreachable``), from start postures ``starts`` (one per episode).
+
+    Parameters
+    ----------
+    physics : ArmPhysics
+        The arm.
+    episodes : Episodes
+        The episodes, their rules' ``locked`` joints among them.
+    starts : Sequence[ArrayLike]
+        Each episode's start posture (n,), degrees.
+
+    Returns
+    -------
+    numpy.ndarray
+        Indices (int64) of the running episodes whose goal is out of reach (empty without locked joints).
+    """
     locked = episodes.rules.locked
     if not locked:
         return np.zeros(0, np.int64)
@@ -527,6 +615,49 @@ def environment(test: ReachTest | int | None = None, plant_mode: str = "kinemati
     indices the task never moves (goals they put out of reach end 'unreachable'). The continuous plant
     (``plant_mode='continuous'``): one environment step is one control period at ``control_rate`` Hz
     (the physics' steps of it, ``ArmPhysics.set_control_rate``), and ``time_limit_s`` the time limit.
+
+    Parameters
+    ----------
+    test : ReachTest | int | None, optional
+        The test, or an index into the arm's suite; None: its first.
+    plant_mode : str, default 'kinematic'
+        'kinematic', 'dynamic' or 'continuous'.
+    max_steps : int, default 1000
+        The step budget (``DEFAULT_MAX_STEPS``).
+    success_radius : float, optional
+        None: the arm's.
+    physics : ArmPhysics, optional
+        A physics to reuse (it is the arm then).
+    arm : str | os.PathLike, optional
+        The arm's MJCF file without ``physics``; None: the paper's arm.
+    locked_joints : JointRefs, default ()
+        Joint names or indices the task never moves.
+    random : int | numpy.random.RandomState, optional
+        dm_control's task random state (``base.Task``).
+    environment_kwargs : dict, optional
+        Keywords for ``control.Environment``.
+    control_rate : float, default 50
+        The continuous plant's control rate (Hz).
+    time_limit_s : float, default 10
+        The continuous plant's time limit (simulated seconds).
+
+    Returns
+    -------
+    dm_control.rl.control.Environment
+
+    Raises
+    ------
+    ValueError
+        An unknown plant mode or one that cannot drive the arm (``DriveError``), a step budget,
+        radius, control rate or time limit out of range, or an unknown or repeated locked joint.
+    TypeError
+        ``test`` is neither a ReachTest nor an index.
+    IndexError
+        A test index beyond the arm's suite.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
     """
     physics = physics if physics is not None else load_physics(paper_arm.MODEL_PATH if arm is None else arm)
     kwargs = dict(environment_kwargs or {})
@@ -561,7 +692,24 @@ for _name, _file in SHIPPED_ARMS.items():
 
 def load(task_name: str, **kwargs) -> control.Environment:
     """Like ``dm_control.suite.load``: the environment of a registered task (``SUITE``), keyword
-    arguments passed on (``test``, ``plant_mode``, ...)."""
+    arguments passed on (``test``, ``plant_mode``, ...).
+
+    Parameters
+    ----------
+    task_name : str
+        A task of ``SUITE`` (``planar``, ``4dof``, ``7dof``).
+    **kwargs
+        ``environment``'s keywords (``arm`` aside).
+
+    Returns
+    -------
+    dm_control.rl.control.Environment
+
+    Raises
+    ------
+    ValueError
+        An unknown task name (and what ``environment`` refuses).
+    """
     if task_name not in SUITE:
         raise ValueError(f"unknown task {task_name!r}; known: {sorted(SUITE)}")
     return SUITE[task_name](**kwargs)

@@ -44,7 +44,32 @@ _HAND_DECIMALS = 8
 
 def make_record(test: ReachTest, outcome: str, steps: int, final_distance: float, min_distance: float,
                 postures: np.ndarray, hand_path: np.ndarray, radius: float) -> dict:
-    """The record of one finished test (see the module docstring)."""
+    """The record of one finished test (see the module docstring).
+
+    Parameters
+    ----------
+    test : ReachTest
+        The test.
+    outcome : str
+        One of ``tasks.reaching.OUTCOMES``.
+    steps : int
+        Steps taken.
+    final_distance : float
+        The hand's distance to the goal at the end.
+    min_distance : float
+        Its smallest distance during the episode.
+    postures : numpy.ndarray
+        The joint trajectory (steps + 1, n), degrees.
+    hand_path : numpy.ndarray
+        The hand trajectory (steps + 1, d).
+    radius : float
+        The success radius (for the path efficiency).
+
+    Returns
+    -------
+    dict
+        The record, of JSON values.
+    """
     goal = np.asarray(test.goal, dtype=float)
     success = outcome == "reached"
     eff = metrics.path_efficiency(hand_path, goal, radius) if success else None
@@ -102,7 +127,22 @@ class SuiteSummary:
 
 
 def summarise_records(records: Sequence[dict], method: str | None = None, wall_time_s: float | None = None) -> dict:
-    """``tasks.metrics.summarise`` plus the count of each outcome (and method, wall time if given)."""
+    """``tasks.metrics.summarise`` plus the count of each outcome (and method, wall time if given).
+
+    Parameters
+    ----------
+    records : Sequence[dict]
+        Records of ``make_record``.
+    method : str, optional
+        The method's name, the summary's first entry.
+    wall_time_s : float, optional
+        The run's wall time.
+
+    Returns
+    -------
+    dict
+        The summary (``run_suite``'s).
+    """
     s = SuiteSummary()
     for r in records:
         s.add(r)
@@ -115,7 +155,22 @@ def _fmt(x, spec=".4f"):
 
 def format_table(summaries: Sequence[dict], records: Sequence[dict] | None = None,
                  title: str | None = None) -> str:
-    """Text table: with ``records``, one row per test first; then one summary row per method."""
+    """Text table: with ``records``, one row per test first; then one summary row per method.
+
+    Parameters
+    ----------
+    summaries : Sequence[dict]
+        One summary per method (``summarise_records``).
+    records : Sequence[dict], optional
+        Records of one row each.
+    title : str, optional
+        The table's first line.
+
+    Returns
+    -------
+    str
+        The table, without a final newline.
+    """
     lines = []
     if title:
         lines.append(title)
@@ -228,7 +283,27 @@ class ResultsWriter:
 
 def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict], meta: dict | None = None) -> None:
     """Writes one suite run as JSON: {"format", "version", "meta", "summary", "tests": records}
-    (``ResultsWriter``, the one writer of the format)."""
+    (``ResultsWriter``, the one writer of the format).
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        The file (replaced atomically if it exists); ``-``: standard output.
+    summary : dict
+        The run's summary.
+    records : Sequence[dict]
+        Its records.
+    meta : dict, optional
+        What the run was (JSON values).
+
+    Raises
+    ------
+    ValueError
+        ``path`` is not a regular file (a device, a pipe).
+    OSError
+        The file cannot be written: FileNotFoundError for a missing folder, IsADirectoryError for
+        a folder, ``WriteError`` (the old file kept) for a failed write.
+    """
     with ResultsWriter(path, meta) as writer:
         for r in records:
             writer.add(r)
@@ -236,7 +311,23 @@ def save_results(path: str | os.PathLike, summary: dict, records: Sequence[dict]
 
 
 def load_results(path: str | os.PathLike) -> dict:
-    """Reads a file written by ``save_results`` (ValueError if it is not one)."""
+    """Reads a file written by ``save_results`` (ValueError if it is not one).
+
+    Parameters
+    ----------
+    path : str | os.PathLike
+        A results file.
+
+    Returns
+    -------
+    dict
+        The document: ``format``, ``version``, ``meta``, ``summary`` and ``tests``.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be read, is not JSON, or is not a results file.
+    """
     path = Path(path)
     try:
         data = json.loads(path.read_text())

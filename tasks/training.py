@@ -109,6 +109,40 @@ def continue_training(model: ArmModel, n_iter: int, rng: np.random.Generator,
     Samples are drawn in blocks that end at global multiples of ``chunk`` (and at callback
     boundaries): with the defaults, training 20k iterations at once, or in stretches of 10k, with or
     without a callback every 1000, sees the same samples and gives the same model.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The forward or inverse model to train on (changed in place).
+    n_iter : int
+        More iterations, >= 0.
+    rng : numpy.random.Generator
+        The sample stream (``sample_rng`` for a run's).
+    train_border : float, default 0.1
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    plant_mode : str, default 'kinematic'
+        The plant the samples come from (``tasks.plant_modes.PLANT_MODES``).
+    progress : bool, default False
+        A progress bar.
+    callback : Callback, optional
+        ``callback(model, iteration, train_errors)``.
+    callback_every : int, default 1000
+        Iterations between callbacks, >= 1.
+    chunk : int, default DEFAULT_CHUNK
+        Samples drawn at once.
+
+    Returns
+    -------
+    ArmModel
+        ``model``, trained on.
+
+    Raises
+    ------
+    ValueError
+        ``n_iter``, ``callback_every``, ``train_border`` or ``plant_mode`` out of range, or a plant
+        mode that cannot drive the arm (``DriveError``).
+    FileNotFoundError
+        The model's arm file is not there.
     """
     return _train(model, n_iter, rng, train_border, plant_mode, progress, callback, callback_every, chunk)
 
@@ -192,7 +226,17 @@ def _write_checkpoint(path, model: ArmModel, rng, run, pending) -> None:
 
 
 def sample_rng(seed: int) -> np.random.Generator:
-    """The generator of a run's training samples: ``default_rng([seed, 0])``."""
+    """The generator of a run's training samples: ``default_rng([seed, 0])``.
+
+    Parameters
+    ----------
+    seed : int
+        The run's seed.
+
+    Returns
+    -------
+    numpy.random.Generator
+    """
     return np.random.default_rng([int(seed), 0])
 
 
@@ -206,7 +250,50 @@ def make_arm_model(seed: int, train_border: float = 0.1, n_max: int = 6400, eps0
     default ``INVERSE_EPS0`` (in its target units, joint change / 0.18 degrees, on every arm), its
     condition on ``inverse_context`` ('posture', or 'posture+direction': also the hand change's
     direction, ``tasks.inverse_model.CONTEXTS``). ``control_rate``: the continuous plant's babbling
-    rate (Hz, default 50; its samples are hand changes per control period), kept in ``info``."""
+    rate (Hz, default 50; its samples are hand changes per control period), kept in ``info``.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds XCSF (``default_rng([seed, 1])``), >= 0.
+    train_border : float, default 0.1
+        Fraction of each joint range left out at both ends, in [0, 0.5) (kept in ``info``).
+    n_max : int, default 6400
+        XCSF's population size.
+    eps0 : float, optional
+        XCSF's error threshold; None: the arm's (``PAPER_EPS0`` scaled; inverse: ``INVERSE_EPS0``).
+    compaction_iteration : int, optional
+        Iteration at which compaction starts, >= 0; None: never.
+    plant_mode : str, default 'kinematic'
+        The plant the samples will come from (``tasks.plant_modes.PLANT_MODES``).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+    inverse : bool, default False
+        The direct inverse model instead of the forward model.
+    inverse_context : str, default 'posture'
+        The inverse model's condition: 'posture' or 'posture+direction'.
+    control_rate : float, optional
+        The continuous plant's babbling rate (Hz); only with ``plant_mode='continuous'``.
+    **xcsf_kwargs
+        Other ``XCSF`` parameters.
+
+    Returns
+    -------
+    ArmForwardModel or ArmInverseModel
+        Untrained.
+
+    Raises
+    ------
+    ValueError
+        ``seed``, ``train_border``, ``plant_mode`` or ``compaction_iteration`` out of range,
+        ``control_rate`` without the continuous plant, ``inverse_context`` for a forward model.
+    TypeError
+        An ``arm`` of another type, or a keyword ``XCSF`` does not take.
+    FileNotFoundError
+        No MJCF file at ``arm``.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    """
     seed = int(seed)
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
@@ -259,6 +346,72 @@ def train_arm_model(n_iter: int, seed: int, train_border: float = 0.1, n_max: in
     otherwise); the final model is bit for bit the one of an uninterrupted run. Callbacks of the
     stretches finished before the checkpoint are not called again; ``on_resume(iteration)`` is
     called once the checkpoint has been read and checked.
+
+    Parameters
+    ----------
+    n_iter : int
+        Training iterations, >= 0.
+    seed : int
+        Seeds the sample stream and XCSF, >= 0.
+    train_border : float, default 0.1
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    n_max : int, default 6400
+        XCSF's population size.
+    eps0 : float, optional
+        XCSF's error threshold; None: the arm's.
+    compaction_iteration : int, optional
+        Iteration at which compaction starts; None: never.
+    plant_mode : str, default 'kinematic'
+        The plant the samples come from (``tasks.plant_modes.PLANT_MODES``).
+    arm : ArmLike, optional
+        An MJCF path, an ``ArmSpec`` or an ``ArmPhysics``; None: the paper's arm.
+    progress : bool, default False
+        A progress bar.
+    callback : Callback, optional
+        ``callback(model, iteration, train_errors)`` (``continue_training``).
+    callback_every : int, default 1000
+        Iterations between callbacks, >= 1.
+    chunk : int, default DEFAULT_CHUNK
+        Samples drawn at once; checkpoints fall on its multiples.
+    checkpoint : str or os.PathLike, optional
+        The checkpoint file.
+    checkpoint_every : int, default 10000
+        Iterations between checkpoints, an integer >= 1.
+    resume : bool, default False
+        Continue from an existing ``checkpoint``.
+    on_resume : callable, optional
+        ``on_resume(iteration)`` once a checkpoint has been read and checked.
+    inverse : bool, default False
+        Train the direct inverse model instead.
+    inverse_context : str, default 'posture'
+        The inverse model's condition (``make_arm_model``).
+    control_rate : float, optional
+        The continuous plant's babbling rate (Hz; default 50).
+    **xcsf_kwargs
+        Other ``XCSF`` parameters.
+
+    Returns
+    -------
+    ArmForwardModel or ArmInverseModel
+        The trained model.
+
+    Raises
+    ------
+    ValueError
+        An argument out of range (as ``make_arm_model`` and ``continue_training`` refuse them),
+        ``resume=True`` without ``checkpoint``, ``checkpoint_every`` not an integer >= 1.
+    TypeError
+        An ``arm`` of another type, or a keyword ``XCSF`` does not take.
+    FileNotFoundError
+        The checkpoint's folder, or the arm's MJCF file, does not exist.
+    ArmFileError
+        An MJCF file whose arm cannot be read (a ValueError).
+    CheckpointMismatch
+        With ``resume``: a checkpoint written by a call with other arguments (a ValueError).
+    ModelFileError
+        With ``resume``: a checkpoint that cannot be read or is inconsistent (a ValueError).
+    OSError
+        A checkpoint could not be written (``WriteError``, saying what is kept to resume from).
     """
     n_iter = int(n_iter)
     if n_iter < 0:
@@ -339,7 +492,34 @@ def prediction_error(model: ArmModel, n_test: int, rng: np.random.Generator,
                      train_border: float = 0.1, plant_mode: str = "kinematic") -> float:
     """Mean absolute error (averaged over the outputs) of the model's prediction on ``n_test`` fresh
     samples of its arm drawn like the training samples (inside ``train_border``): of the hand change
-    for a forward model, of the joint change / 0.18 degrees for an inverse model."""
+    for a forward model, of the joint change / 0.18 degrees for an inverse model.
+
+    Parameters
+    ----------
+    model : ArmModel
+        A fitted forward or inverse model.
+    n_test : int
+        Fresh samples, >= 1.
+    rng : numpy.random.Generator
+        Draws the samples.
+    train_border : float, default 0.1
+        Fraction of each joint range left out at both ends, in [0, 0.5).
+    plant_mode : str, default 'kinematic'
+        The plant the samples come from (``tasks.plant_modes.PLANT_MODES``).
+
+    Returns
+    -------
+    float
+        The mean absolute error.
+
+    Raises
+    ------
+    ValueError
+        ``n_test``, ``train_border`` or ``plant_mode`` out of range, or a plant mode that cannot
+        drive the arm (``DriveError``).
+    FileNotFoundError
+        The model's arm file is not there.
+    """
     n_test = int(n_test)
     if n_test < 1:
         raise ValueError(f"n_test must be >= 1, got {n_test}")

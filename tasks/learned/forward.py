@@ -68,7 +68,26 @@ class ArmForwardModel(ArmModel):
     def training_sample(self, context: np.ndarray, joint_change_deg: np.ndarray,
                         hand_change: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(joint change / ``joint_scale_deg``, hand change, the posture context as it is): hand change
-        predicted from joint change."""
+        predicted from joint change.
+
+        Parameters
+        ----------
+        context : numpy.ndarray
+            Normalised postures (k, n): XCSF's condition input.
+        joint_change_deg : numpy.ndarray
+            Joint changes (k, n), degrees.
+        hand_change : numpy.ndarray
+            Hand changes (k, d).
+
+        Returns
+        -------
+        x : numpy.ndarray
+            Prediction input (k, n).
+        y : numpy.ndarray
+            Targets (k, d).
+        context : numpy.ndarray
+            Condition input (k, n), ``context`` itself.
+        """
         return joint_change_deg / self.joint_scale_deg, hand_change, context
 
     def jacobians(self, posture_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,6 +95,27 @@ class ArmForwardModel(ArmModel):
 
         M is 0 only for an empty population (XCSF falls back to the closest classifiers when none
         matches); the controllers raise ``NoLocalModel`` then.
+
+        Parameters
+        ----------
+        posture_deg : ArrayLike
+            One posture (n,), degrees.
+
+        Returns
+        -------
+        J : numpy.ndarray
+            (M, d, n) Jacobians, hand change per radian.
+        numerosity : numpy.ndarray
+            (M,) floats.
+        fitness : numpy.ndarray
+            (M,).
+
+        Raises
+        ------
+        ValueError
+            Not n finite angles, or an angle outside the model's ranges (``MODEL_RANGE_SLACK_DEG``).
+        NotFittedError
+            The model is untrained.
         """
         lm = self.local_models(posture_deg)
         w = lm["weights"]
@@ -83,7 +123,31 @@ class ArmForwardModel(ArmModel):
 
     def jacobians_batch(self, postures_deg: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``jacobians`` at each of k postures (k, n) in one call: (J (S, d, n), numerosity (S,),
-        fitness (S,), offsets (k + 1,)), posture r's match set being ``offsets[r]:offsets[r + 1]``."""
+        fitness (S,), offsets (k + 1,)), posture r's match set being ``offsets[r]:offsets[r + 1]``.
+
+        Parameters
+        ----------
+        postures_deg : ArrayLike
+            Postures (k, n), degrees.
+
+        Returns
+        -------
+        J : numpy.ndarray
+            (S, d, n) Jacobians per radian, the match sets concatenated.
+        numerosity : numpy.ndarray
+            (S,) floats.
+        fitness : numpy.ndarray
+            (S,).
+        offsets : numpy.ndarray
+            (k + 1,) int64.
+
+        Raises
+        ------
+        ValueError
+            Not (k, n) finite angles, or an angle outside the model's ranges.
+        NotFittedError
+            The model is untrained.
+        """
         p = self._postures(postures_deg)
         if p.ndim != 2:
             raise ValueError(f"postures_deg must have shape (k, {self._n}), got {p.shape}")
@@ -92,7 +156,27 @@ class ArmForwardModel(ArmModel):
         return (w[:, :, 1:] * self._per_radian, lm["numerosity"].astype(float), lm["fitness"], lm["offsets"])
 
     def predict_hand_change(self, posture_deg: ArrayLike, joint_change_deg: ArrayLike) -> np.ndarray:
-        """XCSF's predicted hand change (k, d) for postures (k, n) and joint changes (k, n), degrees."""
+        """XCSF's predicted hand change (k, d) for postures (k, n) and joint changes (k, n), degrees.
+
+        Parameters
+        ----------
+        posture_deg : ArrayLike
+            Postures (k, n) or one (n,), degrees.
+        joint_change_deg : ArrayLike
+            Joint changes, one per posture, degrees.
+
+        Returns
+        -------
+        numpy.ndarray
+            (k, d) hand changes.
+
+        Raises
+        ------
+        ValueError
+            Postures as ``jacobians`` refuses them, or joint changes that are not n numbers per posture.
+        NotFittedError
+            The model is untrained.
+        """
         n = self._n
         p = self._postures(posture_deg).reshape(-1, n)
         try:
@@ -107,7 +191,18 @@ class ArmForwardModel(ArmModel):
 
     def context(self, postures_deg: ArrayLike) -> np.ndarray:
         """XCSF's condition input for postures (k, n) in degrees: normalised over the model's frame
-        (the arm's ranges, or ``CONTEXT_RANGES_KEY`` where the record has it)."""
+        (the arm's ranges, or ``CONTEXT_RANGES_KEY`` where the record has it).
+
+        Parameters
+        ----------
+        postures_deg : ArrayLike
+            Postures (..., n), degrees (not checked).
+
+        Returns
+        -------
+        numpy.ndarray
+            The same shape, [0, 1] over the frame's ranges.
+        """
         return normalise_posture(postures_deg, self._frame)
 
     def learn(self, postures_deg: ArrayLike, joint_changes_deg: ArrayLike, hand_changes: ArrayLike) -> np.ndarray:
@@ -115,7 +210,27 @@ class ArmForwardModel(ArmModel):
         degrees) and the hand change observed (k, d), in order, scaled as training scales its samples
         (the context ``context``, the change over ``joint_scale_deg``); returns the online errors
         (per movement, the prediction's mean absolute error before learning from it). For learning
-        while acting (``tasks.adapt``)."""
+        while acting (``tasks.adapt``).
+
+        Parameters
+        ----------
+        postures_deg : ArrayLike
+            Postures (k, n), degrees, each before its movement.
+        joint_changes_deg : ArrayLike
+            The joint changes made (k, n), degrees.
+        hand_changes : ArrayLike
+            The hand changes observed (k, d).
+
+        Returns
+        -------
+        numpy.ndarray
+            (k,) online errors.
+
+        Raises
+        ------
+        ValueError
+            Postures as ``jacobians`` refuses them, changes of other shapes, or changes not finite.
+        """
         p = self._postures(postures_deg).reshape(-1, self._n)
         u = np.asarray(joint_changes_deg, dtype=float)
         h = np.asarray(hand_changes, dtype=float)
@@ -130,7 +245,17 @@ class ArmForwardModel(ArmModel):
     def posture_conditions(self) -> PostureConditions:
         """The conditions of the classifiers whose centres lie inside the arm's joint ranges, in the
         model's own posture frame (``PostureConditions``; after a carry-over to a body with
-        narrower ranges that frame is the original body's, ``CONTEXT_RANGES_KEY``)."""
+        narrower ranges that frame is the original body's, ``CONTEXT_RANGES_KEY``).
+
+        Returns
+        -------
+        PostureConditions
+
+        Raises
+        ------
+        NotFittedError
+            The model is untrained.
+        """
         c = self.xcsf.classifiers()
         scale = np.asarray(self.xcsf.condition_scale_, dtype=float)
         unit = np.asarray(self.xcsf.condition_low_, dtype=float) + c["center"] * scale
@@ -145,7 +270,25 @@ class ArmForwardModel(ArmModel):
         """A copy of this model (its XCSF copied) that records the changed body of ``physics``: the
         same joints and hand space, another file, other limbs, ranges within this model's frame.
         Its conditions keep this model's frame (``CONTEXT_RANGES_KEY`` where the ranges differ), so
-        every classifier still covers the postures it covered. ``note`` goes to ``info['adapted']``."""
+        every classifier still covers the postures it covered. ``note`` goes to ``info['adapted']``.
+
+        Parameters
+        ----------
+        physics : ArmPhysics
+            The changed body.
+        note : dict, optional
+            What the change was (kept in ``info['adapted']``).
+
+        Returns
+        -------
+        ArmForwardModel
+            The copy; this model is not changed.
+
+        Raises
+        ------
+        ValueError
+            Other joints or hand space, or a range wider than this model's frame.
+        """
         spec = physics.spec
         if tuple(spec.joint_names) != self.joint_names or spec.hand_dims != self.hand_dims:
             raise ValueError(f"a changed body keeps its joints and hand space: the model is of "

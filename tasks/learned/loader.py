@@ -32,6 +32,8 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> ArmModel:
 
     Raises
     ------
+    ValueError
+        ``kind`` is neither None, 'forward' nor 'inverse'.
     ModelLoadError
         The file is missing, not a model file, corrupt, of the other kind, or not a model of its arm.
     """
