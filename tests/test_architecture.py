@@ -7,7 +7,8 @@ and inside functions) of xcsf/, control/ and tasks/ is read with ``ast``, and
 - ``tasks.plots`` imports no MuJoCo, no XCSF estimator and nothing of ``tasks`` outside itself (the
   one file writer ``xcsf._files`` is allowed);
 - nothing imports in a circle: the graph of project modules is acyclic;
-- no source file of those packages is over 600 lines (none is generated).
+- no source file of those packages is over 600 lines (none is generated), the numpydoc sections of
+  its docstrings aside (reference that tests/test_public_api.py asks of the public API).
 """
 import ast
 from pathlib import Path
@@ -150,10 +151,41 @@ def test_cycle_finder_finds_a_planted_circle():
     assert cycle is not None and cycle[0] == cycle[-1] and {"xcsf.io", "tasks.closed_loop"} <= set(cycle)
 
 
+#: The section titles of numpydoc's docstring format.
+_DOC_SECTIONS = ("Parameters", "Returns", "Yields", "Receives", "Other Parameters", "Raises", "Warns", "Warnings",
+                 "See Also", "Notes", "References", "Examples", "Attributes", "Methods")
+
+
+def _numpydoc_section_lines(source: str) -> int:
+    """The lines of the docstrings' numpydoc sections in ``source``: in each docstring that has one,
+    from the blank line before its first section title to the closing quotes."""
+    lines, n = source.splitlines(), 0
+    for node in ast.walk(ast.parse(source)):
+        if not (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body):
+            continue
+        doc = node.body[0]
+        if not (isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant) and isinstance(doc.value.value, str)):
+            continue
+        for i in range(doc.lineno - 1, doc.end_lineno - 1):
+            title = lines[i].strip()
+            if title in _DOC_SECTIONS and lines[i + 1].strip() == "-" * len(title):
+                n += doc.end_lineno - (i - 1 if not lines[i - 1].strip() else i)
+                break
+    return n
+
+
 @pytest.mark.parametrize("name, path", list(_sources()), ids=[n for n, _ in _sources()])
 def test_source_files_stay_short(name, path):
-    n = len(path.read_text().splitlines())
-    assert n <= MAX_LINES, f"{path.name}: {n} lines"
+    """Code and prose count; a docstring's numpydoc sections (Parameters, Returns, Raises, ...) do not."""
+    source = path.read_text()
+    n = len(source.splitlines()) - _numpydoc_section_lines(source)
+    assert n <= MAX_LINES, f"{path.name}: {n} lines (numpydoc sections aside)"
+
+
+def test_numpydoc_section_lines_counts_the_sections_only():
+    source = ('def f(x):\n    """Summary.\n\n    More.\n\n    Parameters\n    ----------\n    x : int\n'
+              '        The x.\n    """\n    return x\n\n\ndef g():\n    """No sections."""\n')
+    assert _numpydoc_section_lines(source) == 6   # the blank line, title, dashes, entry, description, quotes
 
 
 def _calls(path: Path):
