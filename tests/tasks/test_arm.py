@@ -6,7 +6,7 @@ import pytest
 
 from tasks import paper_arm, reachability
 from tasks.babbling import sample_training_data
-from tasks.physics import MAX_SETTLE_STEPS, hand_positions, load_physics
+from tasks.physics import MAX_SETTLE_STEPS, SETTLE_CHECK_EVERY, SETTLE_TOL_DEG, hand_positions, load_physics
 from tasks.plant import Plant
 from tasks.postures import denormalise_posture, normalise_posture, shrink_ranges, validate_posture
 
@@ -99,6 +99,18 @@ def test_target_marker_moves_and_does_not_collide(physics):
     assert m.body_mocapid[m.body("target").id] >= 0
     assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
+
+
+def test_the_files_own_goal_marker_is_the_one_the_tasks_move(physics):
+    """The paper's arm has its goal marker (a mocap body and site 'target'): that one is moved, as
+    MuJoCo places the file's site, and none is added beside it (the file compiled alone has as many
+    mocap bodies and sites as the arm loaded)."""
+    own = mujoco.MjModel.from_xml_path(str(paper_arm.MODEL_PATH))
+    m = physics.model.ptr
+    assert m.nmocap == own.nmocap == 1 and m.nsite == own.nsite
+    assert physics.loaded.goal == ("target", "target") and not any("goal" in a for a in physics.loaded.added)
+    physics.set_target([-0.75, 2.0])
+    np.testing.assert_allclose(physics.data.ptr.site("target").xpos[:2], [-0.75, 2.0], atol=1e-12)
 
 
 def test_hand_and_target_colours_are_distinct(physics):
@@ -284,6 +296,28 @@ def test_a_dynamic_step_against_an_obstacle_ends_when_the_arm_rests_short_of_the
     assert 20.0 < posture[1] < 45.0  # stopped at the post
     assert steps < MAX_SETTLE_STEPS // 2
     assert np.max(np.abs(physics.data.qvel)) < 1e-2  # at rest there
+
+
+#: One hinge, a position servo as slow as a heavily damped joint makes it (kp = 1, damping 0.5: the
+#: slower root of I s^2 + 0.5 s + 1 a time constant of about 0.35 s), nothing in its way.
+SLOW_SERVO = """<mujoco><compiler angle="degree"/><option timestep="0.002"/><worldbody>
+  <body name="link"><joint name="j" axis="0 0 1" range="-90 90" damping="0.5"/>
+    <geom type="capsule" fromto="0 0 0 .5 0 0" size=".02"/><site name="hand" pos=".5 0 0"/></body></worldbody>
+  <actuator><position joint="j" kp="1"/></actuator></mujoco>"""
+
+
+def test_a_slow_servo_free_to_move_settles_within_the_tolerance_of_its_command(tmp_path):
+    """An arm slower than SETTLE_TOL_DEG per check interval that still closes in is not blocked: the
+    dynamic step goes on until the arm is within SETTLE_TOL_DEG of the command (the documented rule),
+    before MAX_SETTLE_STEPS (about 1250 of the 2000), at rest there."""
+    path = tmp_path / "slow.xml"
+    path.write_text(SLOW_SERVO)
+    physics = load_physics(path)
+    physics.set_posture([0.0])
+    steps = physics.move(np.array([1.0]), "dynamic")
+    assert abs(physics.posture()[0] - 1.0) < SETTLE_TOL_DEG
+    assert steps < MAX_SETTLE_STEPS
+    assert np.degrees(abs(physics.data.qvel[0])) * SETTLE_CHECK_EVERY * physics.model.opt.timestep < SETTLE_TOL_DEG
 
 
 # --------------------------------------------------------------------------------------------------
