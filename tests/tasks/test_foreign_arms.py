@@ -237,3 +237,77 @@ def test_motors_without_names_drive_their_joints(tmp_path):
     plant.reset([0.0, 60.0, 0.0])
     posture, _ = plant.step([1.0, -1.0, 0.5])
     np.testing.assert_allclose(posture, [1.0, 59.0, 0.5], atol=0.01)
+
+
+def test_the_documented_arm_command_reads_dm_controls_manipulator_at_its_pinch_site(capsys):
+    """``xcsf-arm arm dm_control:manipulator`` (docs/arms.md) reads the arm with the one choice its
+    three candidate sites need, ``pinch``, which MuJoCo places where the arm's hand is."""
+    from tasks.arms import named_arm
+    from tasks.cli.main import main
+
+    assert main(["arm", "dm_control:manipulator"]) == 0
+    out = capsys.readouterr().out
+    assert "hand: site 'pinch'" in out and "arm_root, arm_shoulder, arm_elbow, arm_wrist" in out
+    path, choices = named_arm("dm_control:manipulator")
+    physics = load_physics(ArmSpec.from_mjcf(path, **choices))
+    physics.set_posture([10.0, 20.0, -30.0, 40.0])
+    pinch = physics.data.ptr.site("pinch").xpos
+    np.testing.assert_allclose(physics.hand_position(), pinch[[0, 2]], atol=1e-12)
+
+
+def test_a_light_is_added_only_to_a_file_without_one(tmp_path):
+    """The bare chain has no light (MuJoCo compiles it with none): one is added at load time, shining
+    down on the arm; the arm beside a ball has its own, and keeps it alone."""
+    for text, name in ((BARE, "bare.xml"), (ABOUT_Y, "about_y.xml")):
+        path = _file(tmp_path, text, name)
+        own = mujoco.MjModel.from_xml_path(str(path)).nlight
+        physics = load_physics(ArmSpec.from_mjcf(path))
+        m = physics.model.ptr
+        assert m.nlight == max(own, 1), name
+        assert any(a.startswith("light") for a in physics.loaded.added) == (own == 0), name
+        assert m.light_dir[0, 2] < 0, name
+
+
+def test_motors_hold_an_arm_in_the_vertical_plane_against_gravity():
+    """dm_control's manipulator moves in the x-z plane, gravity along -z: in the dynamic plant its
+    motors (PD with gravity compensation) hold each posture within SETTLE_TOL_DEG of the command, as
+    the dynamic step promises; a PD law alone would let it sag by gravity / (M_jj w^2)."""
+    from tasks.arms import named_arm
+    from tasks.physics import SETTLE_TOL_DEG
+    from tasks.plant import Plant
+
+    path, choices = named_arm("dm_control:manipulator")
+    physics = load_physics(ArmSpec.from_mjcf(path, **choices))
+    assert physics.model.opt.gravity[2] < 0 and not np.any(physics.model.body_gravcomp)
+    plant = Plant("dynamic", physics)
+    for posture in ([0.0, 30.0, -40.0, 20.0], [10.0, 60.0, 30.0, -20.0]):
+        plant.reset(posture)
+        held, _ = plant.step(np.zeros(4))
+        np.testing.assert_allclose(held, posture, rtol=0, atol=SETTLE_TOL_DEG)
+
+
+@pytest.mark.parametrize("clamp", ["enable", "disable"])
+def test_motors_are_never_commanded_beyond_their_control_range(tmp_path, clamp):
+    """A 60-degree step asks the fingered arm's motors for far more torque than their ctrlrange
+    (gear 1): what they are sent, and the force they give, stay inside the file's range, also where
+    the file lets MuJoCo leave controls unclamped (``clampctrl="disable"``)."""
+    text = FINGERS.replace('<option timestep="0.002"/>',
+                           f'<option timestep="0.002"><flag clampctrl="{clamp}"/></option>')
+    physics = load_physics(ArmSpec.from_mjcf(_file(tmp_path, text, "fingers.xml")))
+    m, d = physics.model.ptr, physics.data.ptr
+    ids = physics.drive.ids
+    limit = m.actuator_ctrlrange[ids, 1]
+    assert np.all(m.actuator_ctrlrange[ids, 0] == -limit) and np.all(m.actuator_gear[ids, 0] == 1)
+    physics.set_posture([0.0, 60.0, 0.0])
+    physics.command_posture([60.0, 0.0, 60.0])
+    sent, force = [], []
+    for _ in range(200):
+        mujoco.mj_step1(m, d)
+        physics.drive.apply(m, d)
+        mujoco.mj_step2(m, d)
+        sent.append(d.ctrl[ids].copy())
+        force.append(d.actuator_force[ids].copy())
+    sent, force = np.abs(sent), np.abs(force)
+    assert np.all(force <= limit + 1e-12)  # the arm driven no stronger than its motors
+    assert np.all(sent <= limit)  # and sent no command they do not take
+    np.testing.assert_allclose(force.max(axis=0), limit)  # saturated: the test asks for more than there is
