@@ -60,6 +60,32 @@ def test_motors_track_through_pd_with_gravity_compensation(tmp_path):
     assert physics.effort > 0
 
 
+@pytest.mark.parametrize("timestep", [0.002, 0.02])
+def test_the_motors_bandwidth_is_the_frequency_their_loop_runs_at(tmp_path, timestep):
+    """One undamped hinge, a motor, a step of the reference from rest: MuJoCo's first (semi-implicit
+    Euler) step moves it by dt^2 w^2 times the step, so the loop's own w shows in the motion. The
+    drive's bandwidth (what the outer loop's approach is timed by) is that w: 4 Hz where the time
+    step integrates it, 0.25 / dt (12.5 rad/s at dm_control's 20 ms) where it does not."""
+    import mujoco
+
+    from tasks.closed_loop import drive_bandwidth
+
+    path = tmp_path / "one.xml"
+    path.write_text(f"""<mujoco><compiler angle="degree"/><option timestep="{timestep}"/><worldbody>
+  <body name="link"><joint name="j" axis="0 0 1" range="-90 90"/><geom type="capsule" fromto="0 0 0 .5 0 0" size=".02"/>
+    <site name="hand" pos=".5 0 0"/></body></worldbody><actuator><motor joint="j" gear="1"/></actuator></mujoco>""")
+    physics = load_physics(ArmSpec.from_mjcf(path))
+    m, d = physics.model.ptr, physics.data.ptr
+    physics.set_posture([0.0])
+    physics.command_posture([1.0])
+    mujoco.mj_step1(m, d)
+    physics.drive.apply(m, d)
+    mujoco.mj_step2(m, d)
+    w = math.sqrt(physics.posture()[0] / 1.0) / timestep
+    assert w == pytest.approx(min(2 * math.pi * 4.0, 0.25 / timestep), rel=1e-9)
+    assert drive_bandwidth(physics) == pytest.approx(w, rel=1e-9)
+
+
 def test_a_blocked_arm_does_not_wind_up_its_reference(tmp_path):
     """Pushing against a post, the reference stays within MAX_LEAD_DEG of the arm; the commands
     reversed, the arm leaves the post at once (no wound-up reference to unwind first)."""
