@@ -77,6 +77,23 @@ def test_train_and_reach(tmp_path, capsys):
     assert np.allclose(t0["postures"][0], t0["start"])
 
 
+def test_progress_messages_are_printed_with_verbose_only(tmp_path, capsys):
+    """``-v``/``--verbose`` "log progress messages" (the parser's help): without it a command prints
+    warnings only, with it its progress too, in the command's format."""
+    import logging
+
+    root = logging.getLogger()
+    level = root.level
+    try:
+        argv = ["train", "--iterations", "50", "--n-max", "20", "--no-progress"]
+        rc, _, err = _run(capsys, [*argv, "--out", str(tmp_path / "quiet.npz")])
+        assert rc == 0 and "INFO" not in err and "training the arm forward model" not in err, err
+        rc, _, err = _run(capsys, ["--verbose", *argv, "--out", str(tmp_path / "told.npz")])
+        assert rc == 0 and "xcsf-arm: INFO: training the arm forward model: 50 iterations" in err, err
+    finally:
+        root.setLevel(level)
+
+
 def test_the_compaction_kind_reaches_the_model_and_the_figure_runs(tmp_path, capsys):
     model = tmp_path / "m.npz"
     rc, _, err = _run(capsys, ["train", "--iterations", "1200", "--compaction-iteration", "1000", "--compaction",
