@@ -81,6 +81,8 @@ CASES = {   # name: (array edits, header edit, words of the refusal)
     "a negative stretch": ({"pop_stretch": put((6, 1), -0.1)}, None, r"pop_stretch\[6\] is -0\.1 \(element \(1,\)\)"),
     "a NaN time stamp": ({"pop_timestamp": put(0, np.nan)}, None, r"pop_timestamp\[0\] is nan"),
     "a time stamp beyond n_iter": ({"pop_timestamp": put(0, 2000.5)}, None, r"pop_timestamp\[0\] is 2000\.5"),
+    "a fractional time stamp": ({"pop_timestamp": put(0, 10.5)}, None,   # an iteration is a whole number
+                                r"pop_timestamp\[0\] is 10\.5: must be an iteration"),
     "an angle beyond 2 pi": ({"pop_angle": put((0, 0), 7.0)}, None, r"pop_angle\[0\] is 7\.0"),
     "a zeroed transform": ({"pop_transform": lambda a: np.zeros_like(a)}, None, r"pop_transform\[0\] is 0\.0"),
     "an asymmetric gain": ({"pop_gain": put((3, 0, 1), 5.0)}, None, r"pop_gain\[3\] .*not symmetric"),
