@@ -397,6 +397,33 @@ def test_this_version_still_writes_the_fixture_models():
         assert_same_model(model, XCSF.load(FIXTURES / f"model_v1_{kind}.npz"), errors=False)
 
 
+def test_a_file_without_a_compaction_kind_is_read_as_the_closest_kind_it_was_written_with(tmp_path):
+    """Files written before ``compaction`` named a kind hold no such parameter; their compaction was
+    the literal one (``'closest'``), not today's default. Such a file, compacting at the time, goes
+    on learning exactly as the same model that names ``'closest'``, and unlike one of ``'matching'``."""
+    from tests.xcsf._model_fuzz import read, write
+
+    x, y, c = child.fit_data()
+    model = XCSF(n_max=40, compaction="closest", compaction_iteration=300, random_state=5)
+    model.fit(x[:500], y[:500], context=c[:500])
+    model.save(tmp_path / "named.npz")
+    header, data = read(tmp_path / "named.npz")
+    assert header["params"]["compaction"] == "closest" and XCSF().compaction != "closest"
+    files = {}
+    for kind in (None, "matching"):
+        edited = {**header, "params": {k: v for k, v in header["params"].items() if k != "compaction"}}
+        if kind is not None:
+            edited["params"]["compaction"] = kind
+        files[kind] = tmp_path / f"{kind}.npz"
+        write(files[kind], edited, data)
+    named, old, matching = (XCSF.load(f) for f in (tmp_path / "named.npz", files[None], files["matching"]))
+    assert old.get_params()["compaction"] == "closest"
+    for m in (named, old, matching):
+        m.partial_fit(x[500:], y[500:], context=c[500:])
+    assert_same_model(old, named)
+    assert not np.array_equal(matching.predict(x, context=c), named.predict(x, context=c))  # the kind matters here
+
+
 # ================================================================================ numerical health
 @functools.lru_cache(maxsize=None)
 def _rls_kernel():
