@@ -85,6 +85,26 @@ def test_arm_checkpoints_refuse_other_runs_and_bad_arguments(tmp_path):
         train_arm_model(10, 1, resume=True)
 
 
+def test_a_finished_run_whose_callbacks_did_not_divide_it_resumes_as_done(tmp_path):
+    """250 iterations with a callback every 100: the last one (at 250) takes the 50 errors since 200,
+    so the final checkpoint holds none pending. The same call with ``resume=True`` finds the run done:
+    the very model, no iteration or callback more (a reader that expects 250 % 100 = 50 pending errors
+    refuses it as inconsistent)."""
+    from tasks.training import train_arm_model
+
+    ck = tmp_path / "arm.ckpt.npz"
+    seen = []
+    run = dict(n_max=30, callback=lambda m, it, e: seen.append((it, len(e))), callback_every=100,
+               checkpoint=ck, checkpoint_every=100)
+    first = train_arm_model(250, 1, **run)
+    assert seen == [(100, 100), (200, 100), (250, 50)]
+    assert load_checkpoint(ck).state["position"] == 250 and load_checkpoint(ck).arrays["pending_errors"].size == 0
+    seen.clear()
+    again = train_arm_model(250, 1, resume=True, **run)
+    assert seen == [] and again.n_iter == 250
+    assert_same_model(again.xcsf, first.xcsf, errors=False)
+
+
 # ================================================================================ sweeps
 def test_pool_reruns_only_the_runs_of_the_dead_worker(tmp_path):
     from tasks.experiments.sweep import WorkerDied, run_in_processes
