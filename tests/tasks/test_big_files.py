@@ -120,6 +120,27 @@ def test_tests_read_in_any_pieces_are_the_tests_of_the_file(tmp_path, monkeypatc
         loaded[40]
 
 
+@pytest.mark.parametrize("number", ["12.5", "12e3", "-7.25e-2"])
+@pytest.mark.parametrize("in_list", [True, False])
+def test_a_number_cut_by_the_end_of_a_piece_before_its_fraction_is_read_whole(tmp_path, monkeypatch, good, number,
+                                                                             in_list):
+    """A number may go on past the end of a piece (an object or a list cannot: it ends with its
+    bracket). A piece of 64 characters that ends just before the number's '.' or 'e' leaves ``12``,
+    which json would take for an int: the number is read on, and the file refused for what json
+    says it holds, a float (as a test, or as the whole file)."""
+    digits = number.index(next(c for c in number if c in ".e"))
+    pad = 64 - digits - (1 if in_list else 0)
+    text = ("[" if in_list else "") + " " * pad + number + (", " + json.dumps(good[0]) + "]" if in_list else "")
+    assert text[:64].rstrip().endswith(number[:digits]) and text[64] in ".e"   # the first piece ends there
+    value = json.loads(text)[0] if in_list else json.loads(text)
+    assert isinstance(value, float)
+    monkeypatch.setattr(reach_tests, "READ_CHARS", 64)
+    with pytest.raises(ValueError) as e:
+        reaching.load_tests(_write(tmp_path, text))
+    words = "test 0: expected an object" if in_list else "expected a non-empty JSON list of tests"
+    assert words in str(e.value) and str(e.value).endswith("got 'float'" if in_list else "got float"), str(e.value)
+
+
 def test_a_tests_file_is_read_in_flat_memory(tmp_path, good):
     """5,000 or 20,000 tests (1.2 or 4.9 MB): the reading holds the tests' arrays (64 bytes a test,
     twice while they are joined) and one block's checks; the document as Python objects cost 1,350
