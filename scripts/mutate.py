@@ -166,7 +166,7 @@ MUTANTS = [
      ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_arm.py"]),
     ("M53", "tasks/drive.py", "self.w = min(2.0 * math.pi * NATURAL_HZ, 0.25 / float(model.opt.timestep))",
      "self.w = 2.0 * math.pi * NATURAL_HZ", "motor loop frequency not bounded by the time step",
-     ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_arm.py"]),
+     ["tests/tasks/test_foreign_arms.py", "tests/tasks/test_arm.py", "tests/tasks/test_continuous.py"]),
     ("M54", "tasks/physics.py", "            stuck = stuck + 1 if last_error - error < STALL_PROGRESS * tol else 0\n",
      "            stuck = stuck + 1\n", "a settling arm counted as stuck while it closes in",
      ["tests/tasks/test_arm.py", "tests/tasks/test_arm_spec.py"]),
