@@ -636,7 +636,7 @@ class _Reader:
             if (len(self.buf) if end is None else end) - self.pos > MAX_TEST_CHARS:
                 raise ValueError(f"{self.path}: {what} is longer than {MAX_TEST_CHARS} characters of JSON (a test is "
                                  "an object of lists of numbers, a few hundred characters)")
-            if end is not None and (end < len(self.buf) or self.eof):  # one that ends a piece may go on
+            if end is not None and (self.eof or not _may_go_on(value, self.buf, end)):
                 self.pos = end
                 return value
             self.more()
@@ -647,6 +647,18 @@ class _Reader:
         column = pos - self.buf.rfind("\n", 0, pos)
         raise ValueError(f"{self.path}: not valid JSON: {message}: line {line} column {column} (char "
                          f"{self.chars + pos})")
+
+
+_NUMBER_TAIL = frozenset("0123456789.eE+-")
+
+
+def _may_go_on(value, buf: str, end: int) -> bool:
+    """Whether the value json read may be the start of a longer one the next piece completes: one
+    that ends the piece, or a number followed only by what could continue it (a piece ending on
+    ``12.`` or ``12e-``, which json reads as 12)."""
+    if end == len(buf):
+        return True
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and set(buf[end:]) <= _NUMBER_TAIL
 
 
 def _entry_error(entry, spec: ArmSpec) -> str | None:

@@ -120,18 +120,19 @@ def test_tests_read_in_any_pieces_are_the_tests_of_the_file(tmp_path, monkeypatc
         loaded[40]
 
 
-@pytest.mark.parametrize("number", ["12.5", "12e3", "-7.25e-2"])
+@pytest.mark.parametrize("number, past", [("12.5", 0), ("12.5", 1), ("12e3", 0), ("12e3", 1), ("-7.25e-2", 0),
+                                          ("-7.25e-2", 1), ("12e-3", 1), ("12e-3", 2)])
 @pytest.mark.parametrize("in_list", [True, False])
-def test_a_number_cut_by_the_end_of_a_piece_before_its_fraction_is_read_whole(tmp_path, monkeypatch, good, number,
-                                                                             in_list):
+def test_a_number_cut_by_the_end_of_a_piece_is_read_whole(tmp_path, monkeypatch, good, number, in_list, past):
     """A number may go on past the end of a piece (an object or a list cannot: it ends with its
-    bracket). A piece of 64 characters that ends just before the number's '.' or 'e' leaves ``12``,
-    which json would take for an int: the number is read on, and the file refused for what json
-    says it holds, a float (as a test, or as the whole file)."""
-    digits = number.index(next(c for c in number if c in ".e"))
+    bracket). A piece of 64 characters that ends just before the number's '.' or 'e', or ``past``
+    characters after it (``12.``, ``12e``, ``12e-``), leaves ``12``, which json would take for an
+    int: the number is read on, and the file refused for what json says it holds, a float (as a
+    test, or as the whole file)."""
+    digits = number.index(next(c for c in number if c in ".e")) + past
     pad = 64 - digits - (1 if in_list else 0)
     text = ("[" if in_list else "") + " " * pad + number + (", " + json.dumps(good[0]) + "]" if in_list else "")
-    assert text[:64].rstrip().endswith(number[:digits]) and text[64] in ".e"   # the first piece ends there
+    assert text[:64].rstrip().endswith(number[:digits]) and text[64] == number[digits]  # the first piece ends there
     value = json.loads(text)[0] if in_list else json.loads(text)
     assert isinstance(value, float)
     monkeypatch.setattr(reach_tests, "READ_CHARS", 64)
