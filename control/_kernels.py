@@ -10,9 +10,11 @@ Conventions: ``J`` (M, 2, 3) C-contiguous float64, ``w`` (M,) non-negative weigh
 sum, ``d`` (2,) the wanted hand change. Commands come back as new (3,) arrays.
 
 Any other arm (``J`` (M, d, n): d = 2 or 3 hand dimensions, n joints) takes the ``*_nd`` kernels at
-the end: the same methods written for any shape with numba's linear algebra (``np.linalg.solve``,
-``np.linalg.pinv``) and the transpose iteration as the paper writes it. The paper's 2x3 shape keeps
-its closed forms, so its results do not change.
+the end: the zero-joint solves by Cramer's rule written out for d = 2 and 3 (partial-pivot
+elimination in preallocated buffers for any other d), nothing allocated or handed to LAPACK per
+classifier; the pseudo-inverse (one solve per step, on the mean map) with numba's linear algebra
+(``np.linalg.solve``, ``np.linalg.pinv``); the transpose iteration as the paper writes it. The
+paper's 2x3 shape keeps its closed forms, so its results do not change.
 """
 
 import math
@@ -398,41 +400,120 @@ def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi,
 # any arm: J (M, d, n)
 
 
+@_inline
+def _free(k, zero):
+    """The column of the k-th free joint when joint ``zero`` is frozen (none when ``zero`` < 0)."""
+    return k + 1 if zero >= 0 and k >= zero else k
+
+
 @_njit
-def zero_joint_nd(J, num, d, zero, singular_tol):
+def _zero_joint_pivoted(J, d, zero, singular_tol, sols, ok):
+    """``zero_joint_nd``'s solves for any d: Gaussian elimination with partial pivoting (LAPACK's
+    getrf order: the largest pivot of each column, det = the pivots' product with the swaps' signs)
+    in two preallocated buffers; classifier i's solution into ``sols[i]`` where it is not singular."""
+    M, dh = J.shape[0], J.shape[1]
+    A = np.empty((dh, dh))
+    x = np.empty(dh)
+    for i in range(M):
+        size = 0.0
+        for r in range(dh):
+            for c in range(dh):
+                a = J[i, r, _free(c, zero)]
+                A[r, c] = a
+                size += a * a
+            x[r] = d[r]
+        det = 1.0
+        for k in range(dh):
+            p = k
+            big = abs(A[k, k])
+            for r in range(k + 1, dh):
+                if abs(A[r, k]) > big:
+                    big = abs(A[r, k])
+                    p = r
+            if p != k:
+                for c in range(dh):
+                    A[k, c], A[p, c] = A[p, c], A[k, c]
+                x[k], x[p] = x[p], x[k]
+                det = -det
+            det *= A[k, k]
+            if big == 0.0:  # a zero column: det = 0, singular whatever the tolerance
+                break
+            for r in range(k + 1, dh):
+                f = A[r, k] / A[k, k]
+                for c in range(k + 1, dh):
+                    A[r, c] -= f * A[k, c]
+                x[r] -= f * x[k]
+        if not abs(det) > singular_tol * max(size ** (dh / 2), 1e-300):
+            continue
+        for k in range(dh - 1, -1, -1):
+            acc = x[k]
+            for c in range(k + 1, dh):
+                acc -= A[k, c] * x[c]
+            x[k] = acc / A[k, k]
+        for c in range(dh):
+            sols[i, c] = x[c]
+        ok[i] = True
+
+
+@_njit
+def zero_joint_nd(J, num, d, zero, singular_tol, pivoted=False):
     """Method (a) for n = d + 1 joints: freeze joint ``zero``, solve each classifier's d x d system
     of the other joints; numerosity-weighted mean over the non-singular ones (radians). Singular:
     |det| <= ``singular_tol`` times the block's size to the power d (its sum of squares ^ d/2).
-    For n = d joints pass ``zero = -1``: nothing is frozen, each square system is solved as it is."""
+    For n = d joints pass ``zero = -1``: nothing is frozen, each square system is solved as it is.
+
+    Nothing is allocated or handed to LAPACK per classifier: d = 2 and d = 3 (every arm here) by
+    Cramer's rule written out (for d = 2 the paper's ``zero_joint`` to the bit), any other d (or
+    ``pivoted``) by ``_zero_joint_pivoted``. The weights are those of ``zero_joint``: num_i / total
+    over the non-singular classifiers."""
     M, dh, n = J.shape
-    m = n - 1 if zero >= 0 else n
-    free = np.empty(m, np.int64)
-    k = 0
-    for j in range(n):
-        if j != zero:
-            free[k] = j
-            k += 1
+    if (n - 1 if zero >= 0 else n) != dh:
+        raise ValueError("zero_joint_nd needs square systems: n = d + 1 joints with one frozen, or n = d with zero -1")
     u = np.zeros(n)
-    sols = np.zeros((M, m))
+    sols = np.empty((M, dh))
     ok = np.zeros(M, np.bool_)
+    if dh == 2 and not pivoted:
+        f0, f1 = _free(0, zero), _free(1, zero)
+        d0, d1 = d[0], d[1]
+        for i in range(M):
+            a, b, c, e = J[i, 0, f0], J[i, 0, f1], J[i, 1, f0], J[i, 1, f1]
+            det = a * e - b * c
+            if abs(det) > singular_tol * max(a * a + b * b + c * c + e * e, 1e-300):
+                sols[i, 0] = (e * d0 - b * d1) / det
+                sols[i, 1] = (a * d1 - c * d0) / det
+                ok[i] = True
+    elif dh == 3 and not pivoted:
+        f0, f1, f2 = _free(0, zero), _free(1, zero), _free(2, zero)
+        d0, d1, d2 = d[0], d[1], d[2]
+        for i in range(M):
+            a00, a01, a02 = J[i, 0, f0], J[i, 0, f1], J[i, 0, f2]
+            a10, a11, a12 = J[i, 1, f0], J[i, 1, f1], J[i, 1, f2]
+            a20, a21, a22 = J[i, 2, f0], J[i, 2, f1], J[i, 2, f2]
+            c00 = a11 * a22 - a12 * a21  # the cofactors of the first row
+            c01 = a12 * a20 - a10 * a22
+            c02 = a10 * a21 - a11 * a20
+            det = a00 * c00 + a01 * c01 + a02 * c02
+            size = (a00 * a00 + a01 * a01 + a02 * a02 + a10 * a10 + a11 * a11 + a12 * a12 + a20 * a20 + a21 * a21
+                    + a22 * a22)
+            if abs(det) > singular_tol * max(size * math.sqrt(size), 1e-300):  # size ** (3/2)
+                # x = adj(A) d / det, adj(A) = the cofactors' transpose
+                sols[i, 0] = (c00 * d0 + (a02 * a21 - a01 * a22) * d1 + (a01 * a12 - a02 * a11) * d2) / det
+                sols[i, 1] = (c01 * d0 + (a00 * a22 - a02 * a20) * d1 + (a02 * a10 - a00 * a12) * d2) / det
+                sols[i, 2] = (c02 * d0 + (a01 * a20 - a00 * a21) * d1 + (a00 * a11 - a01 * a10) * d2) / det
+                ok[i] = True
+    else:
+        _zero_joint_pivoted(J, d, zero, singular_tol, sols, ok)
     total = 0.0
     for i in range(M):
-        A = np.empty((dh, m))
-        size = 0.0
-        for r in range(dh):
-            for c in range(m):
-                A[r, c] = J[i, r, free[c]]
-                size += A[r, c] * A[r, c]
-        if abs(np.linalg.det(A)) > singular_tol * max(size ** (dh / 2), 1e-300):
-            sols[i] = np.linalg.solve(A, d)
-            ok[i] = True
+        if ok[i]:
             total += num[i]
     if not total > 0.0:
         return u
     for i in range(M):
         if ok[i]:
-            for c in range(m):
-                u[free[c]] += (num[i] / total) * sols[i, c]
+            w = num[i] / total
+            for c in range(dh):
+                u[_free(c, zero)] += w * sols[i, c]
     return u
 
 

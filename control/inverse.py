@@ -360,8 +360,8 @@ class ZeroJointInverse(Controller):
 
     Other arms: the method is defined where freezing one joint leaves a square system, n = d + 1
     joints for d hand dimensions (3 joints in the plane, 4 in space): call k freezes joint ``k % n``
-    and solves the d x d system (``np.linalg.solve``; singular: |det| <= ``singular_tol`` times the
-    block's size to the power d); with n = d joints the square system is solved as it is. The n
+    and solves the d x d system (Cramer's rule for d = 2 and 3; singular: |det| <= ``singular_tol``
+    times the block's size to the power d); with n = d joints the square system is solved as it is. The n
     counted is that of the free joints (``locked_joints`` removed; the turn goes over the free ones).
     Any other n is refused with a ValueError that names the methods that work there (transpose, pinv).
     """

@@ -111,3 +111,98 @@ def test_pinv_needs_the_arms_ranges():
     J, num, fit, ranges, posture, hand, goal = case((4, 3, 7))
     with pytest.raises(ValueError, match="maps 7 joints but joint_ranges_deg has 3"):
         make_controller("pinv")(J, num, fit, posture, hand, goal)
+
+
+# ---- the n-d kernels without LAPACK: the zero-joint solves and the transpose doubling ------------
+
+ZERO_SHAPES = [(2, 2), (2, 3), (3, 3), (3, 4)]  # (d, n): n = d (nothing frozen) or d + 1
+
+
+def singular_members(rng, M, d, n):
+    """M maps of d x n, about one in five singular in every frozen block: exactly rank-deficient
+    (a row twice another, a zero column, all zero) or parallel rows up to 1e-14; the others
+    well-conditioned, their sizes spread over 1e-2 .. 1e2."""
+    J = rng.normal(size=(M, d, n)) * 10.0 ** rng.uniform(-2, 2, (M, 1, 1))
+    for i in range(0, M, 5):
+        kind = (i // 5) % 4
+        if kind == 0:
+            J[i, 1] = 2.0 * J[i, 0]
+        elif kind == 1:
+            J[i] = 0.0
+        elif kind == 2:
+            J[i, 1] = -0.5 * J[i, 0] + 1e-14 * rng.normal(size=n)
+        else:
+            J[i, :, :] = J[i, :1, :] * rng.normal(size=(d, 1))  # rank 1
+    return J
+
+
+def zero_cases(seed=0, trials=40):
+    rng = np.random.default_rng(seed)
+    for d, n in ZERO_SHAPES:
+        for _ in range(trials):
+            M = int(rng.integers(1, 40))
+            J = singular_members(rng, M, d, n)
+            num = rng.integers(0, 6, M).astype(float)  # zero numerosities among them
+            num[0] = max(num[0], 1.0)
+            for zero in ([-1] if n == d else range(n)):
+                yield J, num, rng.normal(size=d), zero
+
+
+def test_zero_joint_nd_matches_a_solve_per_classifier():
+    """Cramer's rule (and the pivoted elimination) against np.linalg.solve per classifier and the
+    weighted mean (``reference_zero``), singular members skipped by the same rule, to 1e-12."""
+    from control import _kernels as k
+
+    worst, cases = 0.0, 0
+    for J, num, d, zero in zero_cases():
+        want = reference_zero(J, num, d, zero)
+        size = max(np.linalg.norm(want), 1e-300)
+        for pivoted in (False, True):
+            got = k.zero_joint_nd(J, num, d, zero, 1e-9, pivoted)
+            assert got.shape == want.shape
+            if zero >= 0:
+                assert got[zero] == 0.0
+            worst = max(worst, np.linalg.norm(got - want) / size)
+        cases += 1
+    assert cases > 300 and worst < 1e-12, worst
+
+
+@pytest.mark.parametrize("d", [1, 4, 5])
+def test_zero_joint_nd_any_other_d_by_pivoted_elimination(d):
+    from control import _kernels as k
+
+    rng = np.random.default_rng(d)
+    for n, zero in ((d, -1), (d + 1, 0), (d + 1, d)):
+        J = singular_members(rng, 30, d, n) if d > 1 else rng.normal(size=(30, 1, n))
+        J[3] = 0.0
+        num = rng.integers(1, 6, 30).astype(float)
+        dv = rng.normal(size=d)
+        want = reference_zero(J, num, dv, zero)
+        np.testing.assert_allclose(k.zero_joint_nd(J, num, dv, zero, 1e-9), want, rtol=1e-12,
+                                   atol=1e-12 * np.abs(want).max())
+
+
+def test_zero_joint_nd_on_the_paper_shape_is_the_paper_kernel():
+    from control import _kernels as k
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        M = int(rng.integers(1, 30))
+        J, num, d = singular_members(rng, M, 2, 3), rng.integers(1, 6, M).astype(float), rng.normal(size=2)
+        for zero in range(3):
+            assert np.array_equal(k.zero_joint_nd(J, num, d, zero, 1e-9), k.zero_joint(J, num, d, zero, 1e-9))
+
+
+def test_zero_joint_nd_without_a_usable_member():
+    """All singular, all of zero weight, or no member at all: a zero command, as the reference's."""
+    from control import _kernels as k
+
+    d = np.array([0.3, -0.2, 0.1])
+    for J, num in ((np.zeros((4, 3, 4)), np.ones(4)), (np.ones((3, 3, 4)), np.ones(3)),
+                   (np.random.default_rng(0).normal(size=(3, 3, 4)), np.zeros(3)), (np.zeros((0, 3, 4)), np.zeros(0))):
+        for zero in (0, 3):
+            got = k.zero_joint_nd(J, num, d, zero, 1e-9)
+            assert got.shape == (4,) and not got.any()
+            assert not reference_zero(J, num, d, zero).any()
+    with pytest.raises(ValueError, match="square systems"):
+        k.zero_joint_nd(np.ones((2, 3, 5)), np.ones(2), d, 0, 1e-9)
