@@ -11,10 +11,11 @@ sum, ``d`` (2,) the wanted hand change. Commands come back as new (3,) arrays.
 
 Any other arm (``J`` (M, d, n): d = 2 or 3 hand dimensions, n joints) takes the ``*_nd`` kernels at
 the end: the zero-joint solves by Cramer's rule written out for d = 2 and 3 (partial-pivot
-elimination in preallocated buffers for any other d), nothing allocated or handed to LAPACK per
-classifier; the pseudo-inverse (one solve per step, on the mean map) with numba's linear algebra
-(``np.linalg.solve``, ``np.linalg.pinv``); the transpose iteration as the paper writes it. The
-paper's 2x3 shape keeps its closed forms, so its results do not change.
+elimination in preallocated buffers for any other d), the transpose iteration by the 2x3 kernel's
+binary doubling on the d x d Gram space, nothing allocated or handed to LAPACK per classifier; the
+pseudo-inverse (one solve per step, on the mean map) with numba's linear algebra
+(``np.linalg.solve``, ``np.linalg.pinv``). The paper's 2x3 shape keeps its closed forms, so its
+results do not change.
 """
 
 import math
@@ -358,8 +359,8 @@ def _transpose_one(J, num, fit, posture, d, args):
 
 @_inline
 def _transpose_nd_one(J, num, fit, posture, d, args):
-    scale, rate, iterations, radian = args
-    u = transpose_nd(J, num, scale, d, rate, iterations)
+    scale, rate, bits, radian = args
+    u = transpose_nd(J, num, scale, d, rate, bits)
     return u * _DEGREES if radian else u
 
 
@@ -517,45 +518,186 @@ def zero_joint_nd(J, num, d, zero, singular_tol, pivoted=False):
     return u
 
 
-@_njit
-def transpose_nd(J, num, scale, d, rate, iterations):
-    """Method (b) for any shape: per classifier ``iterations`` steps of ``u += rate W^T (d - W u)``
-    from 0 with W = scale J_i; numerosity-weighted mean (units of ``scale * J``).
+@_inline
+def _series2(J, i, scale, d, rate, bits):
+    """``_iterate_one`` on a 2 x n map: classifier i's iterate as v of u = W^T v, W = scale J[i],
+    by the same operations (the Gram entries summed over the n joints from the first on)."""
+    n = J.shape[2]
+    x, y = scale * J[i, 0, 0], scale * J[i, 1, 0]
+    gxx, gxy, gyy = x * x, x * y, y * y
+    for k in range(1, n):
+        x, y = scale * J[i, 0, k], scale * J[i, 1, k]
+        gxx += x * x
+        gxy += x * y
+        gyy += y * y
+    b00 = 1.0 - rate * gxx
+    b01 = -rate * gxy
+    b11 = 1.0 - rate * gyy
+    rd0 = rate * d[0]
+    rd1 = rate * d[1]
+    v0, v1 = rd0, rd1
+    p, q, s = b00, b01, b11
+    for bit in bits:
+        v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
+        p, q, s = p * p + q * q, q * (p + s), q * q + s * s
+        if bit:
+            v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
+            p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
+    return v0, v1
 
-    Run as the paper's closed form runs it: the iterate stays in W's row space, u = W^T v, and
-    ``v += rate (d - G v)`` with the d x d Gram matrix G = W W^T, so a step costs d^2, not 2 d n, and
-    nothing is allocated inside the loop (the literal loop is ``TransposeInverse.iterate_reference``)."""
+
+@_inline
+def _series3(J, i, scale, d, rate, bits):
+    """The same on a 3 x n map: v_n = sum_{k<n} B^k rate d with the symmetric 3x3 B = I - rate W W^T,
+    B^k (a polynomial in B, so symmetric and commuting with B) kept as its six entries."""
+    n = J.shape[2]
+    x, y, z = scale * J[i, 0, 0], scale * J[i, 1, 0], scale * J[i, 2, 0]
+    gxx, gxy, gxz, gyy, gyz, gzz = x * x, x * y, x * z, y * y, y * z, z * z
+    for k in range(1, n):
+        x, y, z = scale * J[i, 0, k], scale * J[i, 1, k], scale * J[i, 2, k]
+        gxx += x * x
+        gxy += x * y
+        gxz += x * z
+        gyy += y * y
+        gyz += y * z
+        gzz += z * z
+    b00, b01, b02 = 1.0 - rate * gxx, -rate * gxy, -rate * gxz
+    b11, b12, b22 = 1.0 - rate * gyy, -rate * gyz, 1.0 - rate * gzz
+    rd0, rd1, rd2 = rate * d[0], rate * d[1], rate * d[2]
+    v0, v1, v2 = rd0, rd1, rd2
+    p00, p01, p02, p11, p12, p22 = b00, b01, b02, b11, b12, b22
+    for bit in bits:
+        v0, v1, v2 = (v0 + (p00 * v0 + p01 * v1 + p02 * v2), v1 + (p01 * v0 + p11 * v1 + p12 * v2),
+                      v2 + (p02 * v0 + p12 * v1 + p22 * v2))
+        p00, p01, p02, p11, p12, p22 = (p00 * p00 + p01 * p01 + p02 * p02, p00 * p01 + p01 * p11 + p02 * p12,
+                                        p00 * p02 + p01 * p12 + p02 * p22, p01 * p01 + p11 * p11 + p12 * p12,
+                                        p01 * p02 + p11 * p12 + p12 * p22, p02 * p02 + p12 * p12 + p22 * p22)
+        if bit:
+            v0, v1, v2 = (b00 * v0 + b01 * v1 + b02 * v2 + rd0, b01 * v0 + b11 * v1 + b12 * v2 + rd1,
+                          b02 * v0 + b12 * v1 + b22 * v2 + rd2)
+            p00, p01, p02, p11, p12, p22 = (b00 * p00 + b01 * p01 + b02 * p02, b00 * p01 + b01 * p11 + b02 * p12,
+                                            b00 * p02 + b01 * p12 + b02 * p22, b01 * p01 + b11 * p11 + b12 * p12,
+                                            b01 * p02 + b11 * p12 + b12 * p22, b02 * p02 + b12 * p12 + b22 * p22)
+    return v0, v1, v2
+
+
+@_njit
+def _transpose_rows_general(J, scale, d, rate, bits):
+    """Every classifier's iterate (M, n) for any d: the doubling of ``_series2`` on d x d buffers
+    (B, B^k, their product, v and B^k v), allocated once per call."""
+    M, dh, n = J.shape
+    out = np.empty((M, n))
+    B = np.empty((dh, dh))
+    P = np.empty((dh, dh))
+    T = np.empty((dh, dh))
+    rd = np.empty(dh)
+    v = np.empty(dh)
+    t = np.empty(dh)
+    for i in range(M):
+        for a in range(dh):
+            for b in range(dh):
+                acc = (scale * J[i, a, 0]) * (scale * J[i, b, 0])
+                for k in range(1, n):
+                    acc += (scale * J[i, a, k]) * (scale * J[i, b, k])
+                B[a, b] = (1.0 if a == b else 0.0) - rate * acc
+            rd[a] = rate * d[a]
+        P[:, :] = B
+        v[:] = rd
+        for bit in bits:
+            for a in range(dh):  # v += B^k v
+                acc = P[a, 0] * v[0]
+                for b in range(1, dh):
+                    acc += P[a, b] * v[b]
+                t[a] = v[a] + acc
+            v[:] = t
+            for a in range(dh):  # B^2k = (B^k)^2
+                for b in range(dh):
+                    acc = P[a, 0] * P[0, b]
+                    for c in range(1, dh):
+                        acc += P[a, c] * P[c, b]
+                    T[a, b] = acc
+            P[:, :] = T
+            if bit:
+                for a in range(dh):  # v = B v + rate d
+                    acc = B[a, 0] * v[0]
+                    for b in range(1, dh):
+                        acc += B[a, b] * v[b]
+                    t[a] = acc + rd[a]
+                v[:] = t
+                for a in range(dh):  # B^k+1 = B B^k
+                    for b in range(dh):
+                        acc = B[a, 0] * P[0, b]
+                        for c in range(1, dh):
+                            acc += B[a, c] * P[c, b]
+                        T[a, b] = acc
+                P[:, :] = T
+        for k in range(n):
+            acc = v[0] * (scale * J[i, 0, k])
+            for a in range(1, dh):
+                acc += v[a] * (scale * J[i, a, k])
+            out[i, k] = acc
+    return out
+
+
+@_njit
+def transpose_nd_iterates(J, scale, d, rate, bits, general=False):
+    """Every classifier's ``n``-step iterate (M, n) on maps of any shape (M, d, n), in the units of
+    ``scale * J``: ``transpose_iterates`` for d x n (d = 2, 3 written out; any other d, or
+    ``general``, on buffers: ``_transpose_rows_general``)."""
+    M, dh, n = J.shape
+    if dh == 2 and not general:
+        out = np.empty((M, n))
+        for i in range(M):
+            v0, v1 = _series2(J, i, scale, d, rate, bits)
+            for k in range(n):
+                out[i, k] = v0 * (scale * J[i, 0, k]) + v1 * (scale * J[i, 1, k])
+        return out
+    if dh == 3 and not general:
+        out = np.empty((M, n))
+        for i in range(M):
+            v0, v1, v2 = _series3(J, i, scale, d, rate, bits)
+            for k in range(n):
+                out[i, k] = v0 * (scale * J[i, 0, k]) + v1 * (scale * J[i, 1, k]) + v2 * (scale * J[i, 2, k])
+        return out
+    return _transpose_rows_general(J, scale, d, rate, bits)
+
+
+@_njit
+def transpose_nd(J, num, scale, d, rate, bits):
+    """Method (b) for any shape: per classifier the ``n``-step iterate of ``u += rate W^T (d - W u)``
+    from 0 with W = scale J_i (``bits``: n's binary digits after the leading 1, ``_doubling_bits``);
+    numerosity-weighted mean (units of ``scale * J``).
+
+    The paper's closed form on a d x n map: the iterate stays in W's row space, u = W^T v, and
+    ``v_n = sum_{k<n} B^k rate d`` with the symmetric d x d ``B = I - rate W W^T``, built by binary
+    doubling (``TransposeInverse.iterate``): about 2 log2(n) steps of d x d algebra, nothing
+    allocated per classifier. For d = 2 these are ``transpose``'s operations, the Gram entries summed
+    over the n joints (on a 2x3 map its result to the bit); the literal loop is
+    ``TransposeInverse.iterate_reference``."""
     M, dh, n = J.shape
     total = 0.0
     for v in num:
         total += v
-    out = np.zeros(n)
-    G = np.empty((dh, dh))
-    v = np.empty(dh)
-    r = np.empty(dh)
-    for i in range(M):
-        for a in range(dh):
-            for b in range(dh):
-                acc = 0.0
-                for k in range(n):
-                    acc += J[i, a, k] * J[i, b, k]
-                G[a, b] = scale * scale * acc
-        v[:] = 0.0
-        for _ in range(iterations):
-            for a in range(dh):
-                acc = 0.0
-                for b in range(dh):
-                    acc += G[a, b] * v[b]
-                r[a] = d[a] - acc
-            for a in range(dh):
-                v[a] += rate * r[a]
-        c = num[i] / total
-        for k in range(n):
-            acc = 0.0
-            for a in range(dh):
-                acc += J[i, a, k] * v[a]
-            out[k] += c * (scale * acc)
-    return out
+    u = np.zeros(n)
+    if dh == 2:
+        for i in range(M):
+            v0, v1 = _series2(J, i, scale, d, rate, bits)
+            w = num[i] / total
+            for k in range(n):
+                u[k] += w * (v0 * (scale * J[i, 0, k]) + v1 * (scale * J[i, 1, k]))
+    elif dh == 3:
+        for i in range(M):
+            v0, v1, v2 = _series3(J, i, scale, d, rate, bits)
+            w = num[i] / total
+            for k in range(n):
+                u[k] += w * (v0 * (scale * J[i, 0, k]) + v1 * (scale * J[i, 1, k]) + v2 * (scale * J[i, 2, k]))
+    else:
+        rows = _transpose_rows_general(J, scale, d, rate, bits)
+        for i in range(M):
+            w = num[i] / total
+            for k in range(n):
+                u[k] += w * rows[i, k]
+    return u
 
 
 @_njit
@@ -595,8 +737,8 @@ def zero_joint_nd_batch(J, num, offsets, D, zero, singular_tol, step, l1, gain):
 
 
 @_njit
-def transpose_nd_batch(J, num, offsets, D, scale, rate, iterations, radian, step, l1, gain):
-    return _batch(_transpose_nd_one, J, num, num, offsets, D, D, (scale, rate, iterations, radian), step, l1, gain)
+def transpose_nd_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1, gain):
+    return _batch(_transpose_nd_one, J, num, num, offsets, D, D, (scale, rate, bits, radian), step, l1, gain)
 
 
 @_njit

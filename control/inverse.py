@@ -15,8 +15,8 @@ still (``locked_joints``: their columns are removed before inverting and their c
 the pseudo-inverse spends the rest of the null space on a secondary goal (``secondary``: away from the
 joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per
 call
-(``control._kernels``: closed forms for the paper's 2x3 maps, numba's linear algebra for any other
-shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``);
+(``control._kernels``: closed forms for the paper's 2x3 maps, the same methods written out for any
+other shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``);
 nothing here knows about XCSF or MuJoCo.
 """
 
@@ -454,7 +454,7 @@ class TransposeInverse(Controller):
         return u * _DEGREES if self.units == "radian" else u
 
     def _raw_nd(self, J, num, fit, posture, d, ctx):
-        u = _k.transpose_nd(J, num, self._scale, d, self.rate, self.iterations)
+        u = _k.transpose_nd(J, num, self._scale, d, self.rate, self._bits)
         return u * _DEGREES if self.units == "radian" else u
 
     def _commands(self, J, num, fit, offsets, P, D):
@@ -462,24 +462,28 @@ class TransposeInverse(Controller):
                                   self.step_deg, self.norm == "l1", self._gain)
 
     def _commands_nd(self, J, num, fit, offsets, P, D):
-        return _k.transpose_nd_batch(J, num, offsets, D, self._scale, self.rate, self.iterations,
+        return _k.transpose_nd_batch(J, num, offsets, D, self._scale, self.rate, self._bits,
                                      self.units == "radian", self.step_deg, self.norm == "l1", self._gain)
 
     @staticmethod
     def iterate(W, d, rate, iterations):
         """The ``iterations``-step iteration ``u += rate W^T (d - W u)`` from u = 0, per classifier, in
-        closed form: (M, 3) for W (M, 2, 3) and d (2,).
+        closed form: (M, 3) for W (M, 2, 3) and d (2,); (M, n) for W (M, d, n) and d (d,).
 
         The iterate stays in the row space, u_n = W^T v_n, and v_{k+1} = B v_k + rate d with the
         symmetric 2x2 ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric sum is
         built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k + rate d``,
         ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the series form
         needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric, and is kept
-        as its three entries. Equal to the literal loop (``iterate_reference``) to rounding.
+        as its three entries. Equal to the literal loop (``iterate_reference``) to rounding. Other
+        shapes: the same on the d x d ``B`` (``_kernels.transpose_nd_iterates``).
         """
         W = np.ascontiguousarray(W, dtype=float)
         d = np.ascontiguousarray(d, dtype=float)
-        return _k.transpose_iterates(W, 1.0, d, float(rate), _doubling_bits(int(iterations)))
+        bits = _doubling_bits(int(iterations))
+        if _paper_shape(W):
+            return _k.transpose_iterates(W, 1.0, d, float(rate), bits)
+        return _k.transpose_nd_iterates(W, 1.0, d, float(rate), bits)
 
     @staticmethod
     def iterate_reference(W, d, rate, iterations):

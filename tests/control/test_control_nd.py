@@ -206,3 +206,119 @@ def test_zero_joint_nd_without_a_usable_member():
             assert not reference_zero(J, num, d, zero).any()
     with pytest.raises(ValueError, match="square systems"):
         k.zero_joint_nd(np.ones((2, 3, 5)), np.ones(2), d, 0, 1e-9)
+
+
+def transpose_maps(rng, M, d, n, rate):
+    """M maps of d x n: well-conditioned; ill-conditioned (singular values spread to 1e-8, or rows
+    parallel up to 1e-10); exactly singular (rank 1, zero); and maps whose largest rate * sigma^2
+    lies near 2 (below, at, just above, where the iterates grow by |1 - rate sigma^2|^k)."""
+    out = []
+    for i in range(M):
+        kind = i % 6
+        if kind == 0:
+            out.append(rng.normal(size=(d, n)) * 0.5)
+            continue
+        U, _ = np.linalg.qr(rng.normal(size=(d, d)))
+        V, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        k = min(d, n)
+        s = np.sort(rng.uniform(0.2, 1.2, k))[::-1]
+        if kind == 1:
+            s = s * 10.0 ** np.linspace(0, -8, k)
+        elif kind == 2:
+            s[1:] *= 1e-10
+        elif kind == 3:
+            s[1:] = 0.0
+            s[0] *= rng.integers(0, 2)
+        else:
+            s[0] = np.sqrt(rng.choice([1.9, 1.999, 2.0, 2.001, 2.05, 2.5]) / rate)
+        out.append(U[:, :k] @ np.diag(s) @ V[:, :k].T)
+    return np.array(out).reshape(M, d, n)
+
+
+def assert_iterates_agree(got, want, rtol, terms=None):
+    """Row by row to ``rtol`` of the row's size where the literal loop is finite; non-finite where
+    it is not (a divergent iteration past the float range: the controller's step is then zero).
+    ``terms`` (M,): with the iteration count, the size of the series' terms (``rate |W^T d|``),
+    whose rounding is all that is left where the series cancels (rate sigma^2 = 2 exactly, an even
+    count: n terms of +-1 in that direction, the row's true value 0)."""
+    finite = np.isfinite(want).all(axis=1)
+    assert np.array_equal(np.isfinite(got).all(axis=1), finite)
+    err = np.linalg.norm(got[finite] - want[finite], axis=1)
+    size = np.linalg.norm(want[finite], axis=1)
+    floor = 0.0 if terms is None else 1e-14 * terms[finite]
+    assert np.all(err <= rtol * size + floor + 1e-300), np.max(err / np.where(size > 0, size, 1))
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("n", range(1, 8))
+def test_transpose_nd_iterates_equal_the_literal_loop(d, n):
+    """Per classifier, closed forms and the general d x d doubling, against ``iterate_reference``,
+    for iteration counts of every bit pattern, including ill-conditioned and divergent maps."""
+    from control import TransposeInverse
+    from control import _kernels as k
+    from control.inverse import _doubling_bits
+
+    rng = np.random.default_rng(10 * d + n)
+    for rate in (0.05, 0.3):
+        J = transpose_maps(rng, 36, d, n, rate)
+        dv = rng.normal(size=d)
+        for iterations in (1, 2, 3, 64, 100, 101, 255):
+            want = TransposeInverse.iterate_reference(J, dv, rate, iterations)
+            terms = iterations * rate * np.linalg.norm(np.einsum("mij,i->mj", J, dv), axis=1)
+            for general in (False, True):
+                got = k.transpose_nd_iterates(J, 1.0, dv, rate, _doubling_bits(iterations), general)
+                assert got.shape == (36, n)
+                assert_iterates_agree(got, want, 1e-10, terms)
+            assert_iterates_agree(TransposeInverse.iterate(J, dv, rate, iterations), want, 1e-10, terms)
+
+
+def test_transpose_nd_past_the_float_range_gives_no_step():
+    """rate sigma^2 = 1e6: the loop overflows (NaN), the closed form too; both commands are zero."""
+    from control import TransposeInverse
+    from tests.control.reference_control import ReferenceTranspose
+
+    J = np.zeros((2, 3, 4))
+    J[0, 0, 0] = np.sqrt(1e6 / 0.05)
+    J[1] = np.random.default_rng(0).normal(size=(3, 4)) * 0.5
+    d = np.array([0.3, -0.2, 0.1])
+    want = TransposeInverse.iterate_reference(J, d, 0.05, 100)
+    got = TransposeInverse.iterate(J, d, 0.05, 100)
+    assert not np.isfinite(want[0]).all() and not np.isfinite(got[0]).all()
+    assert np.allclose(got[1], want[1], rtol=1e-10)
+    args = (J, np.ones(2), np.ones(2), np.zeros(4), np.zeros(3), d)
+    assert not TransposeInverse()(*args).any() and not ReferenceTranspose()(*args).any()
+
+
+def test_transpose_nd_mean_and_batch_equal_the_literal_loop():
+    """The weighted mean (``transpose_nd``) and its batch against ``reference_transpose``, with zero
+    numerosities among the members; d = 2 maps of 3 joints give the paper kernel's bits."""
+    from control import _kernels as k
+    from control.inverse import _doubling_bits
+
+    rng = np.random.default_rng(3)
+    bits = _doubling_bits(100)
+    for d in (2, 3):
+        for n in range(1, 8):
+            J = transpose_maps(rng, 30, d, n, 0.05)
+            num = rng.integers(0, 5, 30).astype(float)
+            num[0] = 1.0
+            dv = rng.normal(size=d)
+            want = reference_transpose(J, num, dv, 0.05, 100)
+            got = k.transpose_nd(J, num, 1.0, dv, 0.05, bits)
+            assert np.linalg.norm(got - want) <= 1e-10 * np.linalg.norm(want)
+            if (d, n) == (2, 3):
+                assert np.array_equal(got, k.transpose(J, num, 1.0, dv, 0.05, bits))
+                assert np.array_equal(k.transpose_nd_iterates(J, 1.0, dv, 0.05, bits),
+                                      k.transpose_iterates(J, 1.0, dv, 0.05, bits))
+    # the batch: an empty match set (no model) and one of zero weights (refused) beside real ones
+    J = transpose_maps(rng, 9, 3, 4, 0.05)
+    num = np.array([1.0, 2, 3, 0, 0, 1, 1, 2, 0])
+    offsets = np.array([0, 3, 3, 5, 9])
+    D = rng.normal(size=(4, 3))
+    u, status = k.transpose_nd_batch(J, num, offsets, D, 1.0, 0.05, bits, True, 1.8, False, 0.0)
+    assert status.tolist() == [k.HAS_MODEL, k.NO_MODEL, k.BAD_WEIGHTS, k.HAS_MODEL]
+    assert not u[1].any() and not u[2].any()
+    for a in (0, 3):
+        sl = slice(offsets[a], offsets[a + 1])
+        want = np.degrees(reference_transpose(J[sl], num[sl], D[a], 0.05, 100))
+        np.testing.assert_allclose(u[a], want * 1.8 / np.linalg.norm(want), rtol=1e-10)

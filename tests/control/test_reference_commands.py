@@ -2,11 +2,12 @@
 ``reference_commands.npz`` (written by ``make_reference_commands.py`` before ``secondary=`` and
 ``locked_joints=`` existed) must be what they were, to the last bit, single calls, ``raw_command``
 and batched ``commands``, on the paper's 2x3 maps. On other shapes the commands agree to rounding
-(1e-10 relative), not to the bit: their solves and products go through numpy's BLAS and LAPACK,
-whose kernels depend on the CPU (the fixture's commands, written on another machine, differ by up
-to 2e-11 relative on an AMD EPYC), and the transpose method there iterates in the Gram space
-(``_kernels.transpose_nd``: u = W^T v, the same series in another order of operations, 10-50x
-fewer operations)."""
+(1e-10 relative), not to the bit: the fixture was written when their solves went through LAPACK
+(the pseudo-inverse's still do, and numpy's BLAS and LAPACK kernels depend on the CPU: the
+fixture's commands, written on another machine, differ by up to 2e-11 relative on an AMD EPYC);
+the zero-joint method there now solves by Cramer's rule (``_kernels.zero_joint_nd``) and the
+transpose method sums the series by binary doubling in the Gram space (``_kernels.transpose_nd``:
+u = W^T v, the same series in another order of operations)."""
 import json
 
 import numpy as np
