@@ -29,7 +29,8 @@ suite's total steps):
   (``|M| d n``: the scaling to per-radian maps), the controller (``controller_flops``: the closed
   forms of the paper's 2x3 maps, and on other shapes the mean map, the damped Gram matrix and its
   LU solve, an R-SVD of ``6 n d^2 + 20 d^3`` for the pseudo-inverse of the null space, per member
-  solves of the zero-joint method, the transpose iterations), the true Jacobian
+  solves of the zero-joint method (Cramer's rule for d = 2 and 3), the transpose method's binary
+  doubling), the true Jacobian
   (``mj_comPos`` and ``mj_jac``, estimated from the model's sizes, ``jacobian_flops``) and MuJoCo's
   placement (``mj_kinematics``, ``kinematics_flops``); mink's QP and the planners' search are not
   counted (``-``). At this core's multiply-add peak (``limits.peak``, measured before and after the
@@ -90,14 +91,19 @@ def controller_flops(method: str, d: int, n: int, members: float, iterations: in
         null = svd_flops(d, n) + 2 * n * d * d + 4 * d * n + 3 * n  # pinv(J), then z - pinv(J) (J z)
         return mean + gram + solve + 2 * d * n + 6 * n + null + rescale
     if method == "zero":
-        if (d, n) == (2, 3):
+        if d == 2:  # Cramer's rule on the 2x2 block, as the paper's 2x3 kernel
             return members * 20 + rescale
+        if d == 3:  # the 9 cofactors (27), det (5), size and its ^3/2 (20), adj(A) d / det (18), weight (7)
+            return members * 77 + rescale
         return members * (4 * d ** 3 // 3 + 2 * d * d + 2 * d) + rescale  # det and solve per member
     if method == "transpose":
+        bits = max(iterations.bit_length() - 1, 0)
         if (d, n) == (2, 3):
-            bits = max(iterations.bit_length() - 1, 0)
             return members * (15 + 2 * 24 * bits + 12) + rescale  # binary doubling of the 2x2 series
-        return members * (2 * d * d * n + iterations * (2 * d * d + 2 * d) + 2 * d * n + n) + rescale
+        sym = d * (d + 1) // 2  # binary doubling of the d x d series: the symmetric B's entries
+        gram = d * n + sym * (2 * n - 1) + sym + d  # scale * J, W W^T, B = I - rate G, rate d
+        step = (2 * d * d + d + sym * (2 * d - 1)) + (2 * d * d + sym * (2 * d - 1))  # doubling, extra step
+        return members * (gram + bits * step + d * n + 2 * d * n + 1) + rescale  # W^T v, weighted
     if method == "inverse-xcsf":
         pinv = svd_flops(n, d) + 2 * n * d * d
         return mean + 2 * n * d + pinv + 2 * n * n * d + n + 2 * n * n + 6 * n + rescale
@@ -136,6 +142,7 @@ def _install(t: Timers, matched: list) -> None:
     t.wrap(physics.Plant, "step_many", "plant")
     t.wrap(physics.ArmPhysics, "move", "plant")
     t.wrap(closed_loop, "run_batched", "batched")
+    t.wrap(closed_loop, "_batched_records", "batched")  # run_suite's batched engine (a generator: counted, not timed)
     original_sets, original_set = learning.match_sets, learning.match_set
 
     def match_sets(*args, **kw):  # also counts the members, for the mean match set
@@ -206,7 +213,7 @@ def run_cell(arm, spec, method, model, tests) -> dict:
     steps = max(sum(r["steps"] for r in records), 1)
     parts = {p: tot[p] for p in PARTS[:-1]}
     parts["loop"] = wall - sum(parts.values())
-    return {"arm": arm, "method": method, "engine": "batched" if tot["batched"] > 0 else "sequential",
+    return {"arm": arm, "method": method, "engine": "batched" if t.calls["batched"] > 0 else "sequential",
             "wall_s": wall, "cpu_s": cpu, "steps": steps, "n_tests": len(tests), "n_success": summary["n_success"],
             "us_per_step": 1e6 * wall / steps, "us_per_step_by_part": {p: 1e6 * v / steps for p, v in parts.items()},
             "matching_us_per_step": 1e6 * tot["matching"] / steps,

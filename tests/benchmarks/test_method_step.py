@@ -29,3 +29,12 @@ def test_the_count_grows_with_the_match_set(method):
 def test_mujocos_kinematics_are_estimated_from_the_models_sizes():
     assert ms.kinematics_flops(6, 3, 7, 2) == 88 * 6 + 90 * 3 + 63 * 9
     assert ms.jacobian_flops(6, 3) == 60 * 6 + 50 * 3
+
+
+def test_the_n_joint_kernels_count_their_closed_forms():
+    """The zero-joint method's Cramer's rule (d = 2 as the paper's 2x3 kernel) and the transpose
+    method's binary doubling: its count grows with log2 of the iterations, not with them."""
+    assert ms.controller_flops("zero", 2, 2, 40) == ms.controller_flops("zero", 2, 3, 40) - 3  # rescale: 3 n + 1
+    assert ms.controller_flops("zero", 3, 4, 40) == 40 * 77 + 13
+    t100, t255 = (ms.controller_flops("transpose", 3, 4, 40, iterations=i) for i in (100, 255))
+    assert t100 < t255 < 1.5 * t100
