@@ -132,8 +132,8 @@ def test_locked_joints_in_both_engines_for_the_methods_that_take_them():
 def test_auto_takes_the_batched_engine_for_every_method_on_a_kinematic_plant(monkeypatch):
     spec, forward, inverse, tests = _arm("planar")
     calls = []
-    original = closed_loop.run_batched
-    monkeypatch.setattr(closed_loop, "run_batched", lambda *a: calls.append(1) or original(*a))
+    original = closed_loop._batched_records  # run_suite's batched engine (run_batched is its list form)
+    monkeypatch.setattr(closed_loop, "_batched_records", lambda *a: calls.append(1) or original(*a))
     for name, method in METHODS.items():
         model = {"forward": forward, "inverse": inverse, None: None}[method.model_kind]
         closed_loop.run_suite(model, name, tests[:2], max_steps=5)
