@@ -14,10 +14,9 @@ usable direction exists. Redundancy (Stalph & Butz, GPEM 2012): any controller m
 still (``locked_joints``: their columns are removed before inverting and their command is exactly 0);
 the pseudo-inverse spends the rest of the null space on a secondary goal (``secondary``: away from the
 joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per
-call
-(``control._kernels``: closed forms for the paper's 2x3 maps, the same methods written out for any
-other shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``);
-nothing here knows about XCSF or MuJoCo.
+call (``control._kernels``: closed forms for the paper's 2x3 maps, the same methods written out for any other
+shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``); nothing
+here knows about XCSF or MuJoCo.
 """
 
 from __future__ import annotations
@@ -468,22 +467,18 @@ class TransposeInverse(Controller):
     @staticmethod
     def iterate(W, d, rate, iterations):
         """The ``iterations``-step iteration ``u += rate W^T (d - W u)`` from u = 0, per classifier, in
-        closed form: (M, 3) for W (M, 2, 3) and d (2,); (M, n) for W (M, d, n) and d (d,).
+        closed form: (M, 3) for W (M, 2, 3) and d (2,); any shape (M, d, n): (M, n).
 
         The iterate stays in the row space, u_n = W^T v_n, and v_{k+1} = B v_k + rate d with the
-        symmetric 2x2 ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric sum is
-        built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k + rate d``,
-        ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the series form
-        needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric, and is kept
-        as its three entries. Equal to the literal loop (``iterate_reference``) to rounding. Other
-        shapes: the same on the d x d ``B`` (``_kernels.transpose_nd_iterates``).
-        """
+        symmetric 2x2 (d x d) ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric
+        sum is built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k +
+        rate d``, ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the
+        series form needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric,
+        kept as its entries. Equal to the literal loop (``iterate_reference``) to rounding."""
         W = np.ascontiguousarray(W, dtype=float)
         d = np.ascontiguousarray(d, dtype=float)
-        bits = _doubling_bits(int(iterations))
-        if _paper_shape(W):
-            return _k.transpose_iterates(W, 1.0, d, float(rate), bits)
-        return _k.transpose_nd_iterates(W, 1.0, d, float(rate), bits)
+        kernel = _k.transpose_iterates if _paper_shape(W) else _k.transpose_nd_iterates
+        return kernel(W, 1.0, d, float(rate), _doubling_bits(int(iterations)))
 
     @staticmethod
     def iterate_reference(W, d, rate, iterations):
