@@ -9,16 +9,20 @@ statement of the same method (``np.linalg.solve``, ``np.linalg.pinv``, the liter
 Conventions: ``J`` (M, 2, 3) C-contiguous float64, ``w`` (M,) non-negative weights with a positive
 sum, ``d`` (2,) the wanted hand change. Commands come back as new (3,) arrays.
 
-Any other arm (``J`` (M, d, n): d = 2 or 3 hand dimensions, n joints) takes the ``*_nd`` kernels at
-the end: the same methods written for any shape with numba's linear algebra (``np.linalg.solve``,
-``np.linalg.pinv``) and the transpose iteration as the paper writes it. The paper's 2x3 shape keeps
-its closed forms, so its results do not change.
+Any other arm (``J`` (M, d, n): d = 2 or 3 hand dimensions, n joints) takes the ``*_nd`` kernels:
+the zero-joint solves by Cramer's rule and the transpose iteration by the 2x3 kernel's binary
+doubling on the d x d Gram space, nothing allocated or handed to LAPACK per classifier
+(``control._kernels_nd``, re-exported here); the pseudo-inverse (one solve per step, on the mean
+map) at the end, with numba's linear algebra (``np.linalg.solve``, ``np.linalg.pinv``). The
+paper's 2x3 shape keeps its closed forms, so its results do not change.
 """
 
 import math
 
 import numba
 import numpy as np
+
+from control._kernels_nd import transpose_nd, transpose_nd_iterates, zero_joint_nd  # noqa: F401 (re-exported)
 
 _njit = numba.njit(cache=True, nogil=True)
 _inline = numba.njit(cache=True, nogil=True, inline="always")
@@ -356,8 +360,8 @@ def _transpose_one(J, num, fit, posture, d, args):
 
 @_inline
 def _transpose_nd_one(J, num, fit, posture, d, args):
-    scale, rate, iterations, radian = args
-    u = transpose_nd(J, num, scale, d, rate, iterations)
+    scale, rate, bits, radian = args
+    u = transpose_nd(J, num, scale, d, rate, bits)
     return u * _DEGREES if radian else u
 
 
@@ -395,86 +399,7 @@ def pseudo_inverse_batch(J, num, fit, offsets, P, D, damping, null_gain, lo, hi,
                   l1, gain)
 
 # --------------------------------------------------------------------------------------------------
-# any arm: J (M, d, n)
-
-
-@_njit
-def zero_joint_nd(J, num, d, zero, singular_tol):
-    """Method (a) for n = d + 1 joints: freeze joint ``zero``, solve each classifier's d x d system
-    of the other joints; numerosity-weighted mean over the non-singular ones (radians). Singular:
-    |det| <= ``singular_tol`` times the block's size to the power d (its sum of squares ^ d/2).
-    For n = d joints pass ``zero = -1``: nothing is frozen, each square system is solved as it is."""
-    M, dh, n = J.shape
-    m = n - 1 if zero >= 0 else n
-    free = np.empty(m, np.int64)
-    k = 0
-    for j in range(n):
-        if j != zero:
-            free[k] = j
-            k += 1
-    u = np.zeros(n)
-    sols = np.zeros((M, m))
-    ok = np.zeros(M, np.bool_)
-    total = 0.0
-    for i in range(M):
-        A = np.empty((dh, m))
-        size = 0.0
-        for r in range(dh):
-            for c in range(m):
-                A[r, c] = J[i, r, free[c]]
-                size += A[r, c] * A[r, c]
-        if abs(np.linalg.det(A)) > singular_tol * max(size ** (dh / 2), 1e-300):
-            sols[i] = np.linalg.solve(A, d)
-            ok[i] = True
-            total += num[i]
-    if not total > 0.0:
-        return u
-    for i in range(M):
-        if ok[i]:
-            for c in range(m):
-                u[free[c]] += (num[i] / total) * sols[i, c]
-    return u
-
-
-@_njit
-def transpose_nd(J, num, scale, d, rate, iterations):
-    """Method (b) for any shape: per classifier ``iterations`` steps of ``u += rate W^T (d - W u)``
-    from 0 with W = scale J_i; numerosity-weighted mean (units of ``scale * J``).
-
-    Run as the paper's closed form runs it: the iterate stays in W's row space, u = W^T v, and
-    ``v += rate (d - G v)`` with the d x d Gram matrix G = W W^T, so a step costs d^2, not 2 d n, and
-    nothing is allocated inside the loop (the literal loop is ``TransposeInverse.iterate_reference``)."""
-    M, dh, n = J.shape
-    total = 0.0
-    for v in num:
-        total += v
-    out = np.zeros(n)
-    G = np.empty((dh, dh))
-    v = np.empty(dh)
-    r = np.empty(dh)
-    for i in range(M):
-        for a in range(dh):
-            for b in range(dh):
-                acc = 0.0
-                for k in range(n):
-                    acc += J[i, a, k] * J[i, b, k]
-                G[a, b] = scale * scale * acc
-        v[:] = 0.0
-        for _ in range(iterations):
-            for a in range(dh):
-                acc = 0.0
-                for b in range(dh):
-                    acc += G[a, b] * v[b]
-                r[a] = d[a] - acc
-            for a in range(dh):
-                v[a] += rate * r[a]
-        c = num[i] / total
-        for k in range(n):
-            acc = 0.0
-            for a in range(dh):
-                acc += J[i, a, k] * v[a]
-            out[k] += c * (scale * acc)
-    return out
+# any arm: J (M, d, n) (the zero-joint and transpose kernels: ``control._kernels_nd``)
 
 
 @_njit
@@ -514,8 +439,8 @@ def zero_joint_nd_batch(J, num, offsets, D, zero, singular_tol, step, l1, gain):
 
 
 @_njit
-def transpose_nd_batch(J, num, offsets, D, scale, rate, iterations, radian, step, l1, gain):
-    return _batch(_transpose_nd_one, J, num, num, offsets, D, D, (scale, rate, iterations, radian), step, l1, gain)
+def transpose_nd_batch(J, num, offsets, D, scale, rate, bits, radian, step, l1, gain):
+    return _batch(_transpose_nd_one, J, num, num, offsets, D, D, (scale, rate, bits, radian), step, l1, gain)
 
 
 @_njit

@@ -14,10 +14,9 @@ usable direction exists. Redundancy (Stalph & Butz, GPEM 2012): any controller m
 still (``locked_joints``: their columns are removed before inverting and their command is exactly 0);
 the pseudo-inverse spends the rest of the null space on a secondary goal (``secondary``: away from the
 joint limits, toward a comfort posture, or none). The arithmetic runs as one compiled loop over the M classifiers per
-call
-(``control._kernels``: closed forms for the paper's 2x3 maps, numba's linear algebra for any other
-shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``);
-nothing here knows about XCSF or MuJoCo.
+call (``control._kernels``: closed forms for the paper's 2x3 maps, the same methods written out for any other
+shape), and one compiled loop over the episodes when many run side by side (``Controller.commands``); nothing
+here knows about XCSF or MuJoCo.
 """
 
 from __future__ import annotations
@@ -323,8 +322,8 @@ class ZeroJointInverse(Controller):
 
     Other arms: the method is defined where freezing one joint leaves a square system, n = d + 1
     joints for d hand dimensions (3 joints in the plane, 4 in space): call k freezes joint ``k % n``
-    and solves the d x d system (``np.linalg.solve``; singular: |det| <= ``singular_tol`` times the
-    block's size to the power d); with n = d joints the square system is solved as it is. The n
+    and solves the d x d system (Cramer's rule for d = 2 and 3; singular: |det| <= ``singular_tol``
+    times the block's size to the power d); with n = d joints the square system is solved as it is. The n
     counted is that of the free joints (``locked_joints`` removed; the turn goes over the free ones).
     Any other n is refused with a ValueError that names the methods that work there (transpose, pinv).
     """
@@ -417,7 +416,7 @@ class TransposeInverse(Controller):
         return u * _DEGREES if self.units == "radian" else u
 
     def _raw_nd(self, J, num, fit, posture, d, ctx):
-        u = _k.transpose_nd(J, num, self._scale, d, self.rate, self.iterations)
+        u = _k.transpose_nd(J, num, self._scale, d, self.rate, self._bits)
         return u * _DEGREES if self.units == "radian" else u
 
     def _commands(self, J, num, fit, offsets, P, D):
@@ -425,24 +424,24 @@ class TransposeInverse(Controller):
                                   self.step_deg, self.norm == "l1", self._gain)
 
     def _commands_nd(self, J, num, fit, offsets, P, D):
-        return _k.transpose_nd_batch(J, num, offsets, D, self._scale, self.rate, self.iterations,
+        return _k.transpose_nd_batch(J, num, offsets, D, self._scale, self.rate, self._bits,
                                      self.units == "radian", self.step_deg, self.norm == "l1", self._gain)
 
     @staticmethod
     def iterate(W, d, rate, iterations):
         """The ``iterations``-step iteration ``u += rate W^T (d - W u)`` from u = 0, per classifier, in
-        closed form: (M, 3) for W (M, 2, 3) and d (2,).
+        closed form: (M, 3) for W (M, 2, 3) and d (2,); any shape (M, d, n): (M, n).
 
         The iterate stays in the row space, u_n = W^T v_n, and v_{k+1} = B v_k + rate d with the
-        symmetric 2x2 ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric sum is
-        built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k + rate d``,
-        ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the series form
-        needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric, and is kept
-        as its three entries. Equal to the literal loop (``iterate_reference``) to rounding.
-        """
+        symmetric 2x2 (d x d) ``B = I - rate W W^T``, so ``v_n = sum_{i<n} B^i rate d``. That geometric
+        sum is built by binary doubling over the bits of n (``v_2k = v_k + B^k v_k``, ``v_k+1 = B v_k +
+        rate d``, ``B^2k = (B^k)^2``, ``B^k+1 = B B^k``): about 2 log2(n) steps instead of n, and the
+        series form needs no inverse, so singular W is fine. B^k is a polynomial in B, hence symmetric,
+        kept as its entries. Equal to the literal loop (``iterate_reference``) to rounding."""
         W = np.ascontiguousarray(W, dtype=float)
         d = np.ascontiguousarray(d, dtype=float)
-        return _k.transpose_iterates(W, 1.0, d, float(rate), _doubling_bits(int(iterations)))
+        kernel = _k.transpose_iterates if _paper_shape(W) else _k.transpose_nd_iterates
+        return kernel(W, 1.0, d, float(rate), _doubling_bits(int(iterations)))
 
     @staticmethod
     def iterate_reference(W, d, rate, iterations):
