@@ -222,7 +222,7 @@ MUTANTS = [
     ("M74", "tasks/results.py", '(", " if self.n_records else "") + _record_json(record)',
      '", " + _record_json(record)',
      "a comma before the first record", ["tests/tasks/test_big_files.py"]),
-    ("M75", "tasks/reach_tests.py", "if end is not None and (end < len(self.buf) or self.eof):",
+    ("M75", "tasks/reach_tests.py", "if end is not None and (self.eof or not _may_go_on(value, self.buf, end)):",
      "if end is not None:", "a value at the end of a piece taken before it ends", ["tests/tasks/test_big_files.py"]),
     ("M76", "tasks/reach_tests.py", 'return int(text) if len(text.lstrip("-")) <= _MAX_INT_DIGITS else _Huge(text)',
      "return int(text)", "huge integers reach the arrays", ["tests/tasks/test_big_files.py"]),
