@@ -284,9 +284,15 @@ _RUNNERS = {"fig4": run_fig4, "fig56": run_fig56}
 
 
 def _execute(spec: dict) -> dict:
-    """Worker: one run of ``spec``, as the record its file holds."""
-    logging.getLogger("tasks").setLevel(logging.WARNING)
-    result = _RUNNERS[spec["kind"]](spec)
+    """Worker: one run of ``spec``, as the record its file holds (the testbed's progress messages
+    held back while it runs, and let through again after: a serial sweep runs in the caller's process)."""
+    logger = logging.getLogger("tasks")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        result = _RUNNERS[spec["kind"]](spec)
+    finally:
+        logger.setLevel(level)
     return {"format": RUN_FORMAT, "version": VERSION, **spec, **result}
 
 

@@ -94,6 +94,26 @@ def test_progress_messages_are_printed_with_verbose_only(tmp_path, capsys):
         root.setLevel(level)
 
 
+def test_a_sweep_run_in_this_process_leaves_the_progress_messages_on(monkeypatch):
+    """A sweep's run holds the testbed's progress messages back while it runs, and a serial sweep
+    runs in the caller's process: the level comes back after it (it once stayed at WARNING, and
+    every later command of the process, or test, lost its --verbose messages)."""
+    import logging
+
+    from tasks.experiments import arm_runs
+
+    seen = []
+    monkeypatch.setitem(arm_runs._RUNNERS, "fig4", lambda spec: seen.append(logging.getLogger("tasks").level) or {})
+    logger = logging.getLogger("tasks")
+    before = logger.level
+    try:
+        logger.setLevel(logging.INFO)
+        arm_runs._execute({"kind": "fig4"})
+        assert seen == [logging.WARNING] and logger.level == logging.INFO
+    finally:
+        logger.setLevel(before)
+
+
 def test_the_compaction_kind_reaches_the_model_and_the_figure_runs(tmp_path, capsys):
     model = tmp_path / "m.npz"
     rc, _, err = _run(capsys, ["train", "--iterations", "1200", "--compaction-iteration", "1000", "--compaction",
