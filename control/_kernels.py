@@ -22,7 +22,7 @@ import math
 import numba
 import numpy as np
 
-from control._kernels_nd import transpose_nd, transpose_nd_iterates, zero_joint_nd  # noqa: F401 (re-exported)
+from control._kernels_nd import doubling2, transpose_nd, transpose_nd_iterates, zero_joint_nd  # noqa: F401 (re-exported)
 
 _njit = numba.njit(cache=True, nogil=True)
 _inline = numba.njit(cache=True, nogil=True, inline="always")
@@ -144,16 +144,7 @@ def _iterate_one(J, i, scale, d, rate, bits):
     b00 = 1.0 - rate * (x0 * x0 + x1 * x1 + x2 * x2)
     b01 = -rate * (x0 * y0 + x1 * y1 + x2 * y2)
     b11 = 1.0 - rate * (y0 * y0 + y1 * y1 + y2 * y2)
-    rd0 = rate * d[0]
-    rd1 = rate * d[1]
-    v0, v1 = rd0, rd1
-    p, q, s = b00, b01, b11
-    for bit in bits:
-        v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
-        p, q, s = p * p + q * q, q * (p + s), q * q + s * s
-        if bit:
-            v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
-            p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
+    v0, v1 = doubling2(b00, b01, b11, rate * d[0], rate * d[1], bits)
     return v0, v1, x0, x1, x2, y0, y1, y2
 
 

@@ -136,6 +136,22 @@ def zero_joint_nd(J, num, d, zero, singular_tol, pivoted=False):
 
 
 @_inline
+def doubling2(b00, b01, b11, rd0, rd1, bits):
+    """v = sum_{k<n} B^k (rd0, rd1) for the symmetric 2x2 B = [[b00, b01], [b01, b11]] by binary
+    doubling (``bits``: n's binary digits after the leading 1): the paper kernel's series, shared by
+    its 2x3 form (``control._kernels._iterate_one``) and the 2 x n one here."""
+    v0, v1 = rd0, rd1
+    p, q, s = b00, b01, b11
+    for bit in bits:
+        v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
+        p, q, s = p * p + q * q, q * (p + s), q * q + s * s
+        if bit:
+            v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
+            p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
+    return v0, v1
+
+
+@_inline
 def _series2(J, i, scale, d, rate, bits):
     """``_iterate_one`` on a 2 x n map: classifier i's iterate as v of u = W^T v, W = scale J[i],
     by the same operations (the Gram entries summed over the n joints from the first on)."""
@@ -150,17 +166,7 @@ def _series2(J, i, scale, d, rate, bits):
     b00 = 1.0 - rate * gxx
     b01 = -rate * gxy
     b11 = 1.0 - rate * gyy
-    rd0 = rate * d[0]
-    rd1 = rate * d[1]
-    v0, v1 = rd0, rd1
-    p, q, s = b00, b01, b11
-    for bit in bits:
-        v0, v1 = v0 + (p * v0 + q * v1), v1 + (q * v0 + s * v1)
-        p, q, s = p * p + q * q, q * (p + s), q * q + s * s
-        if bit:
-            v0, v1 = b00 * v0 + b01 * v1 + rd0, b01 * v0 + b11 * v1 + rd1
-            p, q, s = b00 * p + b01 * q, b00 * q + b01 * s, b01 * q + b11 * s
-    return v0, v1
+    return doubling2(b00, b01, b11, rate * d[0], rate * d[1], bits)
 
 
 @_inline
