@@ -62,7 +62,7 @@ def check_map_shape(J, rows):
                          f"joints (the paper's arm: ({rows}, 2, 3)), got {J.shape}")
 
 
-def locked_joint_indices(locked_joints) -> tuple:
+def checked_locked_joints(locked_joints) -> tuple:
     """``locked_joints`` as a tuple of distinct non-negative ints, or the ValueError naming the bad entry
     (whether each is in range is known only once the Jacobians show the arm's joint count)."""
     try:

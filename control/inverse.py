@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from control import _kernels as _k
-from control._checks import NoLocalModel, check_map_shape, checked, locked_joint_indices, vector
+from control._checks import NoLocalModel, check_map_shape, checked, checked_locked_joints, vector
 from control.null_space import set_null_space_goal
 
 __all__ = [
@@ -140,7 +140,7 @@ class Controller:
         self.step_deg = float(step_deg)
         self.norm = norm
         self.approach = None if approach is None else float(approach)
-        self.locked_joints = locked_joint_indices(locked_joints)
+        self.locked_joints = checked_locked_joints(locked_joints)
         self._free_by_n = {}
 
     def reset(self):
