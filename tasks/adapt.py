@@ -28,10 +28,11 @@ import numpy as np
 
 from control.inverse import Controller, NoLocalModel
 from tasks import closed_loop, reaching
+from tasks.episodes import DEFAULT_MAX_STEPS
 from tasks.learned.forward import ArmForwardModel
 from tasks.methods import get_method
 from tasks.physics import ArmLike, ArmPhysics, load_physics
-from tasks.reaching import DEFAULT_MAX_STEPS, ReachTest
+from tasks.reach_tests import ReachTest
 
 __all__ = ["SAMPLE_POSTURES", "Babbling", "MovementLearner", "is_fitted", "act_and_learn", "evaluate"]
 

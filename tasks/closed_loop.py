@@ -38,6 +38,7 @@ from control.context import ArmContext
 from control.inverse import Controller, NoLocalModel
 from control.methods import Method
 from tasks import paper_arm, reaching
+from tasks.episodes import DEFAULT_MAX_STEPS, DEFAULT_TIME_LIMIT_S, EpisodeRules, Episodes, unreachable_rows
 from tasks.feeds import Feed, TrueFeed, feed_for
 from tasks.fleet import ArmFleet
 from tasks.learned.base import ArmModel
@@ -53,7 +54,7 @@ from tasks.physics import (
 )
 from tasks.plant import Plant
 from tasks.plant_modes import DEFAULT_CONTROL_RATE_HZ, PLANT_MODES
-from tasks.reaching import DEFAULT_MAX_STEPS, DEFAULT_TIME_LIMIT_S, EpisodeRules, Episodes, ReachTest, unreachable_rows
+from tasks.reach_tests import ReachTest
 from tasks.results import SuiteSummary, format_table, make_record
 
 __all__ = ["ENGINES", "arm_context", "build_controller", "continuous_options", "drive_bandwidth", "check_model_arm",

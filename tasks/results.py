@@ -29,7 +29,8 @@ from typing import Sequence
 import numpy as np
 
 from tasks import metrics
-from tasks.reaching import OUTCOMES, ReachTest
+from tasks.episodes import OUTCOMES
+from tasks.reach_tests import ReachTest
 from xcsf._files import STDOUT, atomic_write, jsonable, noted, temporary_beside, write_failed, write_target
 
 __all__ = ["RESULTS_FORMAT", "RESULTS_VERSION", "make_record", "summarise_records", "SuiteSummary", "format_table",

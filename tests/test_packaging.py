@@ -75,7 +75,7 @@ def test_installed_package_is_the_wheel_not_the_checkout(installed, tmp_path):
 
 
 def test_installed_commands_reach_and_train_from_another_folder(installed, tmp_path):
-    from tasks.reach_tests import save_tests, suite_tests
+    from tasks.reaching import save_tests, suite_tests
 
     save_tests(suite_tests(0.3)[::39], tmp_path / "two.json")      # two of the 78 tests
     xcsf_arm = installed["bin"] / "xcsf-arm"

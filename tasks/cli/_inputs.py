@@ -40,7 +40,7 @@ def input_files(args, arm=None, suite: bool = False) -> list[tuple[str, object]]
     if arm_path is not None:
         files.append(("--arm" if given is not None else "the arm's file", arm_path))
         if suite and not getattr(args, "tests", None):
-            from tasks.reach_tests import suite_file
+            from tasks.suites import suite_file
 
             if suite_file(arm_path).is_file():
                 files.append(("the arm's suite", suite_file(arm_path)))

@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pytest
 
-from tasks import reach_tests, reaching
+from tasks import reaching, tests_file
 from tasks.closed_loop import TRAJECTORY_KEYS, run_suite
 from tasks.results import ResultsWriter, load_results, save_results
 from tasks.training import train_arm_model
@@ -87,8 +87,8 @@ def test_syntax_errors_are_placed_as_json_places_them(tmp_path, monkeypatch, goo
     broken = text[:200] + "@" + text[201:]
     with pytest.raises(json.JSONDecodeError) as expected:
         json.loads(broken)
-    for piece in (7, 64, reach_tests.READ_CHARS):
-        monkeypatch.setattr(reach_tests, "READ_CHARS", piece)
+    for piece in (7, 64, tests_file.READ_CHARS):
+        monkeypatch.setattr(tests_file, "READ_CHARS", piece)
         with pytest.raises(ValueError) as e:
             reaching.load_tests(_write(tmp_path, broken))
         assert str(e.value).endswith(f"not valid JSON: {expected.value}")
@@ -99,15 +99,15 @@ def test_the_first_bad_test_is_named_also_before_a_break(tmp_path, monkeypatch, 
     entries[5] = {**entries[5], "goal": [3.5, 2.0]}                 # beyond reach at test 5
     text = json.dumps(entries)
     cut = text.index('{"start"', len(json.dumps(entries[:9])) - 2)  # test 9 breaks off
-    monkeypatch.setattr(reach_tests, "LOAD_BLOCK", 4)
+    monkeypatch.setattr(tests_file, "LOAD_BLOCK", 4)
     with pytest.raises(ValueError, match=r"test 5: goal .* beyond the arm's reach"):
         reaching.load_tests(_write(tmp_path, text[:cut + 10] + "!!"))
 
 
 @pytest.mark.parametrize("piece", [5, 97, 1 << 20])
 def test_tests_read_in_any_pieces_are_the_tests_of_the_file(tmp_path, monkeypatch, good, piece):
-    monkeypatch.setattr(reach_tests, "READ_CHARS", piece)
-    monkeypatch.setattr(reach_tests, "LOAD_BLOCK", 16)
+    monkeypatch.setattr(tests_file, "READ_CHARS", piece)
+    monkeypatch.setattr(tests_file, "LOAD_BLOCK", 16)
     entries = [dict(t) for t in good]
     del entries[3]["goal_posture"]
     loaded = reaching.load_tests(_write(tmp_path, json.dumps(entries, indent=2)))
@@ -135,7 +135,7 @@ def test_a_number_cut_by_the_end_of_a_piece_is_read_whole(tmp_path, monkeypatch,
     assert text[:64].rstrip().endswith(number[:digits]) and text[64] == number[digits]  # the first piece ends there
     value = json.loads(text)[0] if in_list else json.loads(text)
     assert isinstance(value, float)
-    monkeypatch.setattr(reach_tests, "READ_CHARS", 64)
+    monkeypatch.setattr(tests_file, "READ_CHARS", 64)
     with pytest.raises(ValueError) as e:
         reaching.load_tests(_write(tmp_path, text))
     words = "test 0: expected an object" if in_list else "expected a non-empty JSON list of tests"

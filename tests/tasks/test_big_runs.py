@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from tasks import reach_tests, reachability, reaching
+from tasks import reachability, reaching, tests_file
 from tasks.closed_loop import TRAJECTORY_KEYS, run_suite
 from tasks.training import train_arm_model
 
@@ -37,7 +37,7 @@ def test_the_first_bad_test_is_named_whatever_check_it_fails(tmp_path, monkeypat
     far = [dict(good[i]) for i in range(12)]
     far[7] = {**far[7], "start": [400.0, 50.0, 50.0]}         # out of range at test 7
     far[5] = {**far[5], "goal": [3.5, 2.0]}                   # beyond reach at test 5
-    monkeypatch.setattr(reach_tests, "LOAD_BLOCK", 4)          # the checks span blocks
+    monkeypatch.setattr(tests_file, "LOAD_BLOCK", 4)          # the checks span blocks
     with pytest.raises(ValueError, match=r"test 5: goal .* beyond the arm's reach"):
         reaching.load_tests(_write(tmp_path, far))
     far[3] = {**far[3], "start": [0, "x", 0]}                 # a structure error comes first

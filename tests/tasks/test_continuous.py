@@ -12,8 +12,8 @@ from tasks.closed_loop import run_suite
 from tasks.drive import MAX_LEAD_DEG
 from tasks.physics import load_physics
 from tasks.plant import Plant
-from tasks.reach_tests import suite_tests
 from tasks.reaching import EpisodeRules, Episodes
+from tasks.suites import suite_tests
 from tasks.training import train_arm_model
 from tests.tasks.test_arm import BLOCKED
 from tests.tasks.test_foreign_arms import FINGERS

@@ -9,7 +9,7 @@ from tasks.closed_loop import run_suite
 from tasks.methods import get_method
 from tasks.physics import hand_positions
 from tasks.planning import learned_graph
-from tasks.reach_tests import suite_tests
+from tasks.suites import suite_tests
 
 #: Border-0.1 tests the greedy oracle misses (shoulder raised, goal the all-low posture's hand).
 MISSED = (18, 25)
