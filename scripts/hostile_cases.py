@@ -17,6 +17,7 @@ import argparse
 import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -111,11 +112,13 @@ def run_tree(tree: Path) -> list[dict]:
     env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": str(tree)}
     py, arm = tree / ".venv" / "bin" / "python", tree / ".venv" / "bin" / "xcsf-arm"
     out = []
+    template = Path(tempfile.mkdtemp(prefix="hostile-inputs."))
+    _prepare(tree, template, env)  # the inputs, made once; each case gets a fresh copy
     for case in CASES:
         name, why, setup, command, keep = case if len(case) == 5 else (*case[:2], None, *case[2:])
         with tempfile.TemporaryDirectory() as tmp:
             folder = Path(tmp)
-            _prepare(tree, folder, env)
+            shutil.copytree(template, folder, dirs_exist_ok=True)
             full = _mount_full(folder) if command == "{full}" else None
             try:
                 if command == "{full}":
@@ -141,6 +144,7 @@ def run_tree(tree: Path) -> list[dict]:
             finally:
                 if full is not None:
                     subprocess.run(["umount", str(full)], capture_output=True)
+    shutil.rmtree(template, ignore_errors=True)
     return out
 
 
